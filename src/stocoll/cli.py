@@ -1,0 +1,130 @@
+"""Command line: thin wrappers over the Python API (no physics here).
+
+    stocoll run [CONFIG] [--set key=value ...] [--output DIR]
+    stocoll run --resume RUN_DIR
+    stocoll check CONFIG
+    stocoll presets
+    stocoll plot RUN_DIR
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import click
+
+DEFAULT_PRESET = "hit"
+
+
+def _setup_logging(run_dir: Path | None, verbose: bool) -> None:
+    root = logging.getLogger("stocoll")
+    root.handlers.clear()
+    root.setLevel(logging.DEBUG if verbose else logging.INFO)
+    h = logging.StreamHandler(sys.stderr)
+    h.setFormatter(logging.Formatter("%(message)s"))
+    root.addHandler(h)
+    if run_dir is not None:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        fh = logging.FileHandler(run_dir / "log.txt")
+        fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+        root.addHandler(fh)
+    root.propagate = False
+
+
+def _load(config: str, overrides):
+    from .config import ConfigError, load_config
+
+    try:
+        return load_config(config, overrides)
+    except ConfigError as err:
+        raise click.ClickException(str(err)) from None
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="stocoll")
+def main():
+    """stocoll: Euler-Lagrange LES of particle-laden turbulence with collisions."""
+
+
+@main.command()
+@click.argument("config", required=False)
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a parameter, e.g. --set run.stop_time=2.0 (repeatable).")
+@click.option("--output", "run_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Run directory (default: <run.output_dir>/<name>-<UTC time>).")
+@click.option("--resume", "resume_dir", type=click.Path(exists=True, file_okay=False, path_type=Path),
+              help="Continue the run in this directory from its checkpoint.")
+@click.option("--progress/--no-progress", default=None, help="Progress bar (default: when on a terminal).")
+@click.option("--plot/--no-plot", default=True, help="Draw the summary figures at the end.")
+@click.option("-v", "--verbose", is_flag=True)
+def run(config, overrides, run_dir, resume_dir, progress, plot, verbose):
+    """Run CONFIG (a TOML file or a preset name; default: the 'hit' preset)."""
+    from .fluid import SimulationDiverged
+    from .simulation import Simulation
+
+    if resume_dir is not None:
+        if config or overrides or run_dir:
+            raise click.UsageError("--resume takes the run directory only (its config.toml is used)")
+        _setup_logging(resume_dir, verbose)
+        try:
+            sim = Simulation.resume(resume_dir)
+        except (FileNotFoundError, ValueError) as err:
+            raise click.ClickException(str(err)) from None
+        logging.getLogger("stocoll").info("resuming %s at step %d", resume_dir, sim.fluid.step_index)
+    else:
+        cfg = _load(config or DEFAULT_PRESET, overrides)
+        sim = Simulation(cfg, run_dir=run_dir)
+        _setup_logging(sim.run_dir, verbose)
+    try:
+        sim.run(progress=progress)
+    except SimulationDiverged as err:
+        sim.flush()
+        raise click.ClickException(f"{err}\n(statistics up to the failure are in {sim.run_dir})") from None
+    if plot:
+        from .plotting import plot_run
+
+        figures = plot_run(sim.run_dir)
+        for f in figures:
+            logging.getLogger("stocoll").info("figure: %s", f)
+    click.echo(f"output: {sim.run_dir.resolve()}")
+
+
+@main.command()
+@click.argument("config")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE")
+def check(config, overrides):
+    """Validate CONFIG and print the resolved setup and derived quantities; no run."""
+    from .config import config_to_toml
+    from .derived import derived_quantities
+
+    cfg = _load(config, overrides)
+    click.echo(f"# {config}: valid\n")
+    for line in derived_quantities(cfg):
+        click.echo(line)
+    click.echo("\n# resolved configuration\n")
+    click.echo(config_to_toml(cfg))
+
+
+@main.command()
+def presets():
+    """List the presets shipped with stocoll."""
+    from .config import preset_description, preset_names
+
+    for name in preset_names():
+        click.echo(f"{name:10s} {preset_description(name)}")
+
+
+@main.command()
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+def plot(run_dir):
+    """Redraw the summary figures of RUN_DIR from its saved output."""
+    from .plotting import plot_run
+
+    for f in plot_run(run_dir):
+        click.echo(f"figure: {f}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

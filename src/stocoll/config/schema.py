@@ -1,0 +1,218 @@
+"""Typed configuration: the constructor arguments of a simulation, as saved in TOML.
+
+The physical case (``box``, ``fluid``, ``sgs``, ``forcing``, ``initial``) is
+kept apart from the numerics (``numerics``) and from what the run does and
+writes (``run``, ``output``). Every field states its unit, default and allowed
+range; :func:`stocoll.config.load_config` turns violations into a
+:class:`~stocoll.config.ConfigError` naming the parameter, its value and what
+is allowed, before any work starts.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class Section(BaseModel):
+    """Base of all sections: unknown keys are errors, values are validated on assignment."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+
+
+def _field(default, unit: str, description: str, **constraints):
+    return Field(default, description=description, json_schema_extra={"unit": unit}, **constraints)
+
+
+class BoxConfig(Section):
+    """The periodic cube."""
+
+    length: float = _field(0.128, "m", "side L of the periodic cube (paper: 0.128 m)", gt=0, allow_inf_nan=False)
+
+
+class FluidConfig(Section):
+    """Carrier fluid properties (paper Sect. 4: air)."""
+
+    density: float = _field(1.17, "kg/m^3", "fluid density rho_f", gt=0, allow_inf_nan=False)
+    viscosity: float = _field(1.72e-5, "Pa s", "dynamic viscosity mu_f (0 for inviscid runs)", ge=0,
+                              allow_inf_nan=False)
+
+    @property
+    def kinematic_viscosity(self) -> float:
+        """``nu = mu_f / rho_f`` [m^2/s]."""
+        return self.viscosity / self.density
+
+
+class SGSConfig(Section):
+    """Sub-grid-scale model (paper Eq. 5)."""
+
+    model: Literal["smagorinsky", "none"] = _field("smagorinsky", "-",
+                                                   "sub-grid model: 'smagorinsky' (LES) or 'none' (DNS)")
+    constant: float = _field(0.12, "-", "Smagorinsky constant C_S (paper: 0.12)", ge=0, le=1,
+                             allow_inf_nan=False)
+
+
+class ForcingConfig(Section):
+    """Forcing that sustains the turbulence."""
+
+    scheme: Literal["triggered", "linear", "none"] = _field(
+        "triggered", "-", "'triggered' (paper Eq. 4), 'linear' (Lundgren, fixed energy) or 'none' (decaying)")
+    target_energy: float = _field(0.135, "m^2/s^2", "turbulence kinetic energy q_f^2 to hold (paper: 0.135)",
+                                  gt=0, allow_inf_nan=False)
+    kappa_min: float = _field(170.0, "1/m", "lower edge of the triggered band (paper: 170)", gt=0,
+                              allow_inf_nan=False)
+    kappa_max: float = _field(550.0, "1/m", "upper edge of the triggered band (paper: 550)", gt=0,
+                              allow_inf_nan=False)
+    correlation_time: float = _field(0.026, "s", "correlation time T_trig of the Ornstein-Uhlenbeck modes of "
+                                     "v_trig (not in the paper; default: the paper's T_E)", gt=0,
+                                     allow_inf_nan=False)
+    spectrum_exponent: float = _field(-5.0 / 3.0, "-", "v_trig shell spectrum E(k) ~ k^p inside the band",
+                                      ge=-10, le=10, allow_inf_nan=False)
+    amplitude: float = _field(3.0, "-", "rms of v_trig relative to the target rms velocity (not in the paper)",
+                              gt=0, le=100, allow_inf_nan=False)
+    relaxation_time: float = _field(0.01, "s", "linear forcing: relaxation time of q_f^2 to the target",
+                                    gt=0, allow_inf_nan=False)
+    seed: int = _field(1, "-", "seed of the v_trig random stream", ge=0)
+
+    @model_validator(mode="after")
+    def _band(self):
+        if self.kappa_max <= self.kappa_min:
+            raise ValueError(f"kappa_max = {self.kappa_max} must be greater than kappa_min = {self.kappa_min} [1/m]")
+        return self
+
+
+class InitialConfig(Section):
+    """Initial velocity field."""
+
+    kind: Literal["random", "taylor_green", "taylor_green_2d", "rest"] = _field(
+        "random", "-", "'random' isotropic field, 'taylor_green' (3-D), 'taylor_green_2d', or 'rest'")
+    energy: float = _field(0.135, "m^2/s^2", "random: kinetic energy of the initial field", ge=0,
+                           allow_inf_nan=False)
+    peak_wavenumber: float = _field(250.0, "1/m", "random: peak of E(k) ~ k^4 exp(-2 (k/k_p)^2)", gt=0,
+                                    allow_inf_nan=False)
+    velocity: float = _field(1.0, "m/s", "taylor_green*: velocity amplitude V0", allow_inf_nan=False)
+    seed: int = _field(2, "-", "random: seed of the initial field", ge=0)
+
+
+class NumericsConfig(Section):
+    """Numerical settings: resolution, time step, schemes, threads."""
+
+    grid_points: int = _field(64, "-", "grid points per direction N (even; 64 in the paper)", ge=8, le=1024)
+    time_step: float = _field(6.75e-4, "s", "fixed fluid time step dt_f (paper: 6.75e-4 s)", gt=0,
+                              allow_inf_nan=False)
+    scheme: Literal["RK3", "RK4"] = _field("RK3", "-", "explicit Runge-Kutta scheme (integrating factor for viscosity)")
+    fft_library: Literal["fftw", "scipy"] = _field("fftw", "-", "FFT library: FFTW via pyFFTW, or scipy.fft")
+    fft_planner: Literal["estimate", "measure", "patient"] = _field(
+        "measure", "-", "FFTW planning effort; the plan is saved with checkpoints so a resumed run is identical")
+    threads: int = _field(0, "-", "threads for kernels and FFTs (0: all available cores)", ge=0, le=1024)
+    cfl_warn: float | None = _field(None, "-", "warn when dt max(|u|+|v|+|w|)/dx exceeds this "
+                                    "(default: the scheme's linear stability bound)", gt=0)
+    cfl_abort: float | None = _field(None, "-", "stop when the CFL number exceeds this (default: 2 x cfl_warn)",
+                                     gt=0)
+
+    @model_validator(mode="after")
+    def _even(self):
+        if self.grid_points % 2:
+            raise ValueError(f"grid_points = {self.grid_points} must be even")
+        return self
+
+
+class Schedule(Section):
+    """When a periodic action happens: every ``every`` steps (or ``every_time`` seconds), from a start.
+
+    ``every = 0`` switches the action off. ``every_time`` is rounded to a whole
+    number of steps (at least 1). Actions happen at steps ``n`` with
+    ``n >= start`` and ``n % every == 0``.
+    """
+
+    every: int = _field(0, "steps", "interval in steps (0: off)", ge=0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_int(cls, v):
+        # ``statistics = 10`` is shorthand for ``statistics = {every = 10}``
+        if isinstance(v, int) and not isinstance(v, bool):
+            return {"every": v}
+        return v
+
+    every_time: float | None = _field(None, "s", "interval in simulated seconds (overrides 'every')", gt=0)
+    start_time: float = _field(0.0, "s", "no action before this simulated time", ge=0, allow_inf_nan=False)
+
+    def interval(self, dt: float) -> int:
+        if self.every_time is not None:
+            return max(1, int(round(self.every_time / dt)))
+        return self.every
+
+    def first_step(self, dt: float) -> int:
+        return int(math.ceil(self.start_time / dt - 1e-9))
+
+    def due(self, step: int, dt: float) -> bool:
+        n = self.interval(dt)
+        return n > 0 and step >= self.first_step(dt) and step % n == 0
+
+
+def _schedule(every: int = 0, **kw):
+    return Field(default_factory=lambda: Schedule(every=every, **kw))
+
+
+class OutputConfig(Section):
+    """What is written, and when (all schedules in the same vocabulary, see :class:`Schedule`)."""
+
+    statistics: Schedule = _schedule(10)
+    spectra: Schedule = _schedule(100)
+    snapshots: Schedule = _schedule(0)
+    checkpoint: Schedule = _schedule(500)
+    progress: Schedule = _schedule(50)
+    nan_check: Schedule = _schedule(1)
+    autocorrelation: Schedule = _schedule(2)
+    autocorrelation_window: float = _field(0.12, "s", "longest time lag of the Eulerian autocorrelation (T_E)",
+                                           gt=0, allow_inf_nan=False)
+    autocorrelation_points: int = _field(4096, "-", "grid points sampled for the Eulerian autocorrelation",
+                                         ge=1, le=10_000_000)
+    averages_start_time: float = _field(0.25, "s", "time after which the run summary averages statistics "
+                                        "(spin-up excluded; paper: 10 T_E = 0.25 s)", ge=0,
+                                        allow_inf_nan=False)
+
+
+class RunConfig(Section):
+    """Stop criterion and where output goes."""
+
+    stop_time: float | None = _field(None, "s", "simulated time to stop at", gt=0, allow_inf_nan=False)
+    stop_steps: int | None = _field(None, "steps", "number of steps to stop after", ge=1)
+    output_dir: str = _field("runs", "-", "parent folder of run directories")
+
+    @model_validator(mode="after")
+    def _stop(self):
+        if self.stop_time is None and self.stop_steps is None:
+            raise ValueError("no stop criterion: set run.stop_time [s] or run.stop_steps; a run without one "
+                             "would never end")
+        return self
+
+
+class SimulationConfig(Section):
+    """A whole simulation: case, numerics, run and output."""
+
+    name: str = _field("run", "-", "name of the case; run directories are named after it",
+                       pattern=r"^[A-Za-z0-9_.+-]{1,64}$")
+    description: str = _field("", "-", "free text")
+    box: BoxConfig = Field(default_factory=BoxConfig)
+    fluid: FluidConfig = Field(default_factory=FluidConfig)
+    sgs: SGSConfig = Field(default_factory=SGSConfig)
+    forcing: ForcingConfig = Field(default_factory=ForcingConfig)
+    initial: InitialConfig = Field(default_factory=InitialConfig)
+    numerics: NumericsConfig = Field(default_factory=NumericsConfig)
+    run: RunConfig = Field(default_factory=lambda: RunConfig(stop_time=0.5))
+    output: OutputConfig = Field(default_factory=OutputConfig)
+
+    @property
+    def total_steps(self) -> int:
+        """Steps the run takes: the first of ``stop_steps`` and ``ceil(stop_time / dt)``."""
+        dt = self.numerics.time_step
+        candidates = []
+        if self.run.stop_steps is not None:
+            candidates.append(self.run.stop_steps)
+        if self.run.stop_time is not None:
+            candidates.append(int(math.ceil(self.run.stop_time / dt - 1e-9)))
+        return min(candidates)

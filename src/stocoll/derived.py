@@ -1,0 +1,45 @@
+"""Quantities derived from a configuration before any run (for ``stocoll check``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import SimulationConfig
+from .grid import PeriodicBox, SpectralGrid
+
+
+def derived_quantities(cfg: SimulationConfig) -> list[str]:
+    from .simulation import cfl_bound
+
+    box = PeriodicBox(cfg.box.length, cfg.numerics.grid_points)
+    grid = SpectralGrid(box)
+    nu = cfg.fluid.kinematic_viscosity
+    dt = cfg.numerics.time_step
+    lines = ["# derived quantities"]
+    lines.append(f"kinematic viscosity nu        {nu:.4g} m^2/s")
+    lines.append(f"grid spacing dx (filter width) {box.spacing:.4g} m")
+    lines.append(f"fundamental wavenumber kappa0 {box.kappa0:.4g} 1/m")
+    lines.append(f"largest resolved wavenumber    {grid.kmax_dealiased:.4g} 1/m (2/3 rule, |n| <= {grid.dealias_cutoff})")
+    if cfg.forcing.scheme == "triggered":
+        k = grid.kmag
+        band = (k >= cfg.forcing.kappa_min) & (k <= cfg.forcing.kappa_max) & (grid.dealias_mask > 0)
+        lines.append(f"triggered band                 {cfg.forcing.kappa_min:g}..{cfg.forcing.kappa_max:g} 1/m = "
+                     f"{cfg.forcing.kappa_min / box.kappa0:.2f}..{cfg.forcing.kappa_max / box.kappa0:.2f} kappa0, "
+                     f"{int(band.sum())} modes in the half layout")
+        if int(band.sum()) == 0:
+            lines.append("  WARNING: no resolved mode in the band; the run will refuse to start")
+    if cfg.forcing.scheme != "none":
+        q = cfg.forcing.target_energy
+        urms = np.sqrt(2 * q / 3)
+        lines.append(f"target rms velocity u'         {urms:.4g} m/s")
+        lines.append(f"CFL estimate (max|u|sum ~ 4.5 u') {dt * 4.5 * urms / box.spacing:.3g}")
+    bound = cfl_bound(cfg)
+    lines.append(f"CFL linear stability bound     {bound:.3g} ({cfg.numerics.scheme})")
+    lines.append(f"viscous factor nu kmax^2 dt    {nu * 3 * grid.kmax_dealiased**2 * dt:.3g} (integrated exactly)")
+    steps = cfg.total_steps
+    lines.append(f"steps                          {steps} (t_end = {steps * dt:g} s)")
+    n = cfg.numerics.grid_points
+    fields = 3 + 5 + 1 + 3 * (4 if cfg.numerics.scheme == "RK4" else 3) + 3 + 3  # spectral
+    mem = (fields * n * n * (n // 2 + 1) * 16 + 8 * n**3 * 8) / 2**20
+    lines.append(f"fluid memory (work arrays)     {mem:.0f} MiB")
+    return lines

@@ -1,0 +1,223 @@
+"""Forcing schemes that sustain homogeneous isotropic turbulence, chosen by name.
+
+Each scheme is a small stateful object with four hooks called by
+:class:`~stocoll.fluid.solver.FluidSolver`:
+
+``begin_step(solver, c, dt)``
+    once per step, with the coefficients ``c`` at the start of the step;
+``add(solver, c_stage, rate)``
+    at every Runge–Kutta stage, adds the forcing to the right-hand side;
+``state()`` / ``load_state(d)``
+    everything a checkpoint needs to continue bit for bit.
+
+:data:`FORCINGS` maps config names to classes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..rng import generator_state_from_json, generator_state_to_json, philox
+from . import kernels
+
+
+class NoForcing:
+    """Decaying turbulence: no forcing."""
+
+    name = "none"
+
+    def prepare(self, solver) -> None:
+        pass
+
+    def begin_step(self, solver, c, dt) -> None:
+        pass
+
+    def add(self, solver, c_stage, rate) -> None:
+        pass
+
+    def state(self) -> dict:
+        return {}
+
+    def load_state(self, d: dict) -> None:
+        pass
+
+    def describe(self) -> str:
+        return "none"
+
+
+class TriggeredForcing:
+    """The paper's triggered forcing (Eq. 4, after Mallouppas et al. 2013).
+
+    ``f = (1/dt) (sqrt(q_wanted) - sqrt(q_computed)) / sqrt(q_wanted) * v_trig``
+
+    ``v_trig`` is a random, divergence-free velocity field confined to the band
+    ``kappa_min <= |k| <= kappa_max``. The paper prints neither its spectrum nor
+    its time correlation; here (documented choices, all parameters):
+
+    - each band mode follows an Ornstein–Uhlenbeck process in Fourier space,
+      ``z <- a z + sqrt(1 - a^2) sigma(k) xi``, ``a = exp(-dt / T_trig)``, with
+      ``xi`` complex standard normal per component, so the field is
+      exponentially correlated in time with correlation time ``T_trig``;
+    - ``sigma(k)^2 ∝ k^(p - 2)`` so the shell spectrum is ``E(k) ∝ k^p`` in the
+      band (default ``p = -5/3``);
+    - the field is made Hermitian on the ``k_z = 0`` plane, projected onto
+      divergence-free fields and scaled so that its kinetic energy
+      ``1/2 <v_trig^2>`` equals ``amplitude^2 * q_wanted`` at every step.
+
+    ``q_computed`` is the resolved kinetic energy at the start of the step; the
+    force is frozen over the step's stages.
+
+    Parameters
+    ----------
+    target_energy : float  [m^2/s^2]
+    kappa_min, kappa_max : float  [1/m]
+    correlation_time : float  [s]
+    spectrum_exponent : float
+    amplitude : float  energy of ``v_trig`` relative to the target, as a velocity ratio
+    seed : int
+    """
+
+    name = "triggered"
+
+    def __init__(self, target_energy: float, kappa_min: float, kappa_max: float,
+                 correlation_time: float, spectrum_exponent: float = -5.0 / 3.0,
+                 amplitude: float = 1.0, seed: int = 0):
+        self.target_energy = float(target_energy)
+        self.kappa_min = float(kappa_min)
+        self.kappa_max = float(kappa_max)
+        self.correlation_time = float(correlation_time)
+        self.spectrum_exponent = float(spectrum_exponent)
+        self.amplitude = float(amplitude)
+        self.seed = int(seed)
+        self.gain = 0.0  # last controller gain (1/s), for diagnostics
+        self.injection = 0.0  # last power <f . u> [m^2/s^3]
+
+    def prepare(self, solver) -> None:
+        grid = solver.grid
+        kmag = grid.kmag
+        band = (kmag >= self.kappa_min) & (kmag <= self.kappa_max) & (grid.dealias_mask > 0)
+        if not band.any():
+            raise ValueError(
+                f"forcing band {self.kappa_min}..{self.kappa_max} 1/m holds no resolved mode "
+                f"(resolved wavenumbers are multiples of {grid.box.kappa0:.4g} 1/m up to "
+                f"{grid.kmax_dealiased:.4g} 1/m)")
+        self.flat = np.flatnonzero(band.ravel())
+        self.modes = self.flat.size
+        kx, ky, kz = grid.wavevector
+        i, j, l = np.unravel_index(self.flat, grid.spectral_shape)
+        self.kvec = np.stack([kx[i], ky[j], kz[l]])  # (3, M)
+        self.k2 = np.sum(self.kvec**2, axis=0)
+        self.weight = grid.weight.ravel()[l]
+        # per-mode standard deviation for E(k) ∝ k^p: modes per shell ∝ k^2
+        self.sigma = np.sqrt(self.k2) ** ((self.spectrum_exponent - 2.0) / 2.0)
+        # Hermitian pairs on the k_z = 0 plane: position of (-kx, -ky, 0) in the band list
+        lookup = -np.ones(np.prod(grid.spectral_shape), dtype=np.int64)
+        lookup[self.flat] = np.arange(self.modes)
+        mi, mj = grid.hermitian_mirror
+        plane0 = l == 0
+        mirror_flat = np.ravel_multi_index((mi.ravel()[i[plane0]], mj.ravel()[j[plane0]], l[plane0]),
+                                           grid.spectral_shape)
+        self.plane0 = np.flatnonzero(plane0)
+        self.mirror = lookup[mirror_flat]
+        self.rng = philox(self.seed)
+        self.z = self._draw()  # start from the stationary distribution
+        self.v = np.empty_like(self.z)
+        self._shape_velocity()
+        self._rate_view_shape = (3, -1)
+
+    def _draw(self) -> np.ndarray:
+        xi = self.rng.standard_normal((2, 3, self.modes))
+        return (xi[0] + 1j * xi[1]) * (self.sigma / np.sqrt(2.0))
+
+    def _shape_velocity(self) -> None:
+        v = self.z.copy()
+        # Hermitian symmetry on k_z = 0: v(k) = (v(k) + conj(v(-k))) / 2
+        p, m = self.plane0, self.mirror
+        v[:, p] = 0.5 * (v[:, p] + np.conj(v[:, m]))
+        # divergence-free projection
+        kv = np.sum(self.kvec * v, axis=0) / self.k2
+        v -= self.kvec * kv
+        energy = 0.5 * np.sum(self.weight * np.abs(v) ** 2)
+        self.v[...] = v * np.sqrt(self.amplitude**2 * self.target_energy / energy)
+
+    def begin_step(self, solver, c, dt) -> None:
+        a = np.exp(-dt / self.correlation_time)
+        self.z *= a
+        self.z += np.sqrt(1.0 - a * a) * self._draw()
+        self._shape_velocity()
+        q = solver.kinetic_energy(c)
+        qw = self.target_energy
+        self.gain = (np.sqrt(qw) - np.sqrt(q)) / (np.sqrt(qw) * dt)
+        cf = c.reshape(3, -1)[:, self.flat]
+        self.injection = self.gain * float(np.sum(self.weight * (np.conj(cf) * self.v).real))
+
+    def add(self, solver, c_stage, rate) -> None:
+        r = rate.reshape(3, -1)
+        r[:, self.flat] += self.gain * self.v
+
+    def state(self) -> dict:
+        return {"rng": generator_state_to_json(self.rng), "z": self.z.copy(),
+                "gain": self.gain, "injection": self.injection}
+
+    def load_state(self, d: dict) -> None:
+        generator_state_from_json(self.rng, str(d["rng"]))
+        self.z[...] = d["z"]
+        self.gain = float(d["gain"])
+        self.injection = float(d["injection"])
+        self._shape_velocity()
+
+    def describe(self) -> str:
+        return (f"triggered (Eq. 4): q_wanted={self.target_energy:g} m^2/s^2, band "
+                f"{self.kappa_min:g}..{self.kappa_max:g} 1/m ({self.modes} modes), "
+                f"T_trig={self.correlation_time:g} s, E(k)~k^{self.spectrum_exponent:.3g}, "
+                f"amplitude={self.amplitude:g}")
+
+
+class LinearForcing:
+    """Linear forcing ``f = A u`` (Lundgren 2003; Rosales & Meneveau 2005) at fixed energy.
+
+    ``A`` is chosen at every stage so that the resolved energy obeys
+    ``dq/dt = (q_target - q) / T_relax`` exactly in continuous time:
+    ``A = (-P + (q_target - q) / T_relax) / (2 q)``, ``P`` the energy rate of the
+    unforced right-hand side (transfer, molecular and sub-grid dissipation).
+    Applied to all resolved modes, as Rosales & Meneveau do.
+    """
+
+    name = "linear"
+
+    def __init__(self, target_energy: float, relaxation_time: float):
+        self.target_energy = float(target_energy)
+        self.relaxation_time = float(relaxation_time)
+        self.coefficient = 0.0
+        self.injection = 0.0
+
+    def prepare(self, solver) -> None:
+        pass
+
+    def begin_step(self, solver, c, dt) -> None:
+        pass
+
+    def add(self, solver, c_stage, rate) -> None:
+        q = solver.kinetic_energy(c_stage)
+        if q <= 0.0:
+            self.coefficient = 0.0
+            return
+        # energy rate of the unforced equations, viscous part included
+        p = solver.energy_rate(c_stage, rate)
+        a = (-p + (self.target_energy - q) / self.relaxation_time) / (2.0 * q)
+        self.coefficient = a
+        self.injection = 2.0 * a * q
+        kernels.add_scaled(rate, c_stage, a)
+
+    def state(self) -> dict:
+        return {"coefficient": self.coefficient, "injection": self.injection}
+
+    def load_state(self, d: dict) -> None:
+        self.coefficient = float(d["coefficient"])
+        self.injection = float(d["injection"])
+
+    def describe(self) -> str:
+        return f"linear (Lundgren): q_target={self.target_energy:g} m^2/s^2, T_relax={self.relaxation_time:g} s"
+
+
+FORCINGS = {"triggered": TriggeredForcing, "linear": LinearForcing, "none": NoForcing}

@@ -1,0 +1,75 @@
+"""Initial velocity fields, chosen by name (:data:`INITIAL_CONDITIONS`).
+
+Each returns Fourier coefficients ``(3, N, N, N//2+1)`` [m/s] in the
+convention of :mod:`stocoll.grid`; the solver projects and dealiases them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..grid import SpectralGrid
+from ..rng import philox
+
+
+def random_isotropic(grid: SpectralGrid, energy: float, peak_wavenumber: float, seed: int) -> np.ndarray:
+    """Random-phase isotropic field with ``E(k) ∝ k^4 exp(-2 (k/k_p)^2)``, kinetic energy ``energy``.
+
+    ``energy`` [m^2/s^2] is ``1/2 <u.u>`` after projection and dealiasing;
+    ``peak_wavenumber`` ``k_p`` [1/m] is where the model spectrum peaks.
+    """
+    rng = philox(seed)
+    shape = (3,) + grid.spectral_shape
+    c = rng.standard_normal(shape) + 1j * rng.standard_normal(shape)
+    k = grid.kmag
+    spectrum = k**4 * np.exp(-2.0 * (k / peak_wavenumber) ** 2)
+    amp = np.zeros_like(k)
+    np.divide(np.sqrt(spectrum), k, out=amp, where=k > 0)  # per-mode amplitude ∝ sqrt(E / k^2)
+    c *= amp * grid.dealias_mask
+    grid.project(c)
+    grid.enforce_hermitian(c)
+    e = 0.5 * np.sum(grid.weight * np.abs(c) ** 2)
+    if e > 0:
+        c *= np.sqrt(energy / e)
+    return c
+
+
+def taylor_green(grid: SpectralGrid, velocity: float, backend) -> np.ndarray:
+    """3-D Taylor–Green vortex: ``u = V0 sin(k0 x) cos(k0 y) cos(k0 z)``, ``v = -V0 cos sin cos``, ``w = 0``.
+
+    ``k0 = 2 pi / L``; for ``L = 2 pi`` this is the classic case (Brachet et al. 1983).
+    """
+    x = grid.physical_coordinates() * grid.box.kappa0
+    X, Y, Z = np.meshgrid(x, x, x, indexing="ij")
+    u = np.stack([velocity * np.sin(X) * np.cos(Y) * np.cos(Z),
+                  -velocity * np.cos(X) * np.sin(Y) * np.cos(Z), np.zeros_like(X)])
+    return _to_spectral(grid, u, backend)
+
+
+def taylor_green_2d(grid: SpectralGrid, velocity: float, backend, mode: int = 1) -> np.ndarray:
+    """2-D Taylor–Green mode ``u = V0 sin(m k0 x) cos(m k0 y)``, ``v = -V0 cos sin``, ``w = 0``.
+
+    An exact Navier–Stokes solution: the nonlinear term is a pure gradient, and the
+    field decays as ``exp(-2 nu (m k0)^2 t)``.
+    """
+    x = grid.physical_coordinates() * grid.box.kappa0 * mode
+    X, Y, _ = np.meshgrid(x, x, x, indexing="ij")
+    u = np.stack([velocity * np.sin(X) * np.cos(Y), -velocity * np.cos(X) * np.sin(Y), np.zeros_like(X)])
+    return _to_spectral(grid, u, backend)
+
+
+def rest(grid: SpectralGrid) -> np.ndarray:
+    """Fluid at rest."""
+    return np.zeros((3,) + grid.spectral_shape, dtype=np.complex128)
+
+
+def _to_spectral(grid, u, backend):
+    r = backend.empty_physical(3)
+    r[...] = u
+    c = backend.empty_spectral(3)
+    backend.forward(r, c)
+    c *= 1.0 / grid.n**3
+    return np.array(c)
+
+
+INITIAL_CONDITIONS = ("random", "taylor_green", "taylor_green_2d", "rest")

@@ -1,0 +1,218 @@
+"""Numba kernels of the pseudo-spectral right-hand side.
+
+Pure, typed, allocation-free, parallel over the first grid index; no I/O, no
+config. Shapes: physical fields ``(c, N, N, N)``, spectral fields
+``(c, N, N, N//2+1)``, wavevector components 1-D. Symmetric tensors are stored
+as five components, see :data:`STRAIN_COMPONENTS` and :func:`momentum_flux`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+_FAST = dict(cache=True, parallel=True, fastmath=False, nogil=True)
+
+
+
+#: Components of the spectral inputs written by :func:`spectral_input`:
+#: 0..2 velocity, 3..7 strain rate (11, 22, 12, 13, 23); S_33 = -S_11 - S_22.
+STRAIN_COMPONENTS = ((0, 0), (1, 1), (0, 1), (0, 2), (1, 2))
+
+
+@njit(**_FAST)
+def spectral_input(c, kx, ky, kz, which, out):
+    """Write one field to be transformed to physical space into ``out`` (N, N, Nh).
+
+    ``which`` 0..2: velocity component ``c_i``; 3..7: strain rate
+    ``S_ij = i (k_j c_i + k_i c_j) / 2`` for ``(ij) = 11, 22, 12, 13, 23``. Only five
+    strain components are needed: the flow is solenoidal, so ``S_33 = -S_11 - S_22``.
+    ``out`` is scratch for an inverse transform, which may destroy it.
+    """
+    nx, ny, nz = c.shape[1], c.shape[2], c.shape[3]
+    for i in prange(nx):
+        k1 = kx[i]
+        for j in range(ny):
+            k2 = ky[j]
+            for l in range(nz):
+                if which < 3:
+                    out[i, j, l] = c[which, i, j, l]
+                elif which == 3:
+                    out[i, j, l] = 1j * k1 * c[0, i, j, l]
+                elif which == 4:
+                    out[i, j, l] = 1j * k2 * c[1, i, j, l]
+                elif which == 5:
+                    out[i, j, l] = 0.5j * (k2 * c[0, i, j, l] + k1 * c[1, i, j, l])
+                elif which == 6:
+                    out[i, j, l] = 0.5j * (kz[l] * c[0, i, j, l] + k1 * c[2, i, j, l])
+                else:
+                    out[i, j, l] = 0.5j * (kz[l] * c[1, i, j, l] + k2 * c[2, i, j, l])
+
+
+@njit(**_FAST)
+def momentum_flux(u, s, cdelta2, out, with_strain):
+    """Deviatoric-in-the-diagonal momentum flux, five components, at every grid point.
+
+    ``T_ij = u_i u_j - 2 nu_sgs S_ij``; Smagorinsky (paper Eq. 5, kinematic):
+    ``nu_sgs = (C_S Delta)^2 sqrt(2 S:S)``, ``cdelta2 = (C_S Delta)^2`` [m^2].
+    Stored: ``(T_11 - T_33, T_22 - T_33, T_12, T_13, T_23)``. Subtracting ``T_33``
+    from the diagonal changes ``div T`` by the gradient ``grad T_33``, which the
+    projection removes, so five transforms do the work of six.
+
+    ``u``: (3, N, N, N) [m/s]; ``s``: (5, N, N, N) [1/s] in the order of
+    :data:`STRAIN_COMPONENTS`, may alias ``out`` (each point's strain is read
+    before it is overwritten); ``out``: (5, N, N, N) [m^2/s^2].
+    """
+    n0, n1, n2 = u.shape[1], u.shape[2], u.shape[3]
+    for i in prange(n0):
+        for j in range(n1):
+            for l in range(n2):
+                a = u[0, i, j, l]
+                b = u[1, i, j, l]
+                d = u[2, i, j, l]
+                t11 = a * a
+                t22 = b * b
+                t33 = d * d
+                t12 = a * b
+                t13 = a * d
+                t23 = b * d
+                if with_strain:
+                    s11 = s[0, i, j, l]
+                    s22 = s[1, i, j, l]
+                    s33 = -s11 - s22
+                    s12 = s[2, i, j, l]
+                    s13 = s[3, i, j, l]
+                    s23 = s[4, i, j, l]
+                    ss = s11 * s11 + s22 * s22 + s33 * s33 + 2.0 * (s12 * s12 + s13 * s13 + s23 * s23)
+                    two_nu = 2.0 * cdelta2 * np.sqrt(2.0 * ss)
+                    t11 -= two_nu * s11
+                    t22 -= two_nu * s22
+                    t33 -= two_nu * s33
+                    t12 -= two_nu * s12
+                    t13 -= two_nu * s13
+                    t23 -= two_nu * s23
+                out[0, i, j, l] = t11 - t33
+                out[1, i, j, l] = t22 - t33
+                out[2, i, j, l] = t12
+                out[3, i, j, l] = t13
+                out[4, i, j, l] = t23
+
+
+@njit(**_FAST)
+def projected_divergence(t_hat, kx, ky, kz, inv_k2, mask, scale, out):
+    """``N_i = P_ij (-i k_l T_jl) * scale``, masked: the divergence-free nonlinear term.
+
+    ``t_hat``: (5, N, N, Nh), the transforms of :func:`momentum_flux` (``T_33``
+    taken as 0, see there). ``P_ij = delta_ij - k_i k_j / k^2`` projects out the
+    pressure gradient; ``scale = 1/N^3`` turns the unnormalised forward
+    transform into Fourier coefficients. ``out``: (3, N, N, Nh).
+    """
+    nx, ny, nz = out.shape[1], out.shape[2], out.shape[3]
+    for i in prange(nx):
+        k1 = kx[i]
+        for j in range(ny):
+            k2 = ky[j]
+            for l in range(nz):
+                m = mask[i, j, l]
+                if m == 0.0:
+                    out[0, i, j, l] = 0.0
+                    out[1, i, j, l] = 0.0
+                    out[2, i, j, l] = 0.0
+                    continue
+                k3 = kz[l]
+                t11 = t_hat[0, i, j, l]
+                t22 = t_hat[1, i, j, l]
+                t12 = t_hat[2, i, j, l]
+                t13 = t_hat[3, i, j, l]
+                t23 = t_hat[4, i, j, l]
+                f = -1j * scale * m
+                n1 = f * (k1 * t11 + k2 * t12 + k3 * t13)
+                n2 = f * (k1 * t12 + k2 * t22 + k3 * t23)
+                n3 = f * (k1 * t13 + k2 * t23)
+                kn = (k1 * n1 + k2 * n2 + k3 * n3) * inv_k2[i, j, l]
+                out[0, i, j, l] = n1 - k1 * kn
+                out[1, i, j, l] = n2 - k2 * kn
+                out[2, i, j, l] = n3 - k3 * kn
+
+
+@njit(**_FAST)
+def add_scaled(out, a, coef):
+    """``out += coef * a`` over spectral fields of equal shape (3, N, N, Nh)."""
+    nx, ny, nz = out.shape[1], out.shape[2], out.shape[3]
+    for i in prange(nx):
+        for c in range(out.shape[0]):
+            for j in range(ny):
+                for l in range(nz):
+                    out[c, i, j, l] += coef * a[c, i, j, l]
+
+
+@njit(**_FAST)
+def stage_combination(u0, f0, rates, factors, coefs, nstages, out):
+    """Lawson integrating-factor Runge–Kutta combination.
+
+    ``out = f0 * u0 + sum_{s < nstages} coefs[s] * factors[s] * rates[s]``, with
+    ``f0`` and ``factors[s]`` the exact viscous propagators ``exp(-nu k^2 dt_s)``
+    (real, (N, N, Nh)), ``rates[s]`` the non-stiff right-hand side of stage ``s``
+    ((3, N, N, Nh) complex) and ``coefs[s] = dt a_s``.
+    """
+    nx, ny, nz = u0.shape[1], u0.shape[2], u0.shape[3]
+    for i in prange(nx):
+        for c in range(3):
+            for j in range(ny):
+                for l in range(nz):
+                    acc = f0[i, j, l] * u0[c, i, j, l]
+                    for s in range(nstages):
+                        acc += coefs[s] * factors[s, i, j, l] * rates[s, c, i, j, l]
+                    out[c, i, j, l] = acc
+
+
+@njit(**_FAST)
+def plane_max_abs_sum(u, out):
+    """``out[i] = max_{j,l} (|u_0| + |u_1| + |u_2|)`` over each plane ``i``; (3, N, N, N) -> (N,).
+
+    Per-plane maxima keep the parallel reduction deterministic; the caller takes
+    the max of ``out``.
+    """
+    n0, n1, n2 = u.shape[1], u.shape[2], u.shape[3]
+    for i in prange(n0):
+        m = 0.0
+        for j in range(n1):
+            for l in range(n2):
+                v = abs(u[0, i, j, l]) + abs(u[1, i, j, l]) + abs(u[2, i, j, l])
+                if v > m:
+                    m = v
+        out[i] = m
+
+
+@njit(**_FAST)
+def plane_weighted_dot(a, b, weight, out):
+    """``out[i] = sum_{c,j,l} weight[l] Re(conj(a) b)`` over each plane ``i`` of spectral fields.
+
+    With the half-layout Parseval weight, ``sum(out)`` is ``<a . b>`` in physical
+    space (for ``a = b = c``: twice the kinetic energy). Per-plane partial sums
+    keep the result independent of the thread count.
+    """
+    nx, ny, nz = a.shape[1], a.shape[2], a.shape[3]
+    for i in prange(nx):
+        acc = 0.0
+        for c in range(a.shape[0]):
+            for j in range(ny):
+                for l in range(nz):
+                    x = a[c, i, j, l]
+                    y = b[c, i, j, l]
+                    acc += weight[l] * (x.real * y.real + x.imag * y.imag)
+        out[i] = acc
+
+
+@njit(**_FAST)
+def plane_weighted_k2_energy(a, k2, weight, out):
+    """``out[i] = sum_{c,j,l} weight[l] k^2 |a|^2`` per plane: ``<|grad u|^2>`` after summing."""
+    nx, ny, nz = a.shape[1], a.shape[2], a.shape[3]
+    for i in prange(nx):
+        acc = 0.0
+        for c in range(a.shape[0]):
+            for j in range(ny):
+                for l in range(nz):
+                    x = a[c, i, j, l]
+                    acc += weight[l] * k2[i, j, l] * (x.real * x.real + x.imag * x.imag)
+        out[i] = acc

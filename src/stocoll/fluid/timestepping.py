@@ -1,0 +1,118 @@
+"""Explicit Runge–Kutta schemes with an exact integrating factor for viscosity.
+
+The spectral equation is ``dc/dt = -nu k^2 c + N(c, t)``. With the integrating
+factor ``E(s) = exp(-nu k^2 s)`` the Lawson form of an explicit Runge–Kutta
+tableau ``(a, b, c)`` reads
+
+    U_i     = E(c_i h) c_n + h sum_{j<i} a_ij E((c_i - c_j) h) N(U_j),
+    c_{n+1} = E(h) c_n     + h sum_j     b_j  E((1 - c_j) h)   N(U_j),
+
+so molecular viscosity is integrated exactly and the scheme keeps the order of
+the tableau for the non-stiff part (Lawson 1967). A decaying Taylor–Green
+mode, whose nonlinear term is a pure gradient, is therefore reproduced to
+round-off for any step.
+
+Schemes are components chosen by name (:data:`SCHEMES`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ButcherTableau:
+    """An explicit Runge–Kutta tableau.
+
+    ``imaginary_stability`` is the extent of the stability region on the
+    imaginary axis, ``|z| <= imaginary_stability`` for ``z = i omega h``; it sets
+    the advective CFL bound.
+    """
+
+    name: str
+    a: tuple[tuple[float, ...], ...]
+    b: tuple[float, ...]
+    c: tuple[float, ...]
+    order: int
+    imaginary_stability: float
+    reference: str
+
+    @property
+    def stages(self) -> int:
+        return len(self.b)
+
+    def check(self) -> None:
+        """Order conditions up to 3 and row sums (used by the tests)."""
+        a = np.zeros((self.stages, self.stages))
+        for i, row in enumerate(self.a):
+            a[i, : len(row)] = row
+        b, c = np.array(self.b), np.array(self.c)
+        assert np.allclose(a.sum(axis=1), c)
+        assert np.isclose(b.sum(), 1.0)
+        if self.order >= 2:
+            assert np.isclose(b @ c, 0.5)
+        if self.order >= 3:
+            assert np.isclose(b @ c**2, 1 / 3)
+            assert np.isclose(b @ a @ c, 1 / 6)
+
+
+#: Wray's low-storage third-order scheme (Spalart, Moser & Rogers 1991), common in spectral DNS.
+RK3 = ButcherTableau(
+    name="RK3",
+    a=((), (8 / 15,), (1 / 4, 5 / 12)),
+    b=(1 / 4, 0.0, 3 / 4),
+    c=(0.0, 8 / 15, 2 / 3),
+    order=3,
+    imaginary_stability=np.sqrt(3.0),
+    reference="Spalart, Moser & Rogers (1991), J. Comput. Phys. 96, 297",
+)
+
+#: The classical fourth-order scheme.
+RK4 = ButcherTableau(
+    name="RK4",
+    a=((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
+    b=(1 / 6, 1 / 3, 1 / 3, 1 / 6),
+    c=(0.0, 0.5, 0.5, 1.0),
+    order=4,
+    imaginary_stability=2.0 * np.sqrt(2.0),
+    reference="Kutta (1901)",
+)
+
+SCHEMES: dict[str, ButcherTableau] = {"RK3": RK3, "RK4": RK4}
+
+
+class IntegratingFactorRK:
+    """Precomputed propagators of a tableau for a fixed step and viscosity.
+
+    Attributes
+    ----------
+    stage_factors : list of (f0, factors, coefs)
+        For stage ``i`` (and for the final combination, index ``stages``):
+        ``f0 = E(c_i h)`` (N, N, Nh), ``factors`` (i, N, N, Nh) and ``coefs`` (i,)
+        such that the stage value is ``f0 c_n + sum_j coefs[j] factors[j] N_j``.
+    """
+
+    def __init__(self, tableau: ButcherTableau, k2: np.ndarray, viscosity: float, dt: float):
+        self.tableau = tableau
+        self.dt = float(dt)
+        s = tableau.stages
+        rows = [tuple(r) for r in tableau.a] + [tuple(tableau.b)]
+        cs = list(tableau.c) + [1.0]
+
+        def E(tau):
+            return np.exp(-viscosity * k2 * tau)
+
+        self.stage_factors = []
+        for i in range(s + 1):
+            ci = cs[i]
+            row = rows[i]
+            n = len(row)
+            f0 = E(ci * dt)
+            factors = np.empty((max(n, 1),) + k2.shape)
+            coefs = np.zeros(max(n, 1))
+            for j in range(n):
+                factors[j] = E((ci - tableau.c[j]) * dt)
+                coefs[j] = dt * row[j]
+            self.stage_factors.append((f0, factors, coefs, n))

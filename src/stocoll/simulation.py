@@ -1,0 +1,453 @@
+"""The simulation: components built from a config, the step loop, output and restart.
+
+Order of work in :meth:`Simulation.run` (written once, here):
+
+0. at step 0 only: statistics, spectra and snapshot of the initial field;
+1. ``fluid.step()`` (forcing update, Runge–Kutta stages; records the CFL number);
+2. CFL check: warning above ``cfl_warn``, :class:`SimulationDiverged` above ``cfl_abort``;
+3. NaN/Inf check (schedule ``nan_check``);
+4. Eulerian autocorrelation sample (schedule ``autocorrelation``);
+5. statistics, spectra, snapshots (their schedules);
+6. progress line (schedule ``progress``);
+7. checkpoint (schedule ``checkpoint``, and always at the end or on Ctrl-C).
+
+Every schedule is a function of the step index alone, so a checkpoint that
+restores the fluid, the forcing's random stream and state, the
+autocorrelation accumulators and the recorded time series restores the
+schedules too: a resumed run is bit-for-bit the uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import platform
+import signal
+import socket
+import sys
+import time as _time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .backend import make_backend
+from .config import SimulationConfig, config_to_toml, load_config
+from .fluid import FORCINGS, FluidSolver, NoSGS, SimulationDiverged, Smagorinsky
+from .fluid import initial as initial_fields
+from .grid import PeriodicBox, SpectralGrid
+from .io import TimeSeries, load_checkpoint, save_checkpoint
+from .io.atomic import atomic_write
+from .io.snapshots import write_velocity_snapshot
+from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidStatistics
+from .threads import set_threads
+
+log = logging.getLogger("stocoll")
+
+CHECKPOINT_NAME = "checkpoint.npz"
+STATISTICS_NAME = "statistics.nc"
+CONFIG_NAME = "config.toml"
+
+
+def build_sgs(config: SimulationConfig, box: PeriodicBox):
+    if config.sgs.model == "smagorinsky":
+        return Smagorinsky(constant=config.sgs.constant, filter_width=box.spacing)
+    return NoSGS()
+
+
+def build_forcing(config: SimulationConfig):
+    f = config.forcing
+    cls = FORCINGS[f.scheme]
+    if f.scheme == "triggered":
+        return cls(target_energy=f.target_energy, kappa_min=f.kappa_min, kappa_max=f.kappa_max,
+                   correlation_time=f.correlation_time, spectrum_exponent=f.spectrum_exponent,
+                   amplitude=f.amplitude, seed=f.seed)
+    if f.scheme == "linear":
+        return cls(target_energy=f.target_energy, relaxation_time=f.relaxation_time)
+    return cls()
+
+
+def build_initial_field(config: SimulationConfig, grid: SpectralGrid, backend) -> np.ndarray:
+    ic = config.initial
+    if ic.kind == "random":
+        return initial_fields.random_isotropic(grid, ic.energy, ic.peak_wavenumber, ic.seed)
+    if ic.kind == "taylor_green":
+        return initial_fields.taylor_green(grid, ic.velocity, backend)
+    if ic.kind == "taylor_green_2d":
+        return initial_fields.taylor_green_2d(grid, ic.velocity, backend)
+    return initial_fields.rest(grid)
+
+
+def cfl_bound(config: SimulationConfig) -> float:
+    """Linear advective stability bound of ``dt max(|u|+|v|+|w|) / dx`` for the scheme.
+
+    A Fourier mode ``k`` advected by ``u`` has the eigenvalue ``i k.u``, at most
+    ``i kmax (|u|+|v|+|w|)`` with ``kmax dx = 2 pi / 3 * (2 cutoff / N)`` after
+    dealiasing; the scheme is stable while that stays inside its
+    imaginary-axis interval.
+    """
+    from .fluid.timestepping import SCHEMES
+
+    grid = SpectralGrid(PeriodicBox(config.box.length, config.numerics.grid_points))
+    return SCHEMES[config.numerics.scheme].imaginary_stability / (grid.kmax_dealiased * grid.box.spacing)
+
+
+@dataclass
+class Timers:
+    """Wall-clock seconds spent per part of the loop."""
+
+    fluid: float = 0.0
+    statistics: float = 0.0
+    output: float = 0.0
+    checkpoint: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return {"fluid": self.fluid, "statistics": self.statistics, "output": self.output,
+                "checkpoint": self.checkpoint}
+
+
+class Simulation:
+    """A configured simulation with its run directory.
+
+    Parameters
+    ----------
+    config : SimulationConfig, path or preset name
+    run_dir : path, optional
+        Where everything is written. Default: ``<output_dir>/<name>-<UTC time>``.
+    write : bool
+        False for an in-memory run (no files; for tests and notebooks).
+    """
+
+    def __init__(self, config: SimulationConfig | str | Path, run_dir: str | Path | None = None,
+                 write: bool = True, _wisdom: bytes | None = None):
+        if not isinstance(config, SimulationConfig):
+            config = load_config(config)
+        self.config = config
+        self.write = write
+        n = config.numerics
+        self.threads = set_threads(n.threads or None)
+        self.box = PeriodicBox(config.box.length, n.grid_points)
+        self.grid = SpectralGrid(self.box)
+        self.backend = make_backend(self.grid, library=n.fft_library, threads=self.threads,
+                                    planner=n.fft_planner, wisdom=_wisdom)
+        self.fluid = FluidSolver(self.grid, self.backend, config.fluid.kinematic_viscosity,
+                                 build_sgs(config, self.box), build_forcing(config), n.scheme, n.time_step)
+        self.fluid.set_state(build_initial_field(config, self.grid, self.backend))
+        self.total_steps = config.total_steps
+        bound = cfl_bound(config)
+        self.cfl_warn = n.cfl_warn if n.cfl_warn is not None else bound
+        self.cfl_abort = n.cfl_abort if n.cfl_abort is not None else 2.0 * self.cfl_warn
+        self.cfl_warned = False
+        out = config.output
+        ac = out.autocorrelation
+        interval = ac.interval(n.time_step)
+        self.autocorrelation = None
+        if interval > 0:
+            lags = int(round(out.autocorrelation_window / (interval * n.time_step))) + 1
+            self.autocorrelation = EulerianAutocorrelation(n.grid_points, out.autocorrelation_points, interval,
+                                                           lags, n.time_step)
+        self.statistics = FluidStatistics(self.autocorrelation)
+        self.series = TimeSeries(FLUID_VARIABLES)
+        self.timers = Timers()
+        self.run_dir = None
+        if write:
+            if run_dir is None:
+                stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
+                run_dir = Path(config.run.output_dir) / f"{config.name}-{stamp}"
+            self.run_dir = Path(run_dir)
+        self._stop_requested = False
+
+    # ------------------------------------------------------------------ info
+    def __repr__(self) -> str:
+        return self.summary()
+
+    def summary(self) -> str:
+        c, f = self.config, self.fluid
+        lines = [
+            f"Simulation {c.name!r}: {c.description}",
+            f"  box        L = {self.box.length:g} m, {self.box.points}^3 points, dx = {self.box.spacing:.4g} m",
+            f"  fluid      rho_f = {c.fluid.density:g} kg/m^3, mu_f = {c.fluid.viscosity:g} Pa s, "
+            f"nu = {f.viscosity:.4g} m^2/s",
+            f"  sgs        {c.sgs.model}" + (f" (C_S = {c.sgs.constant:g})" if c.sgs.model != "none" else ""),
+            f"  forcing    {f.forcing.describe()}",
+            f"  initial    {c.initial.kind}",
+            f"  numerics   {f.tableau.name} with exact viscous integrating factor, dt = {f.dt:g} s, "
+            f"2/3 dealiasing (|n_i| <= {self.grid.dealias_cutoff}), FFT {self.backend.describe()}",
+            f"  run        {self.total_steps} steps to t = {self.total_steps * f.dt:g} s; "
+            f"CFL warn {self.cfl_warn:.3g}, abort {self.cfl_abort:.3g}",
+        ]
+        if self.run_dir is not None:
+            lines.append(f"  output     {self.run_dir}")
+        return "\n".join(lines)
+
+    # ------------------------------------------------------------- restart
+    @classmethod
+    def resume(cls, run_dir: str | Path) -> "Simulation":
+        """Rebuild a simulation from ``run_dir`` (its config and checkpoint) where it stopped."""
+        run_dir = Path(run_dir)
+        cfg_path = run_dir / CONFIG_NAME
+        if not cfg_path.is_file():
+            raise FileNotFoundError(f"{run_dir} is not a run directory: no {CONFIG_NAME}")
+        state = load_checkpoint(run_dir / CHECKPOINT_NAME)
+        wisdom = state.get("run", {}).get("fft_wisdom") or None
+        sim = cls(load_config(cfg_path), run_dir=run_dir, _wisdom=wisdom)
+        sim.load_state(state)
+        return sim
+
+    def state(self) -> dict:
+        f = self.fluid
+        d = {
+            "fluid": {"c": f.c, "time": f.time, "step": f.step_index},
+            "forcing": f.forcing.state(),
+            "series": self.series.state(),
+            "run": {"version": __version__, "cfl_warned": self.cfl_warned, "fft_wisdom": self.backend.export_wisdom(),
+                    "config": config_to_toml(self.config)},
+        }
+        if self.autocorrelation is not None:
+            d["autocorrelation"] = self.autocorrelation.state()
+        return d
+
+    def load_state(self, state: dict) -> None:
+        fl = state["fluid"]
+        self.fluid.c[...] = fl["c"]
+        self.fluid.time = float(fl["time"])
+        self.fluid.step_index = int(fl["step"])
+        self.fluid._velocity_valid = False
+        self.fluid.forcing.load_state(state.get("forcing", {}))
+        self.series.load_state(state["series"])
+        self.cfl_warned = bool(state["run"]["cfl_warned"])
+        if self.autocorrelation is not None:
+            self.autocorrelation.load_state(state["autocorrelation"])
+
+    def save_checkpoint(self) -> None:
+        if not self.write:
+            return
+        t0 = _time.perf_counter()
+        save_checkpoint(self.run_dir / CHECKPOINT_NAME, self.state())
+        self.flush()
+        self.timers.checkpoint += _time.perf_counter() - t0
+
+    # -------------------------------------------------------------- output
+    def attributes(self) -> dict:
+        return {
+            "title": f"stocoll statistics: {self.config.name}",
+            "source": f"stocoll {__version__}",
+            "config_toml": config_to_toml(self.config),
+            "conventions": "CF-1.8 (partial)",
+        }
+
+    def flush(self) -> None:
+        """Write the statistics file (atomically) from everything recorded so far."""
+        if not self.write:
+            return
+        extra = {}
+        if self.autocorrelation is not None:
+            tau, r = self.autocorrelation.correlation()
+            extra["eulerian_autocorrelation"] = (("lag",), r, {"units": "1", "long_name": "R_E(tau)"})
+            extra["lag"] = (("lag",), tau, {"units": "s", "long_name": "time lag tau"})
+        self.series.write(self.run_dir / STATISTICS_NAME, self.grid.shell_wavenumbers, self.attributes(), extra)
+
+    def _prepare_run_dir(self) -> None:
+        d = self.run_dir
+        d.mkdir(parents=True, exist_ok=True)
+        if not (d / CONFIG_NAME).exists():
+            with atomic_write(d / CONFIG_NAME) as tmp:
+                tmp.write_text(f"# resolved configuration written by stocoll {__version__}\n"
+                               + config_to_toml(self.config))
+            with atomic_write(d / "run.json") as tmp:
+                tmp.write_text(json.dumps(machine_info(), indent=2))
+
+    def record(self, step: int) -> None:
+        """Statistics, spectra and snapshots due at ``step``."""
+        o, dt = self.config.output, self.fluid.dt
+        t0 = _time.perf_counter()
+        if o.statistics.due(step, dt):
+            self.series.append(step, self.fluid.time, self.statistics.compute(self.fluid))
+        if o.spectra.due(step, dt):
+            from .statistics.fluid import energy_spectrum
+
+            self.series.append_spectrum(step, self.fluid.time, energy_spectrum(self.fluid))
+        t1 = _time.perf_counter()
+        self.timers.statistics += t1 - t0
+        if self.write and o.snapshots.due(step, dt):
+            write_velocity_snapshot(self.run_dir / "snapshots" / f"velocity_{step:08d}.nc", self.fluid.velocity(),
+                                    self.grid.physical_coordinates(), self.fluid.time, step, self.attributes())
+        self.timers.output += _time.perf_counter() - t1
+
+    # ----------------------------------------------------------------- run
+    def run(self, until_step: int | None = None, progress: bool | None = None) -> dict:
+        """Run to the stop criterion (or to ``until_step``, as if interrupted there).
+
+        Returns the run summary (also written to ``summary.json``).
+        """
+        cfg, fluid = self.config, self.fluid
+        o, dt = cfg.output, fluid.dt
+        end = self.total_steps if until_step is None else min(until_step, self.total_steps)
+        if self.write:
+            self._prepare_run_dir()
+            log.info("%s", self.summary())
+        if fluid.step_index >= end:
+            log.info("nothing to do: the run is at step %d of %d", fluid.step_index, end)
+            return self.finish(0, 0.0)
+        if fluid.step_index == 0:
+            self.record(0)
+            if self.autocorrelation is not None and o.autocorrelation.due(0, dt):
+                self.autocorrelation.sample(fluid.velocity())
+        bar = _progress_bar(end, fluid.step_index, progress)
+        previous = signal.getsignal(signal.SIGINT)
+        if self.write:
+            signal.signal(signal.SIGINT, self._request_stop)
+        start_wall, start_step = _time.perf_counter(), fluid.step_index
+        last_wall, last_step = start_wall, start_step
+        try:
+            while fluid.step_index < end and not self._stop_requested:
+                t0 = _time.perf_counter()
+                fluid.step()
+                self.timers.fluid += _time.perf_counter() - t0
+                step = fluid.step_index
+                self._check_cfl()
+                if o.nan_check.due(step, dt) and not fluid.is_finite():
+                    raise SimulationDiverged(
+                        f"the velocity field is not finite at step {step} (t = {fluid.time:.6g} s); "
+                        f"last CFL = {fluid.cfl:.3g}. Reduce numerics.time_step.")
+                if self.autocorrelation is not None and o.autocorrelation.due(step, dt):
+                    t1 = _time.perf_counter()
+                    self.autocorrelation.sample(fluid.velocity())
+                    self.timers.statistics += _time.perf_counter() - t1
+                self.record(step)
+                if bar is not None:
+                    bar.update(1)
+                if o.progress.due(step, dt):
+                    now = _time.perf_counter()
+                    rate = (step - last_step) / max(now - last_wall, 1e-12)
+                    last_wall, last_step = now, step
+                    msg = (f"step {step}/{end}  t = {fluid.time:.5g} s  q_f^2 = {fluid.kinetic_energy():.5g} "
+                           f"m^2/s^2  CFL = {fluid.cfl:.3f}  {rate:.1f} steps/s")
+                    if bar is not None:
+                        bar.set_postfix_str(f"q_f^2={fluid.kinetic_energy():.4g} CFL={fluid.cfl:.2f}")
+                    log.info(msg)
+                if o.checkpoint.due(step, dt) and step < end:
+                    self.save_checkpoint()
+        finally:
+            if bar is not None:
+                bar.close()
+            if self.write:
+                signal.signal(signal.SIGINT, previous)
+        wall = _time.perf_counter() - start_wall
+        self.save_checkpoint()
+        if self._stop_requested:
+            log.warning("interrupted at step %d; checkpoint written. Continue with: stocoll run --resume %s",
+                        fluid.step_index, self.run_dir)
+        return self.finish(fluid.step_index - start_step, wall)
+
+    def _request_stop(self, signum, frame):
+        self._stop_requested = True
+
+    def _check_cfl(self) -> None:
+        cfl = self.fluid.cfl
+        if cfl > self.cfl_abort or not np.isfinite(cfl):
+            raise SimulationDiverged(
+                f"CFL = {cfl:.3g} at step {self.fluid.step_index} exceeds numerics.cfl_abort = {self.cfl_abort:.3g}: "
+                f"the time step {self.fluid.dt:g} s is unstable for this flow; reduce numerics.time_step.")
+        if cfl > self.cfl_warn and not self.cfl_warned:
+            self.cfl_warned = True
+            log.warning("CFL = %.3g at step %d exceeds numerics.cfl_warn = %.3g (the %s linear stability bound "
+                        "is %.3g); the run continues, watch for instability", cfl, self.fluid.step_index,
+                        self.cfl_warn, self.fluid.tableau.name, cfl_bound(self.config))
+
+    def finish(self, steps: int, wall: float) -> dict:
+        summary = self.run_summary(steps, wall)
+        if self.write:
+            with atomic_write(self.run_dir / "summary.json") as tmp:
+                tmp.write_text(json.dumps(summary, indent=2))
+            log.info("%s", format_summary(summary))
+            log.info("output in %s", self.run_dir.resolve())
+        return summary
+
+    def run_summary(self, steps: int, wall: float) -> dict:
+        """Throughput and time-averaged statistics after ``averages_start_time``."""
+        t = np.asarray(self.series.time)
+        start = self.config.output.averages_start_time
+        sel = t >= start
+        averages, fluctuations = {}, {}
+        if sel.any():
+            for k in self.series.variables:
+                col = self.series.column(k)[sel]
+                averages[k] = float(np.nanmean(col))
+                fluctuations[k] = float(np.nanstd(col))
+        return {
+            "steps": int(steps),
+            "wall_seconds": float(wall),
+            "steps_per_second": float(steps / wall) if wall > 0 else None,
+            "ms_per_step": float(1e3 * wall / steps) if steps else None,
+            "timers": self.timers.as_dict(),
+            "final_step": int(self.fluid.step_index),
+            "final_time": float(self.fluid.time),
+            "averages_from_time": float(start),
+            "averaged_samples": int(sel.sum()),
+            "averages": averages,
+            "std": fluctuations,
+            "threads": self.threads,
+            "fft": self.backend.describe(),
+        }
+
+
+def format_summary(s: dict) -> str:
+    lines = [f"run finished: {s['steps']} steps in {s['wall_seconds']:.1f} s"
+             + (f" ({s['steps_per_second']:.1f} steps/s, {s['ms_per_step']:.1f} ms/step)" if s["steps"] else "")]
+    t = s["timers"]
+    lines.append("  wall time: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items()))
+    if s["averages"]:
+        a, d = s["averages"], s["std"]
+        lines.append(f"  averages over t >= {s['averages_from_time']:g} s ({s['averaged_samples']} samples):")
+        for k, unit in (("q_f2", "m^2/s^2"), ("re_lambda", ""), ("re_l", ""), ("eulerian_integral_time", "s"),
+                        ("tau_eta", "s"), ("eta", "m"), ("eps", "m^2/s^3")):
+            if k in a:
+                lines.append(f"    {k:24s} {a[k]:.4g} ± {d[k]:.2g} {unit}")
+    return "\n".join(lines)
+
+
+def machine_info() -> dict:
+    import numba
+    import numpy
+
+    info = {
+        "stocoll": __version__,
+        "python": sys.version.split()[0],
+        "numpy": numpy.__version__,
+        "numba": numba.__version__,
+        "platform": platform.platform(),
+        "processor": _cpu_name(),
+        "host": socket.gethostname(),
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
+    try:
+        import pyfftw
+
+        info["pyfftw"] = pyfftw.__version__
+    except ImportError:  # pragma: no cover
+        pass
+    return info
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:  # pragma: no cover
+        pass
+    return platform.processor()
+
+
+def _progress_bar(total: int, initial: int, progress: bool | None):
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="step", dynamic_ncols=True, leave=False)
