@@ -12,6 +12,7 @@ callers pass scratch arrays only.
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
 import numpy as np
@@ -23,22 +24,29 @@ PLANNERS = ("estimate", "measure", "patient")
 
 
 class SerialBackend:
-    """Single-process transforms and reductions on full fields.
+    """Single-process transforms, task parallelism and reductions on full fields.
+
+    Parallelism is over independent work, not inside one transform: each of
+    ``threads`` workers owns single-threaded FFT plans and a scratch array, and
+    :meth:`map` hands it whole components (or slabs of the first grid index).
+    Measured here at 64^3 on 2 cores, this ran a Smagorinsky right-hand side in
+    8.3 ms against 10.4 ms for 2-thread FFTW plans interleaved with parallel
+    Numba kernels, which pay a thread hand-off in every call. As every
+    transform is done by one thread with the same plan whatever the thread
+    count, results do not depend on it.
 
     Parameters
     ----------
     grid : SpectralGrid
     library : {"fftw", "scipy"}
-        ``fftw`` uses pyFFTW plans on aligned buffers; ``scipy`` uses
-        ``scipy.fft`` with ``workers=threads``.
+        ``fftw`` uses pyFFTW plans on aligned buffers; ``scipy`` uses ``scipy.fft``.
     threads : int
-        Threads for the transforms (>= 1).
+        Workers (>= 1).
     planner : {"estimate", "measure", "patient"}
-        FFTW planning effort. ``estimate`` plans are deterministic from one
-        process to the next; ``measure`` and ``patient`` time candidate
-        algorithms, so a restarted run reuses the saved wisdom
-        (:meth:`export_wisdom`) to get the same plan and bitwise-identical
-        results.
+        FFTW planning effort. ``estimate`` plans are the same from one process
+        to the next; ``measure`` and ``patient`` time candidate algorithms, so a
+        restarted run imports the saved wisdom (:meth:`export_wisdom`) to get
+        the same plan and bitwise-identical results.
     """
 
     def __init__(self, grid: SpectralGrid, library: str = "fftw", threads: int = 1,
@@ -54,12 +62,18 @@ class SerialBackend:
         self.threads = int(threads)
         self.planner = planner
         self.transforms = 0  # count of 3-D transforms executed, for cost accounting
+        n = grid.n
+        edges = np.linspace(0, n, self.threads + 1).round().astype(int)
+        #: one slab of the first grid index per worker
+        self.slabs = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+        self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="stocoll") if self.threads > 1 else None
         if library == "fftw":
             self._setup_fftw(wisdom)
         else:
             import scipy.fft as sfft
 
             self._sfft = sfft
+        self._scratch = [self.empty_spectral() for _ in range(self.threads)]
 
     # ------------------------------------------------------------------ arrays
     def empty_physical(self, *lead: int) -> np.ndarray:
@@ -75,12 +89,40 @@ class SerialBackend:
         a[...] = 0
         return a
 
+    def scratch(self, worker: int = 0) -> np.ndarray:
+        """The worker's own spectral scratch array (N, N, N//2+1)."""
+        return self._scratch[worker]
+
     def _empty(self, shape, dtype):
         if self.library == "fftw":
             import pyfftw
 
             return pyfftw.empty_aligned(shape, dtype=dtype)
         return np.empty(shape, dtype=dtype)
+
+    # ------------------------------------------------------------- parallelism
+    def map(self, fn: Callable[[int, int], None], items: int) -> None:
+        """Run ``fn(worker, item)`` for ``item`` in ``range(items)``, items dealt round-robin.
+
+        Worker ``w`` does items ``w, w + threads, ...`` in order; ``fn`` must
+        release the GIL for the work to overlap (Numba ``nogil`` kernels and FFT
+        executions do).
+        """
+        if self._pool is None or items <= 1:
+            for i in range(items):
+                fn(0, i)
+            return
+
+        def run(w):
+            for i in range(w, items, self.threads):
+                fn(w, i)
+
+        for f in [self._pool.submit(run, w) for w in range(min(self.threads, items))]:
+            f.result()
+
+    def map_slabs(self, fn: Callable[[int, slice], None]) -> None:
+        """Run ``fn(worker, slab)`` once per worker, slabs partitioning the first grid index."""
+        self.map(lambda w, i: fn(w, self.slabs[i]), len(self.slabs))
 
     # -------------------------------------------------------------- transforms
     def _setup_fftw(self, wisdom):
@@ -90,48 +132,50 @@ class SerialBackend:
         if wisdom:
             pyfftw.import_wisdom(_wisdom_from_bytes(wisdom))
         flags = {"estimate": "FFTW_ESTIMATE", "measure": "FFTW_MEASURE", "patient": "FFTW_PATIENT"}[self.planner]
-        r = pyfftw.empty_aligned(self.grid.physical_shape, dtype=np.float64)
-        c = pyfftw.empty_aligned(self.grid.spectral_shape, dtype=np.complex128)
-        self._fwd = pyfftw.FFTW(r, c, axes=(0, 1, 2), direction="FFTW_FORWARD",
-                                flags=(flags,), threads=self.threads)
-        self._inv = pyfftw.FFTW(c, r, axes=(0, 1, 2), direction="FFTW_BACKWARD",
-                                flags=(flags, "FFTW_DESTROY_INPUT"), threads=self.threads)
+        self._fwd, self._inv = [], []
+        for _ in range(self.threads):
+            r = pyfftw.empty_aligned(self.grid.physical_shape, dtype=np.float64)
+            c = pyfftw.empty_aligned(self.grid.spectral_shape, dtype=np.complex128)
+            self._fwd.append(pyfftw.FFTW(r, c, axes=(0, 1, 2), direction="FFTW_FORWARD", flags=(flags,), threads=1))
+            self._inv.append(pyfftw.FFTW(c, r, axes=(0, 1, 2), direction="FFTW_BACKWARD",
+                                         flags=(flags, "FFTW_DESTROY_INPUT"), threads=1))
+
+    def forward_one(self, r: np.ndarray, c: np.ndarray, worker: int = 0) -> None:
+        """Real-to-complex transform of one (N, N, N) field into ``c``, on worker ``worker``'s plan."""
+        self.transforms += 1
+        if self.library == "fftw":
+            p = self._fwd[worker]
+            p.update_arrays(r, c)
+            p.execute()
+        else:
+            c[...] = self._sfft.rfftn(r, workers=1)
+
+    def inverse_one(self, c: np.ndarray, r: np.ndarray, worker: int = 0) -> None:
+        """Complex-to-real transform of one half-layout field; may overwrite ``c``."""
+        self.transforms += 1
+        if self.library == "fftw":
+            p = self._inv[worker]
+            p.update_arrays(c, r)
+            p.execute()
+        else:
+            # norm="forward" puts 1/N^3 on the forward transform: the inverse is then unnormalised
+            r[...] = self._sfft.irfftn(c, s=self.grid.physical_shape, workers=1, norm="forward")
 
     def forward(self, phys: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Real-to-complex transform of each ``(N, N, N)`` field in ``phys`` into ``out``."""
-        self._each(phys, out, self._forward_one)
+        """Forward transforms of ``(m, N, N, N)`` (or one field), components spread over the workers."""
+        if phys.ndim == 3:
+            self.forward_one(phys, out)
+        else:
+            self.map(lambda w, i: self.forward_one(phys[i], out[i], w), phys.shape[0])
         return out
 
     def inverse(self, spec: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Complex-to-real transform of each half-layout field; may overwrite ``spec``."""
-        self._each(spec, out, self._inverse_one)
+        """Inverse transforms of ``(m, N, N, Nh)`` (or one field); may overwrite ``spec``."""
+        if spec.ndim == 3:
+            self.inverse_one(spec, out)
+        else:
+            self.map(lambda w, i: self.inverse_one(spec[i], out[i], w), spec.shape[0])
         return out
-
-    def _each(self, a, b, one: Callable):
-        if a.ndim == 3:
-            one(a, b)
-        else:
-            for i in range(a.shape[0]):
-                self._each(a[i], b[i], one)
-
-    def _forward_one(self, r, c):
-        self.transforms += 1
-        if self.library == "fftw":
-            self._fwd.update_arrays(r, c)
-            self._fwd.execute()
-        else:
-            c[...] = self._sfft.rfftn(r, workers=self.threads)
-
-    def _inverse_one(self, c, r):
-        self.transforms += 1
-        if self.library == "fftw":
-            self._inv.update_arrays(c, r)
-            self._inv.execute()
-        else:
-            n = self.grid.n
-            # scipy's inverse is normalised by 1/N^3: undo it to keep the convention
-            r[...] = self._sfft.irfftn(c, s=self.grid.physical_shape, workers=self.threads, norm="forward")
-            del n
 
     def export_wisdom(self) -> bytes:
         """FFTW wisdom as bytes (empty for scipy), to store beside a checkpoint."""
@@ -150,7 +194,13 @@ class SerialBackend:
         return float(np.max(a))
 
     def describe(self) -> str:
-        return f"{self.library} ({self.planner} plans, {self.threads} thread{'s' if self.threads > 1 else ''})"
+        return (f"{self.library} ({self.planner} plans, {self.threads} worker{'s' if self.threads > 1 else ''}, "
+                f"one thread per transform)")
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
 
 def _wisdom_to_bytes(w: tuple[bytes, bytes, bytes]) -> bytes:

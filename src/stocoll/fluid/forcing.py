@@ -207,7 +207,7 @@ class LinearForcing:
         a = (-p + (self.target_energy - q) / self.relaxation_time) / (2.0 * q)
         self.coefficient = a
         self.injection = 2.0 * a * q
-        kernels.add_scaled(rate, c_stage, a)
+        solver.backend.map_slabs(lambda w, sl: kernels.add_scaled(rate[:, sl], c_stage[:, sl], a))
 
     def state(self) -> dict:
         return {"coefficient": self.coefficient, "injection": self.injection}

@@ -1,7 +1,9 @@
 """Numba kernels of the pseudo-spectral right-hand side.
 
-Pure, typed, allocation-free, parallel over the first grid index; no I/O, no
-config. Shapes: physical fields ``(c, N, N, N)``, spectral fields
+Pure, typed, allocation-free; no I/O, no config. They are compiled serial and
+``nogil``: the backend runs them on slabs of the first grid index (or on
+whole components) in its worker threads, next to single-threaded transforms
+(see :class:`stocoll.backend.SerialBackend` for why). Shapes: physical fields ``(c, N, N, N)``, spectral fields
 ``(c, N, N, N//2+1)``, wavevector components 1-D. Symmetric tensors are stored
 as five components, see :data:`STRAIN_COMPONENTS` and :func:`momentum_flux`.
 """
@@ -9,9 +11,9 @@ as five components, see :data:`STRAIN_COMPONENTS` and :func:`momentum_flux`.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-_FAST = dict(cache=True, parallel=True, fastmath=False, nogil=True)
+_FAST = dict(cache=True, parallel=False, fastmath=False, nogil=True)
 
 
 
@@ -30,7 +32,7 @@ def spectral_input(c, kx, ky, kz, which, out):
     ``out`` is scratch for an inverse transform, which may destroy it.
     """
     nx, ny, nz = c.shape[1], c.shape[2], c.shape[3]
-    for i in prange(nx):
+    for i in range(nx):
         k1 = kx[i]
         for j in range(ny):
             k2 = ky[j]
@@ -64,7 +66,7 @@ def momentum_flux(u, s, cdelta2, out, with_strain):
     before it is overwritten); ``out``: (5, N, N, N) [m^2/s^2].
     """
     n0, n1, n2 = u.shape[1], u.shape[2], u.shape[3]
-    for i in prange(n0):
+    for i in range(n0):
         for j in range(n1):
             for l in range(n2):
                 a = u[0, i, j, l]
@@ -108,7 +110,7 @@ def projected_divergence(t_hat, kx, ky, kz, inv_k2, mask, scale, out):
     transform into Fourier coefficients. ``out``: (3, N, N, Nh).
     """
     nx, ny, nz = out.shape[1], out.shape[2], out.shape[3]
-    for i in prange(nx):
+    for i in range(nx):
         k1 = kx[i]
         for j in range(ny):
             k2 = ky[j]
@@ -139,7 +141,7 @@ def projected_divergence(t_hat, kx, ky, kz, inv_k2, mask, scale, out):
 def add_scaled(out, a, coef):
     """``out += coef * a`` over spectral fields of equal shape (3, N, N, Nh)."""
     nx, ny, nz = out.shape[1], out.shape[2], out.shape[3]
-    for i in prange(nx):
+    for i in range(nx):
         for c in range(out.shape[0]):
             for j in range(ny):
                 for l in range(nz):
@@ -156,7 +158,7 @@ def stage_combination(u0, f0, rates, factors, coefs, nstages, out):
     ((3, N, N, Nh) complex) and ``coefs[s] = dt a_s``.
     """
     nx, ny, nz = u0.shape[1], u0.shape[2], u0.shape[3]
-    for i in prange(nx):
+    for i in range(nx):
         for c in range(3):
             for j in range(ny):
                 for l in range(nz):
@@ -170,11 +172,11 @@ def stage_combination(u0, f0, rates, factors, coefs, nstages, out):
 def plane_max_abs_sum(u, out):
     """``out[i] = max_{j,l} (|u_0| + |u_1| + |u_2|)`` over each plane ``i``; (3, N, N, N) -> (N,).
 
-    Per-plane maxima keep the parallel reduction deterministic; the caller takes
+    Per-plane results keep reductions over slabs deterministic; the caller takes
     the max of ``out``.
     """
     n0, n1, n2 = u.shape[1], u.shape[2], u.shape[3]
-    for i in prange(n0):
+    for i in range(n0):
         m = 0.0
         for j in range(n1):
             for l in range(n2):
@@ -189,11 +191,12 @@ def plane_weighted_dot(a, b, weight, out):
     """``out[i] = sum_{c,j,l} weight[l] Re(conj(a) b)`` over each plane ``i`` of spectral fields.
 
     With the half-layout Parseval weight, ``sum(out)`` is ``<a . b>`` in physical
-    space (for ``a = b = c``: twice the kinetic energy). Per-plane partial sums
-    keep the result independent of the thread count.
+    space (for ``a = b = c``: twice the kinetic energy). Per-plane partial sums,
+    added in a fixed order by the caller, keep the result independent of the
+    thread count.
     """
     nx, ny, nz = a.shape[1], a.shape[2], a.shape[3]
-    for i in prange(nx):
+    for i in range(nx):
         acc = 0.0
         for c in range(a.shape[0]):
             for j in range(ny):
@@ -208,7 +211,7 @@ def plane_weighted_dot(a, b, weight, out):
 def plane_weighted_k2_energy(a, k2, weight, out):
     """``out[i] = sum_{c,j,l} weight[l] k^2 |a|^2`` per plane: ``<|grad u|^2>`` after summing."""
     nx, ny, nz = a.shape[1], a.shape[2], a.shape[3]
-    for i in prange(nx):
+    for i in range(nx):
         acc = 0.0
         for c in range(a.shape[0]):
             for j in range(ny):

@@ -93,9 +93,8 @@ class FluidSolver:
         self.time = 0.0
         self.step_index = 0
         self.cfl = 0.0
-        # work arrays: one scratch for inverse transforms, 5 spectral (flux), 8 physical
-        # (u, S, overwritten by the flux), stage rates
-        self._scratch = b.empty_spectral()
+        # work arrays: 5 spectral (flux), 8 physical (u, S, overwritten by the flux),
+        # stage rates, stage value; the backend's workers own their scratch arrays
         self._spec = b.empty_spectral(5)
         self._phys = b.empty_physical(8)
         self._rates = b.zeros_spectral(s, 3)
@@ -128,31 +127,43 @@ class FluidSolver:
         reused by the first stage of the next step.
         """
         if not self._velocity_valid:
-            for m in range(3):
-                kernels.spectral_input(self.c, self.kx, self.ky, self.kz, m, self._scratch)
-                self.backend.inverse(self._scratch, self._phys[m])
+            self._to_physical(self.c, (0, 1, 2))
             self._velocity_valid = True
         return self._phys[:3]
+
+    def _to_physical(self, c: np.ndarray, components) -> None:
+        """Inverse-transform the listed inputs of :func:`kernels.spectral_input` into ``_phys``.
+
+        Each worker builds a component in its own (cache-resident) scratch array
+        and transforms it: no scratch is shared, so components run concurrently.
+        """
+        b, phys = self.backend, self._phys
+        kx, ky, kz = self.kx, self.ky, self.kz
+
+        def task(w, i):
+            m = components[i]
+            scratch = b.scratch(w)
+            kernels.spectral_input(c, kx, ky, kz, m, scratch)
+            b.inverse_one(scratch, phys[m], w)
+
+        b.map(task, len(components))
 
     def rhs(self, c: np.ndarray, out: np.ndarray, reuse_velocity: bool = False) -> None:
         """Non-stiff right-hand side ``N(c) + f`` into ``out`` (3, N, N, Nh).
 
         With ``reuse_velocity`` the physical velocity already in the buffer
         (from :meth:`velocity`, for these same ``c``) is used as it is.
-        Transforms: 3 + 5 inverse (velocity, strain) and 5 forward (flux);
-        each inverse goes through one cache-resident scratch array.
+        Transforms: 3 + 5 inverse (velocity, strain) and 5 forward (flux).
         """
         spec, phys, b = self._spec, self._phys, self.backend
-        scratch = self._scratch
-        for m in range(8 if self.with_strain else 3):
-            if m < 3 and reuse_velocity:
-                continue
-            kernels.spectral_input(c, self.kx, self.ky, self.kz, m, scratch)
-            b.inverse(scratch, phys[m])
-        kernels.momentum_flux(phys[:3], phys[3:8], self.cdelta2, phys[3:8], self.with_strain)
+        components = (() if reuse_velocity else (0, 1, 2)) + ((3, 4, 5, 6, 7) if self.with_strain else ())
+        self._to_physical(c, components)
+        cd2, ws = self.cdelta2, self.with_strain
+        b.map_slabs(lambda w, sl: kernels.momentum_flux(phys[:3, sl], phys[3:8, sl], cd2, phys[3:8, sl], ws))
         b.forward(phys[3:8], spec)
-        kernels.projected_divergence(spec, self.kx, self.ky, self.kz, self.inv_k2, self.mask,
-                                     self.scale, out)
+        kx, ky, kz, ik2, mask, scale = self.kx, self.ky, self.kz, self.inv_k2, self.mask, self.scale
+        b.map_slabs(lambda w, sl: kernels.projected_divergence(spec[:, sl], kx[sl], ky, kz, ik2[sl], mask[sl],
+                                                                scale, out[:, sl]))
         self.forcing.add(self, c, out)
 
     def nonlinear_term(self, c: np.ndarray) -> np.ndarray:
@@ -168,44 +179,50 @@ class FluidSolver:
 
     def step(self) -> None:
         """Advance one time step ``dt`` (see the module docstring for the order of work)."""
-        c0 = self.c
+        c0, b = self.c, self.backend
         u = self.velocity()
-        kernels.plane_max_abs_sum(u, self._planes)
-        self.cfl = self.dt * self.backend.global_max(self._planes) / self.grid.box.spacing
+        planes = self._planes
+        b.map_slabs(lambda w, sl: kernels.plane_max_abs_sum(u[:, sl], planes[sl]))
+        self.cfl = self.dt * b.global_max(planes) / self.grid.box.spacing
         self.forcing.begin_step(self, c0, self.dt)
-        sf = self.integrator.stage_factors
         s = self.tableau.stages
         for i in range(s):
             if i == 0:
                 self.rhs(c0, self._rates[0], reuse_velocity=True)
             else:
-                f0, factors, coefs, n = sf[i]
-                kernels.stage_combination(c0, f0, self._rates, factors, coefs, n, self._stage)
+                self._combine(i)
                 self.rhs(self._stage, self._rates[i])
-        f0, factors, coefs, n = sf[s]
-        kernels.stage_combination(c0, f0, self._rates, factors, coefs, n, self._stage)
+        self._combine(s)
         self.c, self._stage = self._stage, self.c
         self.time += self.dt
         self.step_index += 1
         self._velocity_valid = False
 
+    def _combine(self, i: int) -> None:
+        """Stage value ``i`` (or the new state for ``i = stages``) into ``_stage``."""
+        f0, factors, coefs, n = self.integrator.stage_factors[i]
+        c0, rates, out = self.c, self._rates, self._stage
+        self.backend.map_slabs(lambda w, sl: kernels.stage_combination(c0[:, sl], f0[sl], rates[:, :, sl],
+                                                                       factors[:, sl], coefs, n, out[:, sl]))
+
     # ------------------------------------------------------- diagnostics
     def kinetic_energy(self, c: np.ndarray | None = None) -> float:
         """Resolved kinetic energy ``q_f^2 = <u.u>/2`` [m^2/s^2] (Parseval)."""
         c = self.c if c is None else c
-        kernels.plane_weighted_dot(c, c, self.weight1d, self._planes)
-        return 0.5 * self.backend.global_sum(self._planes)
+        return 0.5 * self.dot(c, c)
 
     def dot(self, a: np.ndarray, b: np.ndarray) -> float:
         """``<a . b>`` in physical space of two spectral fields (Parseval)."""
-        kernels.plane_weighted_dot(a, b, self.weight1d, self._planes)
-        return self.backend.global_sum(self._planes)
+        planes, w1 = self._planes, self.weight1d
+        self.backend.map_slabs(lambda w, sl: kernels.plane_weighted_dot(a[:, sl], b[:, sl], w1, planes[sl]))
+        return self.backend.global_sum(planes)
 
     def resolved_dissipation(self, c: np.ndarray | None = None) -> float:
         """``eps_res = 2 nu <S:S> = nu <|grad u|^2>`` [m^2/s^3] (incompressible, periodic)."""
         c = self.c if c is None else c
-        kernels.plane_weighted_k2_energy(c, self.grid.k2, self.weight1d, self._planes)
-        return self.viscosity * self.backend.global_sum(self._planes)
+        planes, w1, k2 = self._planes, self.weight1d, self.grid.k2
+        self.backend.map_slabs(lambda w, sl: kernels.plane_weighted_k2_energy(c[:, sl], k2[sl], w1, planes[sl]))
+        return self.viscosity * self.backend.global_sum(planes)
 
     def energy_rate(self, c: np.ndarray, rate: np.ndarray) -> float:
         """``dq/dt`` of the unforced equations for coefficients ``c`` and non-stiff rate ``rate``."""
@@ -217,12 +234,15 @@ class FluidSolver:
         A new array; the cached velocity is kept.
         """
         out = np.empty((6,) + self.grid.physical_shape)
-        order = (3, 4, None, 5, 6, 7)
-        for n, m in enumerate(order):
-            if m is None:
-                continue
-            kernels.spectral_input(self.c, self.kx, self.ky, self.kz, m, self._scratch)
-            self.backend.inverse(self._scratch, out[n])
+        order = (0, 1, 3, 4, 5)  # output slots of the inputs 3..7 (S_11, S_22, S_12, S_13, S_23)
+        b, c = self.backend, self.c
+
+        def task(w, i):
+            scratch = b.scratch(w)
+            kernels.spectral_input(c, self.kx, self.ky, self.kz, 3 + i, scratch)
+            b.inverse_one(scratch, out[order[i]], w)
+
+        b.map(task, 5)
         out[2] = -out[0] - out[1]
         return out
 
@@ -237,7 +257,7 @@ class FluidSolver:
 
     def max_divergence(self) -> float:
         """``max |div u|`` on the grid [1/s]."""
-        d = self._scratch
+        d = self.backend.scratch(0)
         d[...] = 1j * (self.kx[:, None, None] * self.c[0] + self.ky[None, :, None] * self.c[1]
                        + self.kz[None, None, :] * self.c[2])
         out = np.empty(self.grid.physical_shape)

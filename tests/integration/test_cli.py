@@ -1,0 +1,117 @@
+"""The command line end to end: presets, check, run, resume, plot, bad config."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+from click.testing import CliRunner
+
+from stocoll.cli import main
+from stocoll.config import load_config
+from stocoll.io import load_checkpoint, open_statistics
+from stocoll.simulation import Simulation
+
+
+def invoke(*args):
+    return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+def test_presets_lists_shipped_presets():
+    r = invoke("presets")
+    assert r.exit_code == 0
+    for name in ("hit", "smoke", "tgv"):
+        assert name in r.output
+
+
+def test_check_prints_derived_quantities_and_resolved_config():
+    r = invoke("check", "hit")
+    assert r.exit_code == 0
+    assert "kinematic viscosity nu" in r.output and "1.47e-05" in r.output
+    assert "CFL linear stability bound" in r.output
+    assert "[forcing]" in r.output and "target_energy = 0.135" in r.output
+
+
+def test_check_bad_config_fails_with_clear_message(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text("[fluid]\nviscosity = -2.0\n[numerics]\ngrid_point = 32\n[run]\nstop_steps = 3\n")
+    r = CliRunner().invoke(main, ["check", str(p)])
+    assert r.exit_code != 0
+    assert "fluid.viscosity = -2.0" in r.output and "did you mean 'grid_points'" in r.output
+    assert "Traceback" not in r.output
+
+
+def test_run_writes_run_directory(tmp_path):
+    out = tmp_path / "run"
+    r = invoke("run", "smoke", "--output", str(out), "--no-progress")
+    assert r.exit_code == 0, r.output
+    for name in ("config.toml", "run.json", "log.txt", "statistics.nc", "checkpoint.npz", "summary.json",
+                 "figures/fluid_history.png", "figures/spectrum.png"):
+        assert (out / name).is_file(), name
+    assert str(out.resolve()) in r.output
+    ds = xr.open_dataset(out / "statistics.nc", engine="h5netcdf")
+    assert ds["q_f2"].attrs["units"] == "m^2/s^2"
+    assert ds.sizes["time"] == 24 // 4 + 1
+    assert "config_toml" in ds.attrs and "stocoll" in ds.attrs["source"]
+    assert np.all(np.isfinite(ds["q_f2"].values))
+    ds.close()
+    assert load_config(out / "config.toml") == load_config("smoke")
+
+
+def test_interrupted_and_resumed_run_is_identical(tmp_path):
+    full = tmp_path / "full"
+    part = tmp_path / "part"
+    Simulation(load_config("smoke"), run_dir=full).run(progress=False)
+    # interrupted after 10 steps (not on a checkpoint step) ...
+    Simulation(load_config("smoke"), run_dir=part).run(until_step=10, progress=False)
+    assert load_checkpoint(part / "checkpoint.npz")["fluid"]["step"] == 10
+    # ... and continued from the command line
+    r = invoke("run", "--resume", str(part), "--no-progress", "--no-plot")
+    assert r.exit_code == 0, r.output
+    a, b = open_statistics(full), open_statistics(part)
+    for name in list(a.data_vars):
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+    ca, cb = load_checkpoint(full / "checkpoint.npz"), load_checkpoint(part / "checkpoint.npz")
+    np.testing.assert_array_equal(ca["fluid"]["c"], cb["fluid"]["c"])
+
+
+def test_resume_of_finished_run_does_nothing(tmp_path):
+    out = tmp_path / "r"
+    Simulation(load_config("smoke", ["run.stop_steps=4"]), run_dir=out).run(progress=False)
+    r = invoke("run", "--resume", str(out), "--no-progress", "--no-plot")
+    assert r.exit_code == 0 and "nothing to do" in r.output
+
+
+def test_plot_redraws_figures(tmp_path):
+    out = tmp_path / "r"
+    Simulation(load_config("smoke", ["run.stop_steps=8"]), run_dir=out).run(progress=False)
+    r = invoke("plot", str(out))
+    assert r.exit_code == 0 and (out / "figures" / "spectrum.png").is_file()
+
+
+def test_unstable_time_step_stops_with_clear_message(tmp_path):
+    r = CliRunner().invoke(main, ["run", "smoke", "--set", "numerics.time_step=0.02", "--output",
+                                  str(tmp_path / "u"), "--no-progress"])
+    assert r.exit_code != 0
+    assert "CFL" in r.output and "numerics.time_step" in r.output
+    assert "Traceback" not in r.output
+
+
+def test_console_script_runs():
+    r = subprocess.run([sys.executable, "-m", "stocoll.cli", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "run" in r.stdout
+
+
+@pytest.mark.parametrize("planner", ["estimate", "measure"])
+def test_same_seed_same_result_whatever_the_thread_count(planner):
+    runs = []
+    for threads in (1, 2):
+        cfg = load_config("smoke", [f"numerics.threads={threads}", f"numerics.fft_planner=\"{planner}\"",
+                                    "run.stop_steps=12"])
+        sim = Simulation(cfg, write=False)
+        sim.run(progress=False)
+        runs.append((sim.fluid.c.copy(), sim.series.column("q_f2")))
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    # FFTW's threaded plans may order sums differently: identical to round-off, not always bitwise
+    assert np.abs(runs[0][0] - runs[1][0]).max() <= 1e-12 * np.abs(runs[0][0]).max()
