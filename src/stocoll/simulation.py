@@ -376,8 +376,10 @@ class Simulation:
         if sel.any():
             for k in self.series.variables:
                 col = self.series.column(k)[sel]
-                averages[k] = float(np.nanmean(col))
-                fluctuations[k] = float(np.nanstd(col))
+                col = col[np.isfinite(col)]
+                if col.size:
+                    averages[k] = float(np.mean(col))
+                    fluctuations[k] = float(np.std(col))
         return {
             "steps": int(steps),
             "wall_seconds": float(wall),

@@ -196,17 +196,17 @@ def describe_parameters() -> str:
     """One line per parameter with unit, default and allowed range (for docs and ``stocoll check``)."""
     out = []
 
-    def walk(model, prefix):
+    def walk(model, prefix, instance):
         for name, f in model.model_fields.items():
             ann = f.annotation
+            default = getattr(instance, name)
             if isinstance(ann, type) and issubclass(ann, BaseModel):
-                walk(ann, prefix + name + ".")
+                walk(ann, prefix + name + ".", default)
                 continue
             extra = f.json_schema_extra or {}
             unit = extra.get("unit", "")
-            default = f.get_default(call_default_factory=True)
             rng = _constraint_text(f) or "-"
             out.append(f"{prefix}{name} [{unit}] default={default!r} allowed={rng}: {f.description}")
 
-    walk(SimulationConfig, "")
+    walk(SimulationConfig, "", SimulationConfig())
     return "\n".join(out)

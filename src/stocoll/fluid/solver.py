@@ -20,7 +20,8 @@ discrete nonlinear term conserves energy to round-off.
 Order of work in :meth:`FluidSolver.step`:
 
 1. ``forcing.begin_step`` with the coefficients at ``t_n``;
-2. for each stage: velocity (and strain) to physical space, flux ``T``,
+2. for each stage (the first reuses the physical velocity of :meth:`velocity`
+   when it was asked for, and records the CFL number): velocity (and strain) to physical space, flux ``T``,
    forward transform, projected divergence, forcing; the stage value from the
    integrating-factor combination;
 3. the new coefficients, ``t += dt``, ``step += 1``; the cached physical
@@ -180,15 +181,15 @@ class FluidSolver:
     def step(self) -> None:
         """Advance one time step ``dt`` (see the module docstring for the order of work)."""
         c0, b = self.c, self.backend
-        u = self.velocity()
-        planes = self._planes
-        b.map_slabs(lambda w, sl: kernels.plane_max_abs_sum(u[:, sl], planes[sl]))
-        self.cfl = self.dt * b.global_max(planes) / self.grid.box.spacing
         self.forcing.begin_step(self, c0, self.dt)
         s = self.tableau.stages
         for i in range(s):
             if i == 0:
-                self.rhs(c0, self._rates[0], reuse_velocity=True)
+                # the velocity transforms join the strain ones unless velocity() already did them
+                self.rhs(c0, self._rates[0], reuse_velocity=self._velocity_valid)
+                u, planes = self._phys[:3], self._planes
+                b.map_slabs(lambda w, sl: kernels.plane_max_abs_sum(u[:, sl], planes[sl]))
+                self.cfl = self.dt * b.global_max(planes) / self.grid.box.spacing
             else:
                 self._combine(i)
                 self.rhs(self._stage, self._rates[i])
