@@ -3,8 +3,8 @@
 Each scheme is a small stateful object with four hooks called by
 :class:`~stocoll.fluid.solver.FluidSolver`:
 
-``begin_step(solver, c, dt)``
-    once per step, with the coefficients ``c`` at the start of the step;
+``begin_step(solver, c, dt)`` / ``end_step(solver, c, dt)``
+    once per step, with the coefficients ``c`` at the start / end of the step;
 ``add(solver, c_stage, rate)``
     at every Runge–Kutta stage, adds the forcing to the right-hand side;
 ``state()`` / ``load_state(d)``
@@ -30,6 +30,9 @@ class NoForcing:
         pass
 
     def begin_step(self, solver, c, dt) -> None:
+        pass
+
+    def end_step(self, solver, c, dt) -> None:
         pass
 
     def add(self, solver, c_stage, rate) -> None:
@@ -90,7 +93,8 @@ class TriggeredForcing:
         self.amplitude = float(amplitude)
         self.seed = int(seed)
         self.gain = 0.0  # last controller gain (1/s), for diagnostics
-        self.injection = 0.0  # last power <f . u> [m^2/s^3]
+        self.injection = 0.0  # power <f . u> over the last step [m^2/s^3]
+        self._work_start = 0.0
 
     def prepare(self, solver) -> None:
         grid = solver.grid
@@ -148,8 +152,16 @@ class TriggeredForcing:
         q = solver.kinetic_energy(c)
         qw = self.target_energy
         self.gain = (np.sqrt(qw) - np.sqrt(q)) / (np.sqrt(qw) * dt)
+        self._work_start = self._band_dot(c)
+
+    def _band_dot(self, c) -> float:
+        """``<v_trig . u>`` from the band modes of the coefficients ``c``."""
         cf = c.reshape(3, -1)[:, self.flat]
-        self.injection = self.gain * float(np.sum(self.weight * (np.conj(cf) * self.v).real))
+        return float(np.sum(self.weight * (np.conj(cf) * self.v).real))
+
+    def end_step(self, solver, c, dt) -> None:
+        # the force is constant over the step: its work is g <v_trig . (u_n + u_n+1)/2> (trapezoid)
+        self.injection = self.gain * 0.5 * (self._work_start + self._band_dot(c))
 
     def add(self, solver, c_stage, rate) -> None:
         r = rate.reshape(3, -1)
@@ -157,13 +169,14 @@ class TriggeredForcing:
 
     def state(self) -> dict:
         return {"rng": generator_state_to_json(self.rng), "z": self.z.copy(),
-                "gain": self.gain, "injection": self.injection}
+                "gain": self.gain, "injection": self.injection, "work_start": self._work_start}
 
     def load_state(self, d: dict) -> None:
         generator_state_from_json(self.rng, str(d["rng"]))
         self.z[...] = d["z"]
         self.gain = float(d["gain"])
         self.injection = float(d["injection"])
+        self._work_start = float(d["work_start"])
         self._shape_velocity()
 
     def describe(self) -> str:
@@ -195,6 +208,9 @@ class LinearForcing:
         pass
 
     def begin_step(self, solver, c, dt) -> None:
+        pass
+
+    def end_step(self, solver, c, dt) -> None:
         pass
 
     def add(self, solver, c_stage, rate) -> None:

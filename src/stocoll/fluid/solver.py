@@ -24,7 +24,7 @@ Order of work in :meth:`FluidSolver.step`:
    when it was asked for, and records the CFL number): velocity (and strain) to physical space, flux ``T``,
    forward transform, projected divergence, forcing; the stage value from the
    integrating-factor combination;
-3. the new coefficients, ``t += dt``, ``step += 1``; the cached physical
+3. the new coefficients, ``forcing.end_step`` (its power over the step), ``t += dt``, ``step += 1``; the cached physical
    velocity is invalidated.
 """
 
@@ -195,6 +195,7 @@ class FluidSolver:
                 self.rhs(self._stage, self._rates[i])
         self._combine(s)
         self.c, self._stage = self._stage, self.c
+        self.forcing.end_step(self, self.c, self.dt)
         self.time += self.dt
         self.step_index += 1
         self._velocity_valid = False
