@@ -115,3 +115,31 @@ def test_same_seed_same_result_whatever_the_thread_count(planner):
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
     # FFTW's threaded plans may order sums differently: identical to round-off, not always bitwise
     assert np.abs(runs[0][0] - runs[1][0]).max() <= 1e-12 * np.abs(runs[0][0]).max()
+
+
+def test_snapshots_open_in_xarray(tmp_path):
+    out = tmp_path / "s"
+    r = invoke("run", "smoke", "--set", "output.snapshots=12", "--set", "run.stop_steps=12", "--output", str(out),
+               "--no-progress", "--no-plot")
+    assert r.exit_code == 0, r.output
+    files = sorted((out / "snapshots").glob("velocity_*.nc"))
+    assert [f.name for f in files] == ["velocity_00000000.nc", "velocity_00000012.nc"]
+    ds = xr.open_dataset(files[-1], engine="h5netcdf")
+    assert ds["u_x"].dims == ("x", "y", "z") and ds["u_x"].attrs["units"] == "m/s"
+    assert ds.attrs["step"] == 12
+    ds.close()
+
+
+def test_non_finite_state_stops_the_run():
+    from stocoll.fluid import SimulationDiverged
+
+    sim = Simulation(load_config("smoke"), write=False)
+    sim.fluid.c[0, 1, 1, 1] = np.nan
+    with pytest.raises(SimulationDiverged, match="numerics.time_step"):
+        sim.run(progress=False)
+
+
+def test_resume_without_checkpoint_is_a_clear_error(tmp_path):
+    (tmp_path / "config.toml").write_text("[run]\nstop_steps = 2\n")
+    r = CliRunner().invoke(main, ["run", "--resume", str(tmp_path)])
+    assert r.exit_code != 0 and "no checkpoint" in r.output

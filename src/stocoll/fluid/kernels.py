@@ -149,23 +149,32 @@ def add_scaled(out, a, coef):
 
 
 @njit(**_FAST)
-def stage_combination(u0, f0, rates, factors, coefs, nstages, out):
+def stage_combination(u0, f0, rates, which, factors, coefs, nterms, out):
     """Lawson integrating-factor Runge–Kutta combination.
 
-    ``out = f0 * u0 + sum_{s < nstages} coefs[s] * factors[s] * rates[s]``, with
-    ``f0`` and ``factors[s]`` the exact viscous propagators ``exp(-nu k^2 dt_s)``
+    ``out = f0 * u0 + sum_{t < nterms} coefs[t] * factors[t] * rates[which[t]]``, with
+    ``f0`` and ``factors[t]`` the exact viscous propagators ``exp(-nu k^2 dt_t)``
     (real, (N, N, Nh)), ``rates[s]`` the non-stiff right-hand side of stage ``s``
-    ((3, N, N, Nh) complex) and ``coefs[s] = dt a_s``.
+    ((3, N, N, Nh) complex) and ``coefs[t] = dt a_t``. The propagators are read
+    once per mode for all three components.
     """
     nx, ny, nz = u0.shape[1], u0.shape[2], u0.shape[3]
     for i in range(nx):
-        for c in range(3):
-            for j in range(ny):
-                for l in range(nz):
-                    acc = f0[i, j, l] * u0[c, i, j, l]
-                    for s in range(nstages):
-                        acc += coefs[s] * factors[s, i, j, l] * rates[s, c, i, j, l]
-                    out[c, i, j, l] = acc
+        for j in range(ny):
+            for l in range(nz):
+                e0 = f0[i, j, l]
+                a0 = e0 * u0[0, i, j, l]
+                a1 = e0 * u0[1, i, j, l]
+                a2 = e0 * u0[2, i, j, l]
+                for t in range(nterms):
+                    g = coefs[t] * factors[t, i, j, l]
+                    s = which[t]
+                    a0 += g * rates[s, 0, i, j, l]
+                    a1 += g * rates[s, 1, i, j, l]
+                    a2 += g * rates[s, 2, i, j, l]
+                out[0, i, j, l] = a0
+                out[1, i, j, l] = a1
+                out[2, i, j, l] = a2
 
 
 @njit(**_FAST)

@@ -202,9 +202,9 @@ class FluidSolver:
 
     def _combine(self, i: int) -> None:
         """Stage value ``i`` (or the new state for ``i = stages``) into ``_stage``."""
-        f0, factors, coefs, n = self.integrator.stage_factors[i]
+        f0, which, factors, coefs, n = self.integrator.stage_factors[i]
         c0, rates, out = self.c, self._rates, self._stage
-        self.backend.map_slabs(lambda w, sl: kernels.stage_combination(c0[:, sl], f0[sl], rates[:, :, sl],
+        self.backend.map_slabs(lambda w, sl: kernels.stage_combination(c0[:, sl], f0[sl], rates[:, :, sl], which,
                                                                        factors[:, sl], coefs, n, out[:, sl]))
 
     # ------------------------------------------------------- diagnostics

@@ -88,10 +88,11 @@ class IntegratingFactorRK:
 
     Attributes
     ----------
-    stage_factors : list of (f0, factors, coefs)
+    stage_factors : list of (f0, which, factors, coefs, n)
         For stage ``i`` (and for the final combination, index ``stages``):
-        ``f0 = E(c_i h)`` (N, N, Nh), ``factors`` (i, N, N, Nh) and ``coefs`` (i,)
-        such that the stage value is ``f0 c_n + sum_j coefs[j] factors[j] N_j``.
+        ``f0 = E(c_i h)`` (N, N, Nh) and, for the ``n`` earlier stages ``which``
+        with a non-zero coefficient, ``factors`` (n, N, N, Nh) and ``coefs`` (n,),
+        such that the stage value is ``f0 c_n + sum_t coefs[t] factors[t] N_which[t]``.
     """
 
     def __init__(self, tableau: ButcherTableau, k2: np.ndarray, viscosity: float, dt: float):
@@ -107,12 +108,13 @@ class IntegratingFactorRK:
         self.stage_factors = []
         for i in range(s + 1):
             ci = cs[i]
-            row = rows[i]
-            n = len(row)
-            f0 = E(ci * dt)
+            terms = [j for j, a in enumerate(rows[i]) if a != 0.0]  # zero weights cost nothing
+            n = len(terms)
             factors = np.empty((max(n, 1),) + k2.shape)
             coefs = np.zeros(max(n, 1))
-            for j in range(n):
-                factors[j] = E((ci - tableau.c[j]) * dt)
-                coefs[j] = dt * row[j]
-            self.stage_factors.append((f0, factors, coefs, n))
+            which = np.zeros(max(n, 1), dtype=np.int64)
+            for t, j in enumerate(terms):
+                factors[t] = E((ci - tableau.c[j]) * dt)
+                coefs[t] = dt * rows[i][j]
+                which[t] = j
+            self.stage_factors.append((E(ci * dt), which, factors, coefs, n))
