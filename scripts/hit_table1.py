@@ -65,8 +65,10 @@ def main(argv=None):
         w.writerow(["quantity", "unit", "stocoll mean", "stocoll std", "paper Table 1"])
         for key, label, unit in ROWS:
             v = steady[key].values
-            w.writerow([label, unit, f"{np.mean(v):.4g}", f"{np.std(v):.2g}",
-                        TABLE1.get(key, "")])
+            if key == "eulerian_integral_time":  # a running estimate: its final value uses all the samples
+                w.writerow([label + " (final running estimate)", unit, f"{v[-1]:.4g}", "", TABLE1[key]])
+                continue
+            w.writerow([label, unit, f"{np.mean(v):.4g}", f"{np.std(v):.2g}", TABLE1.get(key, "")])
     print(open(args.out / "hit_table1.csv").read())
     print(f"averaged over t >= {start} s: {n} samples, t_end = {float(ds.time[-1]):.4g} s")
     plots(ds, steady, cfg, args.out)

@@ -132,7 +132,7 @@ class Simulation:
         self.box = PeriodicBox(config.box.length, n.grid_points)
         self.grid = SpectralGrid(self.box)
         self.backend = make_backend(self.grid, library=n.fft_library, threads=self.threads,
-                                    planner=n.fft_planner, wisdom=_wisdom)
+                                    planner=n.fft_planner, wisdom=_wisdom, parallelism=n.fft_parallelism)
         self.fluid = FluidSolver(self.grid, self.backend, config.fluid.kinematic_viscosity,
                                  build_sgs(config, self.box), build_forcing(config), n.scheme, n.time_step)
         self.fluid.set_state(build_initial_field(config, self.grid, self.backend))
@@ -355,8 +355,11 @@ class Simulation:
         if cfl > self.cfl_warn and not self.cfl_warned:
             self.cfl_warned = True
             log.warning("CFL = %.3g at step %d exceeds numerics.cfl_warn = %.3g (the %s linear stability bound "
-                        "is %.3g); the run continues, watch for instability", cfl, self.fluid.step_index,
-                        self.cfl_warn, self.fluid.tableau.name, cfl_bound(self.config))
+                        "is %.3g; it assumes the largest |u|+|v|+|w| meets the largest wavenumber in every "
+                        "direction, so it is pessimistic). The run continues and stops if CFL passes "
+                        "numerics.cfl_abort = %.3g; RK4 (numerics.scheme) allows 1.6 times the step",
+                        cfl, self.fluid.step_index, self.cfl_warn, self.fluid.tableau.name, cfl_bound(self.config),
+                        self.cfl_abort)
 
     def finish(self, steps: int, wall: float) -> dict:
         summary = self.run_summary(steps, wall)

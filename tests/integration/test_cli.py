@@ -105,16 +105,18 @@ def test_console_script_runs():
 
 @pytest.mark.parametrize("planner", ["estimate", "measure"])
 def test_same_seed_same_result_whatever_the_thread_count(planner):
+    """1 or 2 threads, whole-field or in-transform FFT parallelism: bitwise the same run."""
     runs = []
-    for threads in (1, 2):
+    for threads, parallelism in ((1, "components"), (2, "components"), (2, "transform")):
         cfg = load_config("smoke", [f"numerics.threads={threads}", f"numerics.fft_planner=\"{planner}\"",
+                                    f"numerics.fft_parallelism=\"{parallelism}\"", "numerics.grid_points=24",
                                     "run.stop_steps=12"])
         sim = Simulation(cfg, write=False)
         sim.run(progress=False)
         runs.append((sim.fluid.c.copy(), sim.series.column("q_f2")))
-    np.testing.assert_array_equal(runs[0][1], runs[1][1])
-    # FFTW's threaded plans may order sums differently: identical to round-off, not always bitwise
-    assert np.abs(runs[0][0] - runs[1][0]).max() <= 1e-12 * np.abs(runs[0][0]).max()
+    for c, q in runs[1:]:
+        np.testing.assert_array_equal(q, runs[0][1])
+        np.testing.assert_array_equal(c, runs[0][0])
 
 
 def test_snapshots_open_in_xarray(tmp_path):

@@ -42,15 +42,18 @@ def test_nonlinear_term_conserves_energy(solver_factory):
 
 
 def test_smagorinsky_term_dissipates_exactly_eps_sgs(solver_factory):
-    """With the sub-grid model, <u . N(u)> = -<2 nu_sgs S:S>: the stress enters with the dissipative sign."""
+    """With the sub-grid model, <u . N(u)> = -<2 nu_sgs S:S> to round-off: the stress has the dissipative sign.
+
+    Exact in discrete form too: u is band-limited, so the sum over retained modes equals the grid sum
+    <grad u : T> (discrete Parseval), whatever aliasing the product nu_sgs S carries.
+    """
     n = 24
     s = solver_factory(n=n, viscosity=0.0, sgs=Smagorinsky(0.17, 2 * np.pi / n))
     s.set_state(random_isotropic(s.grid, 1.0, 4.0, seed=12))
     work = s.dot(s.c, s.nonlinear_term(s.c))
     eps_sgs = s.subgrid_dissipation()
-    assert eps_sgs > 0
-    # not round-off: nu_sgs S_ij is a product that the 2/3 rule does not make alias-free
-    assert work == pytest.approx(-eps_sgs, rel=0.02)
+    assert eps_sgs > 0.1
+    assert work == pytest.approx(-eps_sgs, rel=1e-12)
 
 
 def test_inviscid_energy_conserved_to_time_stepping_error(solver_factory):

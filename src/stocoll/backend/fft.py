@@ -21,6 +21,11 @@ from ..grid import SpectralGrid
 
 FFT_LIBRARIES = ("fftw", "scipy")
 PLANNERS = ("estimate", "measure", "patient")
+PARALLELISMS = ("auto", "components", "transform")
+#: above this grid size ``auto`` parallelises inside each transform: the fields no longer fit in
+#: cache, two single-threaded transforms compete for memory bandwidth, and an odd number of
+#: components leaves a worker idle (measured here at 128^3: 124 ms against ~85 ms per LES right-hand side)
+AUTO_COMPONENTS_MAX_N = 96
 
 
 class SerialBackend:
@@ -42,6 +47,11 @@ class SerialBackend:
         ``fftw`` uses pyFFTW plans on aligned buffers; ``scipy`` uses ``scipy.fft``.
     threads : int
         Workers (>= 1).
+    parallelism : {"auto", "components", "transform"}
+        ``components``: each worker transforms whole fields with a one-thread
+        plan; ``transform``: one field at a time with a ``threads``-thread
+        plan (kernels still run on slabs in the workers); ``auto`` picks
+        ``components`` up to ``N = 96``.
     planner : {"estimate", "measure", "patient"}
         FFTW planning effort. ``estimate`` plans are the same from one process
         to the next; ``measure`` and ``patient`` time candidate algorithms, so a
@@ -50,7 +60,9 @@ class SerialBackend:
     """
 
     def __init__(self, grid: SpectralGrid, library: str = "fftw", threads: int = 1,
-                 planner: str = "estimate", wisdom: bytes | None = None):
+                 planner: str = "estimate", wisdom: bytes | None = None, parallelism: str = "auto"):
+        if parallelism not in PARALLELISMS:
+            raise ValueError(f"fft parallelism = {parallelism!r}: must be one of {PARALLELISMS}")
         if library not in FFT_LIBRARIES:
             raise ValueError(f"fft library = {library!r}: must be one of {FFT_LIBRARIES}")
         if planner not in PLANNERS:
@@ -63,6 +75,9 @@ class SerialBackend:
         self.planner = planner
         self.transforms = 0  # count of 3-D transforms executed, for cost accounting
         n = grid.n
+        if parallelism == "auto":
+            parallelism = "components" if n <= AUTO_COMPONENTS_MAX_N else "transform"
+        self.parallelism = parallelism if self.threads > 1 else "components"
         edges = np.linspace(0, n, self.threads + 1).round().astype(int)
         #: one slab of the first grid index per worker
         self.slabs = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
@@ -73,6 +88,7 @@ class SerialBackend:
             import scipy.fft as sfft
 
             self._sfft = sfft
+        self._plan_workers = self.threads if self.parallelism == "transform" else 1
         self._scratch = [self.empty_spectral() for _ in range(self.threads)]
 
     # ------------------------------------------------------------------ arrays
@@ -120,6 +136,14 @@ class SerialBackend:
         for f in [self._pool.submit(run, w) for w in range(min(self.threads, items))]:
             f.result()
 
+    def map_transforms(self, fn: Callable[[int, int], None], items: int) -> None:
+        """Like :meth:`map` for work made of transforms: sequential on worker 0 in ``transform`` mode."""
+        if self.parallelism == "transform":
+            for i in range(items):
+                fn(0, i)
+        else:
+            self.map(fn, items)
+
     def map_slabs(self, fn: Callable[[int, slice], None]) -> None:
         """Run ``fn(worker, slab)`` once per worker, slabs partitioning the first grid index."""
         self.map(lambda w, i: fn(w, self.slabs[i]), len(self.slabs))
@@ -133,12 +157,14 @@ class SerialBackend:
             pyfftw.import_wisdom(_wisdom_from_bytes(wisdom))
         flags = {"estimate": "FFTW_ESTIMATE", "measure": "FFTW_MEASURE", "patient": "FFTW_PATIENT"}[self.planner]
         self._fwd, self._inv = [], []
-        for _ in range(self.threads):
+        plan_threads = self.threads if self.parallelism == "transform" else 1
+        for _ in range(1 if self.parallelism == "transform" else self.threads):
             r = pyfftw.empty_aligned(self.grid.physical_shape, dtype=np.float64)
             c = pyfftw.empty_aligned(self.grid.spectral_shape, dtype=np.complex128)
-            self._fwd.append(pyfftw.FFTW(r, c, axes=(0, 1, 2), direction="FFTW_FORWARD", flags=(flags,), threads=1))
+            self._fwd.append(pyfftw.FFTW(r, c, axes=(0, 1, 2), direction="FFTW_FORWARD", flags=(flags,),
+                                         threads=plan_threads))
             self._inv.append(pyfftw.FFTW(c, r, axes=(0, 1, 2), direction="FFTW_BACKWARD",
-                                         flags=(flags, "FFTW_DESTROY_INPUT"), threads=1))
+                                         flags=(flags, "FFTW_DESTROY_INPUT"), threads=plan_threads))
 
     def forward_one(self, r: np.ndarray, c: np.ndarray, worker: int = 0) -> None:
         """Real-to-complex transform of one (N, N, N) field into ``c``, on worker ``worker``'s plan."""
@@ -148,7 +174,7 @@ class SerialBackend:
             p.update_arrays(r, c)
             p.execute()
         else:
-            c[...] = self._sfft.rfftn(r, workers=1)
+            c[...] = self._sfft.rfftn(r, workers=self._plan_workers)
 
     def inverse_one(self, c: np.ndarray, r: np.ndarray, worker: int = 0) -> None:
         """Complex-to-real transform of one half-layout field; may overwrite ``c``."""
@@ -159,14 +185,14 @@ class SerialBackend:
             p.execute()
         else:
             # norm="forward" puts 1/N^3 on the forward transform: the inverse is then unnormalised
-            r[...] = self._sfft.irfftn(c, s=self.grid.physical_shape, workers=1, norm="forward")
+            r[...] = self._sfft.irfftn(c, s=self.grid.physical_shape, workers=self._plan_workers, norm="forward")
 
     def forward(self, phys: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Forward transforms of ``(m, N, N, N)`` (or one field), components spread over the workers."""
         if phys.ndim == 3:
             self.forward_one(phys, out)
         else:
-            self.map(lambda w, i: self.forward_one(phys[i], out[i], w), phys.shape[0])
+            self.map_transforms(lambda w, i: self.forward_one(phys[i], out[i], w), phys.shape[0])
         return out
 
     def inverse(self, spec: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -174,7 +200,7 @@ class SerialBackend:
         if spec.ndim == 3:
             self.inverse_one(spec, out)
         else:
-            self.map(lambda w, i: self.inverse_one(spec[i], out[i], w), spec.shape[0])
+            self.map_transforms(lambda w, i: self.inverse_one(spec[i], out[i], w), spec.shape[0])
         return out
 
     def export_wisdom(self) -> bytes:
@@ -194,8 +220,8 @@ class SerialBackend:
         return float(np.max(a))
 
     def describe(self) -> str:
-        return (f"{self.library} ({self.planner} plans, {self.threads} worker{'s' if self.threads > 1 else ''}, "
-                f"one thread per transform)")
+        how = "one thread per transform" if self.parallelism == "components" else "threads inside each transform"
+        return f"{self.library} ({self.planner} plans, {self.threads} worker{'s' if self.threads > 1 else ''}, {how})"
 
     def close(self) -> None:
         if self._pool is not None:
@@ -215,8 +241,9 @@ def _wisdom_from_bytes(b: bytes) -> tuple[bytes, bytes, bytes]:
 
 
 def make_backend(grid: SpectralGrid, library: str = "fftw", threads: int | None = None,
-                 planner: str = "estimate", wisdom: bytes | None = None) -> SerialBackend:
+                 planner: str = "estimate", wisdom: bytes | None = None, parallelism: str = "auto") -> SerialBackend:
     """Build the serial backend; ``threads=None`` uses all cores."""
     if threads is None:
         threads = os.cpu_count() or 1
-    return SerialBackend(grid, library=library, threads=threads, planner=planner, wisdom=wisdom)
+    return SerialBackend(grid, library=library, threads=threads, planner=planner, wisdom=wisdom,
+                         parallelism=parallelism)

@@ -106,6 +106,9 @@ class NumericsConfig(Section):
     fft_library: Literal["fftw", "scipy"] = _field("fftw", "-", "FFT library: FFTW via pyFFTW, or scipy.fft")
     fft_planner: Literal["estimate", "measure", "patient"] = _field(
         "measure", "-", "FFTW planning effort; the plan is saved with checkpoints so a resumed run is identical")
+    fft_parallelism: Literal["auto", "components", "transform"] = _field(
+        "auto", "-", "'components': each thread transforms whole fields; 'transform': all threads on one "
+        "transform; 'auto': components up to 96^3")
     threads: int = _field(0, "-", "threads for kernels and FFTs (0: all available cores)", ge=0, le=1024)
     cfl_warn: float | None = _field(None, "-", "warn when dt max(|u|+|v|+|w|)/dx exceeds this "
                                     "(default: the scheme's linear stability bound)", gt=0)

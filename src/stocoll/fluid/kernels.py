@@ -101,39 +101,47 @@ def momentum_flux(u, s, cdelta2, out, with_strain):
 
 
 @njit(**_FAST)
-def projected_divergence(t_hat, kx, ky, kz, inv_k2, mask, scale, out):
-    """``N_i = P_ij (-i k_l T_jl) * scale``, masked: the divergence-free nonlinear term.
+def projected_divergence(t_hat, kx, ky, kz, nx_int, ny_int, nz_int, cutoff, kappa0, scale, out):
+    """``N_i = P_ij (-i k_l T_jl) * scale`` on retained modes, 0 elsewhere: the divergence-free nonlinear term.
 
     ``t_hat``: (5, N, N, Nh), the transforms of :func:`momentum_flux` (``T_33``
     taken as 0, see there). ``P_ij = delta_ij - k_i k_j / k^2`` projects out the
     pressure gradient; ``scale = 1/N^3`` turns the unnormalised forward
-    transform into Fourier coefficients. ``out``: (3, N, N, Nh).
+    transform into Fourier coefficients. The 2/3 mask (``|n_i| <= cutoff``) and
+    ``1/k^2 = 1/(kappa0^2 |n|^2)`` come from the integer wavenumbers
+    ``n*_int`` rather than from stored arrays: this kernel is memory-bound.
+    ``out``: (3, N, N, Nh).
     """
     nx, ny, nz = out.shape[1], out.shape[2], out.shape[3]
+    inv_k0sq = 1.0 / (kappa0 * kappa0)
     for i in range(nx):
         k1 = kx[i]
+        a = nx_int[i]
         for j in range(ny):
             k2 = ky[j]
+            b = ny_int[j]
             for l in range(nz):
-                m = mask[i, j, l]
-                if m == 0.0:
+                d = nz_int[l]
+                if abs(a) > cutoff or abs(b) > cutoff or d > cutoff:
                     out[0, i, j, l] = 0.0
                     out[1, i, j, l] = 0.0
                     out[2, i, j, l] = 0.0
                     continue
+                n2 = a * a + b * b + d * d
+                ik2 = inv_k0sq / n2 if n2 > 0 else 0.0
                 k3 = kz[l]
                 t11 = t_hat[0, i, j, l]
                 t22 = t_hat[1, i, j, l]
                 t12 = t_hat[2, i, j, l]
                 t13 = t_hat[3, i, j, l]
                 t23 = t_hat[4, i, j, l]
-                f = -1j * scale * m
+                f = -1j * scale
                 n1 = f * (k1 * t11 + k2 * t12 + k3 * t13)
-                n2 = f * (k1 * t12 + k2 * t22 + k3 * t23)
+                n2c = f * (k1 * t12 + k2 * t22 + k3 * t23)
                 n3 = f * (k1 * t13 + k2 * t23)
-                kn = (k1 * n1 + k2 * n2 + k3 * n3) * inv_k2[i, j, l]
+                kn = (k1 * n1 + k2 * n2c + k3 * n3) * ik2
                 out[0, i, j, l] = n1 - k1 * kn
-                out[1, i, j, l] = n2 - k2 * kn
+                out[1, i, j, l] = n2c - k2 * kn
                 out[2, i, j, l] = n3 - k3 * kn
 
 
@@ -149,25 +157,30 @@ def add_scaled(out, a, coef):
 
 
 @njit(**_FAST)
-def stage_combination(u0, f0, rates, which, factors, coefs, nterms, out):
+def stage_combination(u0, nx_int, ny_int, nz_int, f0, rates, which, factors, coefs, nterms, out):
     """Lawson integrating-factor Runge–Kutta combination.
 
     ``out = f0 * u0 + sum_{t < nterms} coefs[t] * factors[t] * rates[which[t]]``, with
     ``f0`` and ``factors[t]`` the exact viscous propagators ``exp(-nu k^2 dt_t)``
-    (real, (N, N, Nh)), ``rates[s]`` the non-stiff right-hand side of stage ``s``
-    ((3, N, N, Nh) complex) and ``coefs[t] = dt a_t``. The propagators are read
-    once per mode for all three components.
+    tabulated by the integer ``|n|^2`` (shapes (M,) and (nterms, M)): they fit
+    in cache, where per-mode arrays would double the memory traffic.
+    ``rates[s]`` is the non-stiff right-hand side of stage ``s`` ((3, N, N, Nh)
+    complex) and ``coefs[t] = dt a_t``.
     """
     nx, ny, nz = u0.shape[1], u0.shape[2], u0.shape[3]
     for i in range(nx):
+        a = nx_int[i]
         for j in range(ny):
+            b = ny_int[j]
             for l in range(nz):
-                e0 = f0[i, j, l]
+                d = nz_int[l]
+                n2 = a * a + b * b + d * d
+                e0 = f0[n2]
                 a0 = e0 * u0[0, i, j, l]
                 a1 = e0 * u0[1, i, j, l]
                 a2 = e0 * u0[2, i, j, l]
                 for t in range(nterms):
-                    g = coefs[t] * factors[t, i, j, l]
+                    g = coefs[t] * factors[t, n2]
                     s = which[t]
                     a0 += g * rates[s, 0, i, j, l]
                     a1 += g * rates[s, 1, i, j, l]

@@ -83,10 +83,14 @@ class FluidSolver:
         kx, ky, kz = grid.wavevector
         self.kx, self.ky, self.kz = kx, ky, kz
         self.mask = grid.dealias_mask
-        self.inv_k2 = grid.inverse_k2
         self.weight1d = grid.weight.ravel().copy()
         self.scale = 1.0 / grid.n**3
-        self.integrator = IntegratingFactorRK(self.tableau, grid.k2, self.viscosity, self.dt)
+        ix, iy, iz = grid.integer_wavenumbers
+        self.nx_int, self.ny_int, self.nz_int = ix.ravel().copy(), iy.ravel().copy(), iz.ravel().copy()
+        self.cutoff = grid.dealias_cutoff
+        self.kappa0 = grid.box.kappa0
+        max_n2 = int(3 * (grid.n // 2) ** 2)
+        self.integrator = IntegratingFactorRK(self.tableau, self.kappa0, max_n2, self.viscosity, self.dt)
 
         b = backend
         s = self.tableau.stages
@@ -147,7 +151,7 @@ class FluidSolver:
             kernels.spectral_input(c, kx, ky, kz, m, scratch)
             b.inverse_one(scratch, phys[m], w)
 
-        b.map(task, len(components))
+        b.map_transforms(task, len(components))
 
     def rhs(self, c: np.ndarray, out: np.ndarray, reuse_velocity: bool = False) -> None:
         """Non-stiff right-hand side ``N(c) + f`` into ``out`` (3, N, N, Nh).
@@ -162,8 +166,9 @@ class FluidSolver:
         cd2, ws = self.cdelta2, self.with_strain
         b.map_slabs(lambda w, sl: kernels.momentum_flux(phys[:3, sl], phys[3:8, sl], cd2, phys[3:8, sl], ws))
         b.forward(phys[3:8], spec)
-        kx, ky, kz, ik2, mask, scale = self.kx, self.ky, self.kz, self.inv_k2, self.mask, self.scale
-        b.map_slabs(lambda w, sl: kernels.projected_divergence(spec[:, sl], kx[sl], ky, kz, ik2[sl], mask[sl],
+        kx, ky, kz, scale = self.kx, self.ky, self.kz, self.scale
+        ix, iy, iz, cut, k0 = self.nx_int, self.ny_int, self.nz_int, self.cutoff, self.kappa0
+        b.map_slabs(lambda w, sl: kernels.projected_divergence(spec[:, sl], kx[sl], ky, kz, ix[sl], iy, iz, cut, k0,
                                                                 scale, out[:, sl]))
         self.forcing.add(self, c, out)
 
@@ -204,8 +209,9 @@ class FluidSolver:
         """Stage value ``i`` (or the new state for ``i = stages``) into ``_stage``."""
         f0, which, factors, coefs, n = self.integrator.stage_factors[i]
         c0, rates, out = self.c, self._rates, self._stage
-        self.backend.map_slabs(lambda w, sl: kernels.stage_combination(c0[:, sl], f0[sl], rates[:, :, sl], which,
-                                                                       factors[:, sl], coefs, n, out[:, sl]))
+        ix, iy, iz = self.nx_int, self.ny_int, self.nz_int
+        self.backend.map_slabs(lambda w, sl: kernels.stage_combination(c0[:, sl], ix[sl], iy, iz, f0, rates[:, :, sl],
+                                                                       which, factors, coefs, n, out[:, sl]))
 
     # ------------------------------------------------------- diagnostics
     def kinetic_energy(self, c: np.ndarray | None = None) -> float:
@@ -244,7 +250,7 @@ class FluidSolver:
             kernels.spectral_input(c, self.kx, self.ky, self.kz, 3 + i, scratch)
             b.inverse_one(scratch, out[order[i]], w)
 
-        b.map(task, 5)
+        b.map_transforms(task, 5)
         out[2] = -out[0] - out[1]
         return out
 

@@ -90,17 +90,20 @@ class IntegratingFactorRK:
     ----------
     stage_factors : list of (f0, which, factors, coefs, n)
         For stage ``i`` (and for the final combination, index ``stages``):
-        ``f0 = E(c_i h)`` (N, N, Nh) and, for the ``n`` earlier stages ``which``
-        with a non-zero coefficient, ``factors`` (n, N, N, Nh) and ``coefs`` (n,),
-        such that the stage value is ``f0 c_n + sum_t coefs[t] factors[t] N_which[t]``.
+        ``f0 = E(c_i h)`` and, for the ``n`` earlier stages ``which`` with a
+        non-zero coefficient, ``factors`` (n, M) and ``coefs`` (n,), such that
+        the stage value is ``f0 c_n + sum_t coefs[t] factors[t] N_which[t]``.
+        Propagators are tabulated by the integer ``|n|^2 = 0 .. M-1``
+        (``k^2 = kappa0^2 |n|^2``).
     """
 
-    def __init__(self, tableau: ButcherTableau, k2: np.ndarray, viscosity: float, dt: float):
+    def __init__(self, tableau: ButcherTableau, kappa0: float, max_n2: int, viscosity: float, dt: float):
         self.tableau = tableau
         self.dt = float(dt)
         s = tableau.stages
         rows = [tuple(r) for r in tableau.a] + [tuple(tableau.b)]
         cs = list(tableau.c) + [1.0]
+        k2 = kappa0**2 * np.arange(max_n2 + 1, dtype=float)
 
         def E(tau):
             return np.exp(-viscosity * k2 * tau)
@@ -110,7 +113,7 @@ class IntegratingFactorRK:
             ci = cs[i]
             terms = [j for j, a in enumerate(rows[i]) if a != 0.0]  # zero weights cost nothing
             n = len(terms)
-            factors = np.empty((max(n, 1),) + k2.shape)
+            factors = np.empty((max(n, 1), k2.size))
             coefs = np.zeros(max(n, 1))
             which = np.zeros(max(n, 1), dtype=np.int64)
             for t, j in enumerate(terms):
