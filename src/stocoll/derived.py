@@ -32,7 +32,8 @@ def derived_quantities(cfg: SimulationConfig) -> list[str]:
         q = cfg.forcing.target_energy
         urms = np.sqrt(2 * q / 3)
         lines.append(f"target rms velocity u'         {urms:.4g} m/s")
-        lines.append(f"CFL estimate (max|u|sum ~ 4.5 u') {dt * 4.5 * urms / box.spacing:.3g}")
+        # max(|u|+|v|+|w|) is about 7.7 u' in the paper's forced flow (hit preset, 64^3)
+        lines.append(f"CFL estimate (max|u|+|v|+|w| ~ 8 u') {dt * 8 * urms / box.spacing:.3g}")
     bound = cfl_bound(cfg)
     lines.append(f"CFL linear stability bound     {bound:.3g} ({cfg.numerics.scheme})")
     lines.append(f"viscous factor nu kmax^2 dt    {nu * 3 * grid.kmax_dealiased**2 * dt:.3g} (integrated exactly)")

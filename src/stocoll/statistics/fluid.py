@@ -8,7 +8,8 @@ LES field; ``nu`` is the molecular kinematic viscosity:
 - ``E(kappa)``: kinetic energy per unit wavenumber in shells of width
   ``kappa0 = 2 pi / L``, so that ``sum E kappa0 = q_f^2``;
 - Taylor microscale ``lambda = sqrt(15 nu u'^2 / eps_res)`` (from the resolved
-  velocity gradients, its definition), ``Re_lambda = u' lambda / nu``;
+  velocity gradients, its definition), ``Re_lambda = u' lambda / nu``, Taylor
+  time ``tau_T = lambda / u'``;
 - longitudinal integral length ``L_11 = pi / (2 u'^2) int E(kappa)/kappa dkappa``,
   ``Re_L = u' L_11 / nu``; also ``Re_L,eps = q_f^4 / (nu eps)``;
 - Kolmogorov scales from the total dissipation: ``eta = (nu^3/eps)^(1/4)``,
@@ -34,6 +35,7 @@ FLUID_VARIABLES: dict[str, tuple[str, str]] = {
     "injection": ("m^2/s^3", "power of the forcing <f.u>"),
     "taylor_microscale": ("m", "Taylor microscale sqrt(15 nu u'^2 / eps_res)"),
     "re_lambda": ("1", "Taylor Reynolds number u' lambda / nu"),
+    "taylor_time": ("s", "Taylor time scale lambda / u'"),
     "integral_length": ("m", "longitudinal integral length L_11 from E(kappa)"),
     "re_l": ("1", "turbulent Reynolds number u' L_11 / nu"),
     "re_l_eps": ("1", "turbulent Reynolds number q_f^4 / (nu eps)"),
@@ -87,6 +89,7 @@ class FluidStatistics:
                 "injection": float(getattr(solver.forcing, "injection", 0.0)),
                 "taylor_microscale": lam,
                 "re_lambda": urms * lam / nu if nu > 0 else np.inf,
+                "taylor_time": lam / urms if urms > 0 else np.nan,
                 "integral_length": l11,
                 "re_l": urms * l11 / nu if nu > 0 else np.inf,
                 "re_l_eps": q**2 / (nu * eps) if nu > 0 and eps > 0 else np.inf,
