@@ -23,13 +23,19 @@ def taylor_green_2d_exact(c0: np.ndarray, viscosity: float, wavenumber: float, t
 
 
 def reference_dir() -> Path | None:
-    """The shared reference-data folder: ``$STOCOLL_REFERENCE`` or ``shared/reference`` beside the repo."""
+    """Folder holding the reference data.
+
+    Looked for in order: ``$STOCOLL_REFERENCE``; ``shared/reference`` beside
+    (or above) the source tree; the copy under ``tests/data`` of the source
+    tree (a byte-for-byte copy, with its provenance in its README).
+    """
     env = os.environ.get("STOCOLL_REFERENCE")
     candidates = [Path(env)] if env else []
     here = Path(__file__).resolve()
     for parent in here.parents:
         candidates.append(parent / "shared" / "reference")
         candidates.append(parent.parent / "shared" / "reference")
+    candidates += [parent / "tests" / "data" for parent in here.parents]
     for c in candidates:
         if (c / REFERENCE_FILE).is_file():
             return c
