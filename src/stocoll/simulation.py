@@ -49,6 +49,8 @@ log = logging.getLogger("stocoll")
 CHECKPOINT_NAME = "checkpoint.npz"
 STATISTICS_NAME = "statistics.nc"
 CONFIG_NAME = "config.toml"
+#: statistics that are running estimates over the whole run: summaries report their final value
+RUNNING_ESTIMATES = ("eulerian_integral_time",)
 
 
 def build_sgs(config: SimulationConfig, box: PeriodicBox):
@@ -380,7 +382,9 @@ class Simulation:
             for k in self.series.variables:
                 col = self.series.column(k)[sel]
                 col = col[np.isfinite(col)]
-                if col.size:
+                if col.size and k in RUNNING_ESTIMATES:  # its last value already uses every sample
+                    averages[k], fluctuations[k] = float(col[-1]), float("nan")
+                elif col.size:
                     averages[k] = float(np.mean(col))
                     fluctuations[k] = float(np.std(col))
         return {
@@ -411,7 +415,8 @@ def format_summary(s: dict) -> str:
         for k, unit in (("q_f2", "m^2/s^2"), ("re_lambda", ""), ("re_l", ""), ("eulerian_integral_time", "s"),
                         ("tau_eta", "s"), ("eta", "m"), ("eps", "m^2/s^3")):
             if k in a:
-                lines.append(f"    {k:24s} {a[k]:.4g} ± {d[k]:.2g} {unit}")
+                spread = "(final running estimate)" if k in RUNNING_ESTIMATES else f"± {d[k]:.2g}"
+                lines.append(f"    {k:24s} {a[k]:.4g} {spread} {unit}")
     return "\n".join(lines)
 
 

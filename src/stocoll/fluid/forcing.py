@@ -21,10 +21,11 @@ from ..rng import generator_state_from_json, generator_state_to_json, philox
 from . import kernels
 
 
-class NoForcing:
-    """Decaying turbulence: no forcing."""
+class Forcing:
+    """Base of the forcing schemes: every hook does nothing (subclasses override what they need)."""
 
-    name = "none"
+    name = "base"
+    injection = 0.0  # power of the force [m^2/s^3], for the statistics
 
     def prepare(self, solver) -> None:
         pass
@@ -45,10 +46,16 @@ class NoForcing:
         pass
 
     def describe(self) -> str:
-        return "none"
+        return self.name
 
 
-class TriggeredForcing:
+class NoForcing(Forcing):
+    """Decaying turbulence: no forcing."""
+
+    name = "none"
+
+
+class TriggeredForcing(Forcing):
     """The paper's triggered forcing (Eq. 4, after Mallouppas et al. 2013).
 
     ``f = (1/dt) (sqrt(q_wanted) - sqrt(q_computed)) / sqrt(q_wanted) * v_trig``
@@ -186,7 +193,7 @@ class TriggeredForcing:
                 f"amplitude={self.amplitude:g}")
 
 
-class LinearForcing:
+class LinearForcing(Forcing):
     """Linear forcing ``f = A u`` (Lundgren 2003; Rosales & Meneveau 2005) at fixed energy.
 
     ``A`` is chosen at every stage so that the resolved energy obeys
@@ -203,15 +210,6 @@ class LinearForcing:
         self.relaxation_time = float(relaxation_time)
         self.coefficient = 0.0
         self.injection = 0.0
-
-    def prepare(self, solver) -> None:
-        pass
-
-    def begin_step(self, solver, c, dt) -> None:
-        pass
-
-    def end_step(self, solver, c, dt) -> None:
-        pass
 
     def add(self, solver, c_stage, rate) -> None:
         q = solver.kinetic_energy(c_stage)

@@ -35,6 +35,7 @@ import numpy as np
 from ..backend import SerialBackend
 from ..grid import SpectralGrid
 from . import kernels
+from .forcing import NoForcing
 from .timestepping import SCHEMES, ButcherTableau, IntegratingFactorRK
 
 
@@ -175,7 +176,7 @@ class FluidSolver:
     def nonlinear_term(self, c: np.ndarray) -> np.ndarray:
         """``N(c)`` alone (no forcing), as a new array; for tests and diagnostics."""
         out = self.backend.zeros_spectral(3)
-        forcing, self.forcing = self.forcing, _Unforced
+        forcing, self.forcing = self.forcing, NoForcing()
         try:
             self.rhs(c, out)
         finally:
@@ -274,9 +275,3 @@ class FluidSolver:
 
     def is_finite(self) -> bool:
         return bool(np.isfinite(self.kinetic_energy()))
-
-
-class _Unforced:
-    @staticmethod
-    def add(solver, c, rate):
-        pass
