@@ -1,0 +1,252 @@
+"""Numba kernels of the particle phase: interpolation, drag and time integration.
+
+Pure, typed, allocation-free, parallel over particles (``prange``); each
+particle's sub-steps run inside one pass with its state in registers, as
+``shared/design/PERFORMANCE.md`` advises. Shapes: positions, velocities
+``(3, n)``; grid velocity ``(3, N, N, N)`` on the points ``x_j = j dx``.
+
+Codes (the component registries in :mod:`stocoll.particles` map names to them):
+interpolation 0 trilinear, 1 tricubic Lagrange (4x4x4); drag 0 Stokes,
+1 Schiller–Naumann; integrator 0 Verlet, 1 exponential.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+_PAR = dict(cache=True, parallel=True, nogil=True, fastmath=False)
+_INL = dict(cache=True, inline="always")
+
+TRILINEAR, TRICUBIC = 0, 1
+STOKES, SCHILLER_NAUMANN = 0, 1
+VERLET, EXPONENTIAL = 0, 1
+
+
+@njit(**_INL)
+def _cell(x, inv_dx, n):
+    """Cell index ``i`` with ``x_i <= x < x_i+1`` and the fraction ``t`` in [0, 1), for ``x`` in [0, L)."""
+    s = x * inv_dx
+    i = int(math.floor(s))
+    t = s - i
+    if i >= n:  # x rounded up to L
+        i -= n
+    elif i < 0:
+        i += n
+    return i, t
+
+
+@njit(**_INL)
+def _wrap(i, n):
+    if i >= n:
+        return i - n
+    if i < 0:
+        return i + n
+    return i
+
+
+@njit(**_INL)
+def trilinear(u, x0, x1, x2, inv_dx, n):
+    """Trilinear interpolation of the three components of ``u`` at a point in [0, L)^3."""
+    i, tx = _cell(x0, inv_dx, n)
+    j, ty = _cell(x1, inv_dx, n)
+    k, tz = _cell(x2, inv_dx, n)
+    i1 = _wrap(i + 1, n)
+    j1 = _wrap(j + 1, n)
+    k1 = _wrap(k + 1, n)
+    wx0, wy0, wz0 = 1.0 - tx, 1.0 - ty, 1.0 - tz
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    for a in range(2):
+        ia = i if a == 0 else i1
+        wa = wx0 if a == 0 else tx
+        for b in range(2):
+            jb = j if b == 0 else j1
+            wab = wa * (wy0 if b == 0 else ty)
+            for c in range(2):
+                kc = k if c == 0 else k1
+                w = wab * (wz0 if c == 0 else tz)
+                r0 += w * u[0, ia, jb, kc]
+                r1 += w * u[1, ia, jb, kc]
+                r2 += w * u[2, ia, jb, kc]
+    return r0, r1, r2
+
+
+@njit(**_INL)
+def _lagrange4(t):
+    """Cubic Lagrange weights on the nodes -1, 0, 1, 2 at ``t`` in [0, 1)."""
+    tm1 = t - 1.0
+    tm2 = t - 2.0
+    tp1 = t + 1.0
+    return (-t * tm1 * tm2 / 6.0, tp1 * tm1 * tm2 / 2.0, -tp1 * t * tm2 / 2.0, tp1 * t * tm1 / 6.0)
+
+
+@njit(**_INL)
+def tricubic(u, x0, x1, x2, inv_dx, n):
+    """Third-order (tricubic Lagrange, 4x4x4 stencil) periodic interpolation, as in the paper's DPS."""
+    i, tx = _cell(x0, inv_dx, n)
+    j, ty = _cell(x1, inv_dx, n)
+    k, tz = _cell(x2, inv_dx, n)
+    wx = _lagrange4(tx)
+    wy = _lagrange4(ty)
+    wz = _lagrange4(tz)
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    for a in range(4):
+        ia = _wrap(i + a - 1, n)
+        for b in range(4):
+            jb = _wrap(j + b - 1, n)
+            wab = wx[a] * wy[b]
+            for c in range(4):
+                kc = _wrap(k + c - 1, n)
+                w = wab * wz[c]
+                r0 += w * u[0, ia, jb, kc]
+                r1 += w * u[1, ia, jb, kc]
+                r2 += w * u[2, ia, jb, kc]
+    return r0, r1, r2
+
+
+@njit(**_INL)
+def interpolate_one(u, x0, x1, x2, inv_dx, n, scheme):
+    if scheme == TRICUBIC:
+        return tricubic(u, x0, x1, x2, inv_dx, n)
+    return trilinear(u, x0, x1, x2, inv_dx, n)
+
+
+#: Schiller–Naumann correction ``0.15 Re^0.687`` tabulated on ``Re = j / SN_TABLE_RESOLUTION``
+#: for ``Re`` up to ``SN_TABLE_MAX``: a linear look-up replaces ``exp`` and ``log`` on the
+#: critical path of every sub-step (measured: 24 -> 39 million sub-steps/s, trilinear).
+#: Linear interpolation error on ``f_D``: below 1.5e-5 for ``Re >= SN_TABLE_EXACT_BELOW``
+#: (where the exact power is used instead) and below 1e-7 for ``Re >= 1``.
+SN_TABLE_RESOLUTION = 256.0
+SN_TABLE_MAX = 128.0
+SN_TABLE_EXACT_BELOW = 1.0 / 64.0
+SN_TABLE = 0.15 * (np.arange(int(SN_TABLE_MAX * SN_TABLE_RESOLUTION) + 2) / SN_TABLE_RESOLUTION) ** 0.687
+
+
+@njit(**_INL)
+def drag_factor(re_p, law):
+    """``f_D``: 1 (Stokes) or ``1 + 0.15 Re_p^0.687`` (Schiller–Naumann, paper Eq. 10)."""
+    if law == SCHILLER_NAUMANN:
+        if re_p <= 0.0:
+            return 1.0
+        if re_p < SN_TABLE_EXACT_BELOW or re_p >= SN_TABLE_MAX:
+            return 1.0 + 0.15 * math.exp(0.687 * math.log(re_p))
+        s = re_p * SN_TABLE_RESOLUTION
+        j = int(s)
+        t = s - j
+        a = SN_TABLE[j]
+        return 1.0 + a + t * (SN_TABLE[j + 1] - a)
+    return 1.0
+
+
+@njit(**_INL)
+def _periodic(x, length):
+    if x >= length:
+        x -= length
+        if x >= length:
+            x = x % length
+    elif x < 0.0:
+        x += length
+        if x < 0.0:
+            x = x % length
+    if x >= length:  # -tiny + L rounds to L
+        x = 0.0
+    return x
+
+
+@njit(**_PAR)
+def interpolate(u, x, inv_dx, scheme, out):
+    """Fluid velocity at every particle: ``out[:, p] = u(x[:, p])``."""
+    n = u.shape[1]
+    for p in prange(x.shape[1]):
+        r0, r1, r2 = interpolate_one(u, x[0, p], x[1, p], x[2, p], inv_dx, n, scheme)
+        out[0, p] = r0
+        out[1, p] = r1
+        out[2, p] = r2
+
+
+#: particles advanced together through all sub-steps: their state stays in L1 (a chunk of 9 x 256
+#: doubles is 18 KB) while the innermost loop runs over independent particles, so the core overlaps
+#: their interpolation gathers and drag arithmetic (one particle at a time is latency-bound)
+CHUNK = 256
+
+
+@njit(**_PAR)
+def advance(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, scheme, law, integrator):
+    """Advance every particle by ``substeps`` sub-steps of ``dt`` on the frozen grid velocity ``u``.
+
+    Equation of motion (paper Eqs. 6–10): ``dx/dt = v``, ``dv/dt = (u_f - v) / tau_p``,
+    ``tau_p = tau_stokes / f_D(Re_p)``, ``Re_p = re_coef |u_f - v|``, given per particle
+    (arrays of length n) as ``inv_tau_stokes = 18 mu_f / (rho_p d^2)`` [1/s] and
+    ``re_coef = rho_f d / mu_f`` [s/m].
+
+    Integrators, per sub-step with ``u_f`` and ``tau_p`` taken at its start:
+
+    - Verlet (velocity Verlet with the drag at the new position taken
+      implicitly in ``v'``): ``x' = x + v dt + a dt^2/2``, ``a = (u_f - v)/tau``;
+      ``v' = (v + dt/2 (a + u_f(x')/tau)) / (1 + dt/(2 tau))``; one
+      interpolation per sub-step (at ``x'``, reused by the next sub-step).
+    - exponential (exact for frozen ``u_f`` and ``tau_p``):
+      ``v' = u_f + (v - u_f) e``, ``x' = x + u_f dt + (v - u_f) tau (1 - e)``, ``e = exp(-dt/tau)``.
+
+    ``uf`` must hold the fluid velocity at ``x`` on entry (see :func:`interpolate`);
+    on return it holds it at the final position, so the statistics see ``v`` and
+    ``u_f`` at the same point, and ``x`` is in [0, L)^3.
+    """
+    n = u.shape[1]
+    npart = x.shape[1]
+    nchunks = (npart + CHUNK - 1) // CHUNK
+    for ch in prange(nchunks):
+        lo = ch * CHUNK
+        hi = min(lo + CHUNK, npart)
+        for _ in range(substeps):
+            for p in range(lo, hi):
+                x0 = x[0, p]
+                x1 = x[1, p]
+                x2 = x[2, p]
+                v0 = v[0, p]
+                v1 = v[1, p]
+                v2 = v[2, p]
+                f0 = uf[0, p]
+                f1 = uf[1, p]
+                f2 = uf[2, p]
+                w0 = f0 - v0
+                w1 = f1 - v1
+                w2 = f2 - v2
+                fd = drag_factor(re_coef[p] * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), law)
+                inv_tau = fd * inv_tau_stokes[p]
+                if integrator == EXPONENTIAL:
+                    e = math.exp(-dt * inv_tau)
+                    g = (1.0 - e) / inv_tau
+                    x0 = _periodic(x0 + f0 * dt - w0 * g, length)
+                    x1 = _periodic(x1 + f1 * dt - w1 * g, length)
+                    x2 = _periodic(x2 + f2 * dt - w2 * g, length)
+                    v0 = f0 - w0 * e
+                    v1 = f1 - w1 * e
+                    v2 = f2 - w2 * e
+                    f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, scheme)
+                else:
+                    c = 0.5 * dt * inv_tau
+                    h = c * dt
+                    x0 = _periodic(x0 + v0 * dt + h * w0, length)
+                    x1 = _periodic(x1 + v1 * dt + h * w1, length)
+                    x2 = _periodic(x2 + v2 * dt + h * w2, length)
+                    f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, scheme)
+                    den = 1.0 / (1.0 + c)
+                    v0 = (v0 + c * (w0 + f0)) * den
+                    v1 = (v1 + c * (w1 + f1)) * den
+                    v2 = (v2 + c * (w2 + f2)) * den
+                x[0, p] = x0
+                x[1, p] = x1
+                x[2, p] = x2
+                v[0, p] = v0
+                v[1, p] = v1
+                v[2, p] = v2
+                uf[0, p] = f0
+                uf[1, p] = f1
+                uf[2, p] = f2
