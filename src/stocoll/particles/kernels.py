@@ -250,3 +250,90 @@ def advance(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, 
                 uf[0, p] = f0
                 uf[1, p] = f1
                 uf[2, p] = f2
+
+
+@njit(cache=True, nogil=True)
+def cell_order(x, inv_dx, n):
+    """Permutation sorting particles by grid cell (counting sort, O(n)); stable, so deterministic.
+
+    Cells are numbered ``(i N + j) N + k``; particles of a cell keep their order.
+    Sorted particles gather neighbouring grid values from cache.
+    """
+    npart = x.shape[1]
+    ncell = n * n * n
+    counts = np.zeros(ncell + 1, dtype=np.int64)
+    cell = np.empty(npart, dtype=np.int64)
+    for p in range(npart):
+        i, _ = _cell(x[0, p], inv_dx, n)
+        j, _ = _cell(x[1, p], inv_dx, n)
+        k, _ = _cell(x[2, p], inv_dx, n)
+        c = (i * n + j) * n + k
+        cell[p] = c
+        counts[c + 1] += 1
+    for c in range(ncell):
+        counts[c + 1] += counts[c]
+    order = np.empty(npart, dtype=np.int64)
+    for p in range(npart):
+        c = cell[p]
+        order[counts[c]] = p
+        counts[c] += 1
+    return order
+
+
+@njit(cache=True, nogil=True)
+def random_nonoverlapping(candidates, length, diameter, cells_per_side, wanted):
+    """Random sequential addition of equal spheres without overlap in a periodic cube.
+
+    ``candidates`` (m, 3) holds positions in [0, 1)^3 (scaled by ``length``),
+    tried in order; one is kept when no accepted sphere has its centre within
+    ``diameter`` (periodic minimum image). Neighbours come from a linked cell
+    list of ``cells_per_side^3`` cells of side >= ``diameter``. Stops after
+    ``wanted`` acceptances. Returns the accepted positions (3, k) and the number
+    of candidates used; the caller checks ``k``.
+    """
+    m = candidates.shape[0]
+    nc = cells_per_side
+    side = length / nc
+    head = -np.ones(nc * nc * nc, dtype=np.int64)
+    nxt = -np.ones(wanted, dtype=np.int64)
+    out = np.empty((3, wanted), dtype=np.float64)
+    k = 0
+    d2 = diameter * diameter
+    used = 0
+    for q in range(m):
+        if k >= wanted:
+            break
+        used = q + 1
+        px = candidates[q, 0] * length
+        py = candidates[q, 1] * length
+        pz = candidates[q, 2] * length
+        ci = min(int(px / side), nc - 1)
+        cj = min(int(py / side), nc - 1)
+        ck = min(int(pz / side), nc - 1)
+        ok = True
+        for a in range(-1, 2):
+            ia = (ci + a) % nc
+            for b in range(-1, 2):
+                jb = (cj + b) % nc
+                for c in range(-1, 2):
+                    kc = (ck + c) % nc
+                    o = head[(ia * nc + jb) * nc + kc]
+                    while o >= 0 and ok:
+                        dx = out[0, o] - px
+                        dy = out[1, o] - py
+                        dz = out[2, o] - pz
+                        dx -= length * np.rint(dx / length)
+                        dy -= length * np.rint(dy / length)
+                        dz -= length * np.rint(dz / length)
+                        if dx * dx + dy * dy + dz * dz < d2:
+                            ok = False
+                        o = nxt[o]
+        if ok:
+            out[0, k] = px
+            out[1, k] = py
+            out[2, k] = pz
+            cell = (ci * nc + cj) * nc + ck
+            nxt[k] = head[cell]
+            head[cell] = k
+            k += 1
+    return out[:, :k].copy(), used

@@ -1,0 +1,106 @@
+"""Particle throughput: sub-steps per second (interpolation + Schiller–Naumann drag + push, all cores).
+
+    python benchmarks/particles.py [--count 625000] [--grid 64] [--scaling]
+
+The fluid field is a turbulent-like random solenoidal 64^3 velocity at the
+paper's energy (q_f^2 = 0.135 m^2/s^2); particles are the paper's case I
+(d_p = 656 um, rho_p = 25 kg/m^3), 10 sub-steps of dt_f / 10 per call, as
+in one fluid step. Prints, per interpolation and integrator, the rate for
+particles sorted by grid cell (as the simulation keeps them) and unsorted,
+the cost of one re-sort, memory per particle, and with ``--scaling`` the cost
+per particle from 50 000 to 2 000 000 particles. Machine details first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numba
+import numpy as np
+
+from stocoll.backend import make_backend
+from stocoll.fluid.initial import random_isotropic
+from stocoll.grid import PeriodicBox, SpectralGrid
+from stocoll.particles import INTEGRATORS, INTERPOLATIONS, make_cloud
+from stocoll.particles import kernels as K
+
+L, D, RHO_P, RHO_F, MU = 0.128, 6.56e-4, 25.0, 1.17, 1.72e-5
+DT = 6.75e-4 / 10
+
+
+def field(n: int) -> np.ndarray:
+    grid = SpectralGrid(PeriodicBox(L, n))
+    b = make_backend(grid, threads=1)
+    c = random_isotropic(grid, 0.135, 300.0, seed=1)
+    u = b.empty_physical(3)
+    b.inverse(np.array(c, dtype=complex), u)
+    return np.ascontiguousarray(u)
+
+
+def best_time(fn, repeats=5) -> float:
+    fn()
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def rate(cloud, u, scheme: int, integrator: int, substeps=10) -> float:
+    n = u.shape[1]
+    K.interpolate(u, cloud.x, n / L, scheme, cloud.uf)
+    cloud.v[...] = cloud.uf
+    x0, v0, f0 = cloud.x.copy(), cloud.v.copy(), cloud.uf.copy()
+
+    def call():
+        cloud.x[...], cloud.v[...], cloud.uf[...] = x0, v0, f0
+        K.advance(cloud.x, cloud.v, cloud.uf, u, n / L, L, cloud.inv_tau_stokes, cloud.re_coef, DT, substeps,
+                  scheme, K.SCHILLER_NAUMANN, integrator)
+
+    t_copy = best_time(lambda: (np.copyto(cloud.x, x0), np.copyto(cloud.v, v0), np.copyto(cloud.uf, f0)))
+    t = best_time(call) - t_copy
+    return cloud.count * substeps / t
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--count", type=int, default=625_000)
+    ap.add_argument("--grid", type=int, default=64)
+    ap.add_argument("--scaling", action="store_true")
+    args = ap.parse_args(argv)
+    from stocoll.simulation import _cpu_name
+
+    print(f"machine: {_cpu_name()}, numba {numba.__version__}, {numba.get_num_threads()} threads")
+    u = field(args.grid)
+    cloud = make_cloud(args.count, L, D, RHO_P, seed=2)
+    cloud.set_fluid(RHO_F, MU)
+    print(f"{cloud.count} particles (case I), {args.grid}^3 field, 10 sub-steps, Schiller-Naumann drag")
+    print(f"memory per particle: {cloud.nbytes() / cloud.count:.0f} bytes")
+    unsorted = {}
+    for iname, icode in INTERPOLATIONS.items():
+        for gname, gcode in INTEGRATORS.items():
+            unsorted[(iname, gname)] = rate(cloud, u, icode, gcode)
+    t_sort = best_time(lambda: cloud.sort_by_cell(args.grid, L), 3)
+    for iname, icode in INTERPOLATIONS.items():
+        for gname, gcode in INTEGRATORS.items():
+            r = rate(cloud, u, icode, gcode)
+            print(f"  {iname:9s} {gname:11s} sorted {r / 1e6:6.1f} M sub-steps/s   unsorted "
+                  f"{unsorted[(iname, gname)] / 1e6:6.1f} M/s")
+    print(f"  re-sort by cell: {t_sort * 1e3:.1f} ms ({t_sort / (cloud.count * 10) * 1e9:.2f} ns per particle "
+          f"sub-step if done every fluid step)")
+    if args.scaling:
+        print("cost per particle sub-step (sorted, trilinear / tricubic, Verlet):")
+        for count in (50_000, 200_000, 625_000, 2_000_000):
+            c = make_cloud(count, L, 2.5e-4 if count > 700_000 else D, RHO_P, seed=3)
+            c.diameter = D
+            c.set_fluid(RHO_F, MU)
+            c.sort_by_cell(args.grid, L)
+            r1 = rate(c, u, K.TRILINEAR, K.VERLET)
+            r3 = rate(c, u, K.TRICUBIC, K.VERLET)
+            print(f"  {count:9d}: {1e9 / r1:6.2f} ns   {1e9 / r3:6.2f} ns")
+
+
+if __name__ == "__main__":
+    main()

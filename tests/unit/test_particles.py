@@ -1,0 +1,201 @@
+"""Particle kernels: drag relaxation, interpolation order, tracers on an analytic flow, wrap-around, placement."""
+
+import numba
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.spatial import cKDTree
+
+from stocoll.particles import kernels as K
+from stocoll.particles import make_cloud, particle_count, random_positions
+
+L = 0.128
+
+
+def uniform_field(n, value):
+    u = np.empty((3, n, n, n))
+    for i in range(3):
+        u[i] = value[i]
+    return u
+
+
+def run(u, x, v, inv_tau, re_coef, dt, substeps, scheme=0, law=0, integrator=0):
+    n = u.shape[1]
+    uf = np.empty_like(x)
+    K.interpolate(u, x, n / L, scheme, uf)
+    K.advance(x, v, uf, u, n / L, L, inv_tau, re_coef, dt, substeps, scheme, law, integrator)
+    return uf
+
+
+@pytest.mark.parametrize("integrator", [K.VERLET, K.EXPONENTIAL])
+def test_stokes_relaxation_in_uniform_flow(integrator):
+    """v(t) = U (1 - exp(-t/tau)), x(t) = x0 + U (t - tau (1 - exp(-t/tau)))."""
+    U = np.array([0.3, -0.2, 0.1])
+    tau, dt, steps = 0.02, 2e-4, 250
+    u = uniform_field(8, U)
+    x = np.full((3, 1), 0.05)
+    v = np.zeros((3, 1))
+    run(u, x, v, np.array([1 / tau]), np.zeros(1), dt, steps, integrator=integrator)
+    t = dt * steps
+    v_exact = U * (1 - np.exp(-t / tau))
+    x_exact = (0.05 + U * (t - tau * (1 - np.exp(-t / tau)))) % L
+    tol = 1e-12 if integrator == K.EXPONENTIAL else 1e-5  # exact vs second order, (dt/tau)^2 = 1e-4
+    np.testing.assert_allclose(v[:, 0], v_exact, atol=tol * 0.3)
+    np.testing.assert_allclose(x[:, 0], x_exact, atol=tol * 0.3 * t)
+
+
+def test_verlet_is_second_order():
+    U = np.array([0.3, 0.0, 0.0])
+    u = uniform_field(8, U)
+    errs = []
+    for dt in (4e-3, 2e-3, 1e-3):
+        x, v = np.full((3, 1), 0.01), np.zeros((3, 1))
+        run(u, x, v, np.array([1 / 0.01]), np.zeros(1), dt, int(round(0.02 / dt)))
+        errs.append(abs(v[0, 0] - 0.3 * (1 - np.exp(-2.0))))
+    rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    np.testing.assert_allclose(rates, 2.0, atol=0.1)
+
+
+def test_schiller_naumann_relaxation():
+    """dv/dt = (U - v) f_D(Re) / tau_St with Re = rho_f d |U - v| / mu, against an accurate ODE solution."""
+    U = np.array([0.5, 0.0, 0.0])
+    tau_st, re_coef = 0.035, 1.17 * 6.56e-4 / 1.72e-5  # case I particles: Re_p = 22 at |w| = 0.5 m/s
+    u = uniform_field(8, U)
+    x, v = np.full((3, 1), 0.02), np.zeros((3, 1))
+    t_end, dt = 0.05, 5e-5
+    run(u, x, v, np.array([1 / tau_st]), np.array([re_coef]), dt, int(round(t_end / dt)), law=K.SCHILLER_NAUMANN,
+        integrator=K.EXPONENTIAL)
+
+    def rhs(t, y):
+        w = 0.5 - y[0]
+        return [w * (1 + 0.15 * (re_coef * abs(w)) ** 0.687) / tau_st]
+
+    ref = solve_ivp(rhs, (0, t_end), [0.0], rtol=1e-12, atol=1e-14).y[0, -1]
+    stokes = 0.5 * (1 - np.exp(-t_end / tau_st))
+    assert ref > stokes * 1.1  # the correction matters here
+    # exponential integrator with tau frozen per sub-step: first order in dt * d(tau)/dt
+    assert v[0, 0] == pytest.approx(ref, rel=2e-4)
+
+
+def smooth_field(n):
+    x = np.arange(n) * L / n
+    k = 2 * np.pi / L
+    X, Y, Z = np.meshgrid(x, x, x, indexing="ij")
+    f = lambda X, Y, Z: np.stack([np.sin(k * X) * np.cos(2 * k * Y) + np.cos(k * Z),  # noqa: E731
+                                  np.cos(k * X + 0.3) * np.sin(k * Z),
+                                  np.sin(k * (X + Y + Z))])
+    return f(X, Y, Z), f
+
+
+@pytest.mark.parametrize("scheme,order", [(K.TRILINEAR, 2), (K.TRICUBIC, 4)])
+def test_interpolation_order(scheme, order):
+    rng = np.random.default_rng(0)
+    pts = rng.random((3, 2000)) * L
+    errs = []
+    for n in (16, 32, 64):
+        u, f = smooth_field(n)
+        out = np.empty_like(pts)
+        K.interpolate(u, pts, n / L, scheme, out)
+        errs.append(np.abs(out - f(*pts)).max())
+    rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(rates > order - 0.25), rates
+
+
+def test_interpolation_is_exact_at_nodes_and_periodic():
+    n = 16
+    u, f = smooth_field(n)
+    pts = np.array([[0.0, L / n * 3, L - 1e-17], [0.0, L / n * 5, 0.0], [L / n, 0.0, L - 1e-17]])
+    for scheme in (K.TRILINEAR, K.TRICUBIC):
+        out = np.empty_like(pts)
+        K.interpolate(u, pts, n / L, scheme, out)
+        np.testing.assert_allclose(out, f(*pts), atol=1e-9)
+
+
+@pytest.mark.parametrize("scheme,order", [(K.TRILINEAR, 2), (K.TRICUBIC, 4)])
+def test_tracers_follow_abc_pathlines_at_the_interpolation_order(scheme, order):
+    """tau_p -> 0 particles in a steady ABC flow follow its pathlines; the path error falls as dx^order.
+
+    With tau_p -> 0 the exponential integrator becomes x' = x + u_f(x) dt (forward Euler on the
+    interpolated field); the reference is the same map on the exact field, so the difference is
+    the interpolation error alone, accumulated along the path.
+    """
+    k = 2 * np.pi / L
+    A, B, C = 0.3, 0.2, 0.25
+
+    def vel(x, y, z):
+        return np.array([A * np.sin(k * z) + C * np.cos(k * y), B * np.sin(k * x) + A * np.cos(k * z),
+                         C * np.sin(k * y) + B * np.cos(k * x)])
+
+    rng = np.random.default_rng(3)
+    x0 = rng.random((3, 50)) * L
+    dt, steps = 2e-4, 1000
+    ref = x0.copy()
+    for _ in range(steps):
+        ref = (ref + vel(*ref) * dt) % L
+    errs = []
+    for n in (24, 48):
+        g = np.arange(n) * L / n
+        u = vel(*np.meshgrid(g, g, g, indexing="ij"))
+        x = x0.copy()
+        uf = np.empty_like(x)
+        K.interpolate(u, x, n / L, scheme, uf)
+        v = uf.copy()
+        K.advance(x, v, uf, u, n / L, L, np.full(50, 1e9), np.zeros(50), dt, steps, scheme, 0, K.EXPONENTIAL)
+        errs.append(np.abs((x - ref + L / 2) % L - L / 2).max())
+    assert errs[1] < 0.05 * L * (2.0 ** -order) ** 2  # small in absolute terms, too
+    assert np.log2(errs[0] / errs[1]) > order - 0.3, errs
+
+
+def test_wrap_around_keeps_positions_in_box():
+    u = uniform_field(8, [1.0, -1.0, 0.5])
+    x = np.array([[L - 1e-4], [1e-4], [L * 0.5]])
+    v = np.array([[1.0], [-1.0], [0.5]])
+    run(u, x, v, np.array([1.0]), np.zeros(1), 1e-3, 10, integrator=K.EXPONENTIAL)
+    assert np.all((x >= 0) & (x < L))
+    np.testing.assert_allclose(x[:, 0], [(L - 1e-4 + 0.01) % L, (1e-4 - 0.01) % L, L * 0.5 + 0.005], atol=1e-14)
+
+
+@pytest.mark.parametrize("alpha", [0.014, 0.05])
+def test_initial_positions_do_not_overlap(alpha):
+    d = 2.5e-3
+    n = particle_count(alpha, L, d)
+    pos = random_positions(n, L, d, seed=5)
+    assert pos.shape == (3, n) and np.all((pos >= 0) & (pos < L))
+    dist, _ = cKDTree(pos.T, boxsize=L).query(pos.T, k=2)
+    assert dist[:, 1].min() >= d
+
+
+def test_impossible_packing_is_a_clear_error():
+    with pytest.raises(ValueError, match="volume fraction"):
+        random_positions(10_000, L, 0.01, seed=0)
+
+
+def test_sort_by_cell_keeps_particles_and_ids():
+    c = make_cloud(5000, L, 1e-3, 25.0, seed=1)
+    c.v[...] = np.arange(3 * 5000).reshape(3, -1)
+    c.set_fluid(1.17, 1.72e-5)
+    before = {int(i): (c.x[:, j].copy(), c.v[:, j].copy()) for j, i in enumerate(c.ids)}
+    c.sort_by_cell(16, L)
+    cells = [(int(c.x[0, p] * 16 / L) * 16 + int(c.x[1, p] * 16 / L)) * 16 + int(c.x[2, p] * 16 / L)
+             for p in range(c.count)]
+    assert np.all(np.diff(cells) >= 0)
+    for j, i in enumerate(c.ids):
+        np.testing.assert_array_equal(before[int(i)][0], c.x[:, j])
+        np.testing.assert_array_equal(before[int(i)][1], c.v[:, j])
+
+
+def test_same_result_with_one_and_two_threads():
+    rng = np.random.default_rng(2)
+    u = rng.standard_normal((3, 16, 16, 16))
+    results = []
+    for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        numba.set_num_threads(threads)
+        x = rng.random((3, 3000)) * L if not results else x0.copy()
+        if not results:
+            x0 = x.copy()
+        v = np.zeros_like(x)
+        run(u, x, v, np.full(3000, 30.0), np.full(3000, 45.0), 1e-4, 10, scheme=K.TRICUBIC, law=K.SCHILLER_NAUMANN)
+        results.append((x, v))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    np.testing.assert_array_equal(results[0][0], results[1][0])
+    np.testing.assert_array_equal(results[0][1], results[1][1])
