@@ -3,11 +3,16 @@
 Order of work in :meth:`Simulation.run` (written once, here):
 
 0. at step 0 only: statistics, spectra and snapshot of the initial field;
-1. ``fluid.step()`` (forcing update, Runge–Kutta stages; records the CFL number);
+1. particles: every cloud advanced over ``dt`` in ``particle_substeps`` sub-steps
+   on the fluid velocity at ``t_n``, frozen (one-way coupling; re-sorted by
+   cell every ``particle_sort_every`` steps);
+   then ``fluid.step()`` (forcing update, Runge–Kutta stages; records the CFL
+   number; reuses the physical velocity of the particle step);
 2. CFL check: warning above ``cfl_warn``, :class:`SimulationDiverged` above ``cfl_abort``;
 3. NaN/Inf check (schedule ``nan_check``);
 4. Eulerian autocorrelation sample (schedule ``autocorrelation``);
-5. statistics, spectra, snapshots (their schedules);
+5. statistics, spectra, snapshots; particle statistics, autocorrelation
+   samples and PDFs (their schedules);
 6. progress line (schedule ``progress``);
 7. checkpoint (schedule ``checkpoint``, and always at the end or on Ctrl-C).
 
@@ -41,6 +46,7 @@ from .grid import PeriodicBox, SpectralGrid
 from .io import TimeSeries, load_checkpoint, save_checkpoint
 from .io.atomic import atomic_write
 from .io.snapshots import write_velocity_snapshot
+from .particles.phase import ParticlePhase
 from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidStatistics
 from .threads import set_threads
 
@@ -101,14 +107,15 @@ class Timers:
     """Wall-clock seconds spent per part of the loop."""
 
     fluid: float = 0.0
+    particles: float = 0.0
     statistics: float = 0.0
     output: float = 0.0
     checkpoint: float = 0.0
     extra: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        return {"fluid": self.fluid, "statistics": self.statistics, "output": self.output,
-                "checkpoint": self.checkpoint}
+        return {"fluid": self.fluid, "particles": self.particles, "statistics": self.statistics,
+                "output": self.output, "checkpoint": self.checkpoint}
 
 
 class Simulation:
@@ -138,6 +145,9 @@ class Simulation:
         self.fluid = FluidSolver(self.grid, self.backend, config.fluid.kinematic_viscosity,
                                  build_sgs(config, self.box), build_forcing(config), n.scheme, n.time_step)
         self.fluid.set_state(build_initial_field(config, self.grid, self.backend))
+        self.particles = ParticlePhase(config, n.grid_points) if config.particles else None
+        if self.particles is not None:
+            self.particles.initialize(self.fluid.velocity())
         self.total_steps = config.total_steps
         bound = cfl_bound(config)
         self.cfl_warn = n.cfl_warn if n.cfl_warn is not None else bound
@@ -176,6 +186,10 @@ class Simulation:
             f"  sgs        {c.sgs.model}" + (f" (C_S = {c.sgs.constant:g})" if c.sgs.model != "none" else ""),
             f"  forcing    {f.forcing.describe()}",
             f"  initial    {c.initial.kind}",
+            *[f"  particles  {cc.name}: {cl.count} " + ("tracers" if cc.tracer else
+              f"x d_p = {cc.diameter:g} m, rho_p = {cc.density:g} kg/m^3, tau_St = "
+              f"{cl.stokes_time(c.fluid.viscosity):.4g} s, {cc.drag}, {cc.interpolation}, {cc.integrator}")
+              for cc, cl in zip(c.particles, self.particles.clouds if self.particles else [])],
             f"  numerics   {f.tableau.name} with exact viscous integrating factor, dt = {f.dt:g} s, "
             f"2/3 dealiasing (|n_i| <= {self.grid.dealias_cutoff}), FFT {self.backend.describe()}",
             f"  run        {self.total_steps} steps to t = {self.total_steps * f.dt:g} s; "
@@ -210,6 +224,8 @@ class Simulation:
         }
         if self.autocorrelation is not None:
             d["autocorrelation"] = self.autocorrelation.state()
+        if self.particles is not None:
+            d["particles"] = self.particles.state()
         return d
 
     def load_state(self, state: dict) -> None:
@@ -223,6 +239,8 @@ class Simulation:
         self.cfl_warned = bool(state["run"]["cfl_warned"])
         if self.autocorrelation is not None:
             self.autocorrelation.load_state(state["autocorrelation"])
+        if self.particles is not None:
+            self.particles.load_state(state["particles"])
 
     def save_checkpoint(self) -> None:
         if not self.write:
@@ -251,6 +269,8 @@ class Simulation:
             extra["eulerian_autocorrelation"] = (("lag",), r, {"units": "1", "long_name": "R_E(tau)"})
             extra["lag"] = (("lag",), tau, {"units": "s", "long_name": "time lag tau"})
         self.series.write(self.run_dir / STATISTICS_NAME, self.grid.shell_wavenumbers, self.attributes(), extra)
+        if self.particles is not None:
+            self.particles.write(self.run_dir, self.attributes())
 
     def _prepare_run_dir(self) -> None:
         d = self.run_dir
@@ -272,6 +292,8 @@ class Simulation:
             from .statistics.fluid import energy_spectrum
 
             self.series.append_spectrum(step, self.fluid.time, energy_spectrum(self.fluid))
+        if self.particles is not None:
+            self.particles.record(step, self.fluid.time)
         t1 = _time.perf_counter()
         self.timers.statistics += t1 - t0
         if self.write and o.snapshots.due(step, dt):
@@ -306,6 +328,10 @@ class Simulation:
         last_wall, last_step = start_wall, start_step
         try:
             while fluid.step_index < end and not self._stop_requested:
+                if self.particles is not None:
+                    t0 = _time.perf_counter()
+                    self.particles.advance(fluid.velocity(), fluid.step_index)
+                    self.timers.particles += _time.perf_counter() - t0
                 t0 = _time.perf_counter()
                 fluid.step()
                 self.timers.fluid += _time.perf_counter() - t0
@@ -387,7 +413,17 @@ class Simulation:
                 elif col.size:
                     averages[k] = float(np.mean(col))
                     fluctuations[k] = float(np.std(col))
+        clouds = {}
+        if self.particles is not None:
+            for cc, series in zip(self.config.particles, self.particles.series):
+                ts = np.asarray(series.time)
+                m = ts >= start
+                clouds[cc.name] = {k: _finite_mean(series.column(k)[m]) for k in series.variables
+                                   if k != "tau_fatp_t"}
+                if series.time:
+                    clouds[cc.name]["tau_fatp_t"] = float(series.column("tau_fatp_t")[-1])
         return {
+            "particles": clouds,
             "steps": int(steps),
             "wall_seconds": float(wall),
             "steps_per_second": float(steps / wall) if wall > 0 else None,
@@ -404,11 +440,24 @@ class Simulation:
         }
 
 
+def _finite_mean(a: np.ndarray) -> float | None:
+    a = a[np.isfinite(a)]
+    return float(np.mean(a)) if a.size else None
+
+
 def format_summary(s: dict) -> str:
     lines = [f"run finished: {s['steps']} steps in {s['wall_seconds']:.1f} s"
              + (f" ({s['steps_per_second']:.1f} steps/s, {s['ms_per_step']:.1f} ms/step)" if s["steps"] else "")]
     t = s["timers"]
     lines.append("  wall time: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items()))
+    for name, a in s.get("particles", {}).items():
+        if a and a.get("q_p2") is not None:
+            g = {k: (f"{v:.4g}" if isinstance(v, float) else "n/a") for k, v in a.items()}
+            lines.append(f"  particles {name}: q_p^2 = {g['q_p2']}, q_f@p^2 = {g['q_fatp2']}, q_fp = {g['q_fp']} "
+                         f"m^2/s^2, R_fp = {g['r_fp']}, tau_fp^F = {g['tau_fp_f']} s, tau_f@p^t = "
+                         f"{g.get('tau_fatp_t', 'n/a')} s, St_t = {g['st_t']}; Eq. 49: q_fp/(2 q_f@p^2) = "
+                         f"{g['qfp_ratio']} vs eta_r/(1+eta_r) = {g['qfp_ratio_theory']}; Eq. 50: q_p^2 vs "
+                         f"q_fp/2 = {g['qp2_theory']}")
     if s["averages"]:
         a, d = s["averages"], s["std"]
         lines.append(f"  averages over t >= {s['averages_from_time']:g} s ({s['averaged_samples']} samples):")

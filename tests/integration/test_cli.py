@@ -72,8 +72,15 @@ def test_interrupted_and_resumed_run_is_identical(tmp_path):
     a, b = open_statistics(full), open_statistics(part)
     for name in list(a.data_vars):
         np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+    for cloud in ("heavy", "tracers"):  # the smoke preset's particle clouds
+        a, b = xr.load_dataset(full / f"particles_{cloud}.nc"), xr.load_dataset(part / f"particles_{cloud}.nc")
+        for name in list(a.data_vars):
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=f"{cloud}: {name}")
     ca, cb = load_checkpoint(full / "checkpoint.npz"), load_checkpoint(part / "checkpoint.npz")
     np.testing.assert_array_equal(ca["fluid"]["c"], cb["fluid"]["c"])
+    for cloud in ("heavy", "tracers"):
+        for key in ("x", "v", "uf", "ids"):
+            np.testing.assert_array_equal(ca["particles"][cloud][key], cb["particles"][cloud][key])
 
 
 def test_resume_of_finished_run_does_nothing(tmp_path):
@@ -113,10 +120,11 @@ def test_same_seed_same_result_whatever_the_thread_count(planner):
                                     "run.stop_steps=12"])
         sim = Simulation(cfg, write=False)
         sim.run(progress=False)
-        runs.append((sim.fluid.c.copy(), sim.series.column("q_f2")))
-    for c, q in runs[1:]:
-        np.testing.assert_array_equal(q, runs[0][1])
-        np.testing.assert_array_equal(c, runs[0][0])
+        runs.append((sim.fluid.c.copy(), sim.series.column("q_f2"), sim.particles.clouds[0].x.copy(),
+                     sim.particles.series[0].column("q_fp")))
+    for run in runs[1:]:
+        for a, b in zip(run, runs[0]):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_snapshots_open_in_xarray(tmp_path):

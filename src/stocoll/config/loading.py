@@ -136,12 +136,19 @@ def format_errors(err: ValidationError, data: Mapping[str, Any]) -> str:
 
 
 def _model_at(loc: list[str]) -> type[BaseModel] | None:
+    """The section model at a location; list items (``particles.0``) resolve to the item model."""
+    import typing
+
     model: Any = SimulationConfig
     for part in loc:
+        if part.isdigit():
+            continue  # index into a list of sections: the model was resolved at the list's name
         f = model.model_fields.get(part)
         if f is None:
             return None
         ann = f.annotation
+        if typing.get_origin(ann) is list:
+            ann = typing.get_args(ann)[0]
         if isinstance(ann, type) and issubclass(ann, BaseModel):
             model = ann
         else:
@@ -189,6 +196,8 @@ def config_to_toml(config: SimulationConfig) -> str:
 def _drop_none(d):
     if isinstance(d, dict):
         return {k: _drop_none(v) for k, v in d.items() if v is not None}
+    if isinstance(d, list):
+        return [_drop_none(v) for v in d]
     return d
 
 

@@ -110,6 +110,10 @@ class NumericsConfig(Section):
         "auto", "-", "'components': each thread transforms whole fields; 'transform': all threads on one "
         "transform; 'auto': components up to 96^3")
     threads: int = _field(0, "-", "threads for kernels and FFTs (0: all available cores)", ge=0, le=1024)
+    particle_substeps: int = _field(10, "-", "particle sub-steps per fluid step on the frozen field (paper: 10)",
+                                    ge=1, le=1000)
+    particle_sort_every: int = _field(10, "steps", "re-sort particles by grid cell every this many steps "
+                                      "(0: never); sorted particles interpolate from cache", ge=0)
     cfl_warn: float | None = _field(None, "-", "warn when dt max(|u|+|v|+|w|)/dx exceeds this "
                                     "(default: the scheme's linear stability bound)", gt=0)
     cfl_abort: float | None = _field(None, "-", "stop when the CFL number exceeds this (default: 2 x cfl_warn)",
@@ -120,6 +124,45 @@ class NumericsConfig(Section):
         if self.grid_points % 2:
             raise ValueError(f"grid_points = {self.grid_points} must be even")
         return self
+
+
+class ParticleCloudConfig(Section):
+    """One cloud of monodisperse point particles, one-way coupled (paper Sect. 2.2, Eqs. 6–10).
+
+    Give the number of particles either as ``count`` or as ``volume_fraction``
+    (``N = alpha_p L^3 / (pi d_p^3 / 6)``). A ``tracer`` cloud follows the fluid
+    (``tau_p -> 0``): it measures the Lagrangian integral time ``T_L`` that
+    sets ``St_t`` of the other clouds.
+    """
+
+    name: str = _field("particles", "-", "name of the cloud (its output is particles_<name>.nc)",
+                       pattern=r"^[A-Za-z0-9_.+-]{1,32}$")
+    tracer: bool = _field(False, "-", "fluid tracers (tau_p -> 0); density, drag and integrator are ignored")
+    diameter: float = _field(6.56e-4, "m", "particle diameter d_p (paper: 656 um)", gt=0, allow_inf_nan=False)
+    density: float = _field(25.0, "kg/m^3", "particle density rho_p (paper case I: 25)", gt=0, allow_inf_nan=False)
+    count: int | None = _field(None, "-", "number of particles", ge=1, le=100_000_000)
+    volume_fraction: float | None = _field(None, "-", "volume fraction alpha_p (instead of count)", gt=0, le=0.3,
+                                           allow_inf_nan=False)
+    drag: Literal["schiller_naumann", "stokes"] = _field("schiller_naumann", "-",
+                                                          "drag law: 'schiller_naumann' (Eq. 10) or 'stokes'")
+    interpolation: Literal["tricubic", "trilinear"] = _field(
+        "tricubic", "-", "fluid velocity at the particle: 'tricubic' (third order, the paper's DPS) or 'trilinear'")
+    integrator: Literal["verlet", "exponential"] = _field(
+        "verlet", "-", "'verlet' (the paper's) or 'exponential' (exact for a frozen fluid velocity and tau_p)")
+    initial_velocity: Literal["fluid", "zero"] = _field("fluid", "-",
+                                                        "initial velocity: the fluid velocity seen, or zero")
+    seed: int = _field(3, "-", "seed of the initial positions", ge=0)
+
+    @model_validator(mode="after")
+    def _how_many(self):
+        if (self.count is None) == (self.volume_fraction is None):
+            raise ValueError(f"cloud {self.name!r}: give exactly one of count and volume_fraction")
+        return self
+
+    def particle_count(self, box_length: float) -> int:
+        if self.count is not None:
+            return self.count
+        return int(round(self.volume_fraction * box_length**3 / (math.pi * self.diameter**3 / 6.0)))
 
 
 class Schedule(Section):
@@ -174,6 +217,15 @@ class OutputConfig(Section):
                                            gt=0, allow_inf_nan=False)
     autocorrelation_points: int = _field(4096, "-", "grid points sampled for the Eulerian autocorrelation",
                                          ge=1, le=10_000_000)
+    particle_statistics: Schedule = _schedule(10)
+    particle_autocorrelation: Schedule = _schedule(2)
+    particle_autocorrelation_window: float = _field(0.2, "s", "longest time lag of the Lagrangian "
+                                                    "autocorrelation of the fluid velocity seen", gt=0,
+                                                    allow_inf_nan=False)
+    particle_autocorrelation_samples: int = _field(4096, "-", "particles per cloud followed for the Lagrangian "
+                                                   "autocorrelation", ge=1, le=10_000_000)
+    pdf_start_time: float = _field(0.25, "s", "particle PDFs are accumulated after this time", ge=0,
+                                   allow_inf_nan=False)
     averages_start_time: float = _field(0.25, "s", "time after which the run summary averages statistics "
                                         "(spin-up excluded; paper: 10 T_E = 0.25 s)", ge=0,
                                         allow_inf_nan=False)
@@ -208,6 +260,15 @@ class SimulationConfig(Section):
     numerics: NumericsConfig = Field(default_factory=NumericsConfig)
     run: RunConfig = Field(default_factory=lambda: RunConfig(stop_time=0.5))
     output: OutputConfig = Field(default_factory=OutputConfig)
+    particles: list[ParticleCloudConfig] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _unique_clouds(self):
+        names = [c.name for c in self.particles]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"particle cloud names must be unique: {', '.join(dup)} repeated")
+        return self
 
     @property
     def total_steps(self) -> int:

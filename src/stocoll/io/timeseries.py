@@ -68,31 +68,34 @@ class TimeSeries:
         self.spectra = [np.asarray(x) for x in d["spectra"]] if len(d["spectrum_step"]) else []
 
     # ------------------------------------------------------------ output
-    def to_dataset(self, kappa: np.ndarray, attrs: dict, extra: dict | None = None):
-        """An ``xarray.Dataset`` of everything recorded."""
+    def to_dataset(self, kappa: np.ndarray | None, attrs: dict, extra: dict | None = None):
+        """An ``xarray.Dataset`` of everything recorded (spectra only when ``kappa`` is given).
+
+        ``extra`` maps variable names to ``(dims, data, attrs)``.
+        """
         import xarray as xr
 
-        ds = xr.Dataset(
-            coords={
-                "time": ("time", np.asarray(self.time), {"units": "s", "long_name": "simulated time"}),
-                "step": ("time", np.asarray(self.step, dtype=np.int64), {"long_name": "fluid time step index"}),
-                "kappa": ("kappa", np.asarray(kappa), {"units": "1/m", "long_name": "wavenumber shell centre"}),
-                "spectrum_time": ("spectrum_time", np.asarray(self.spectrum_time),
-                                  {"units": "s", "long_name": "simulated time of the spectra"}),
-            },
-            attrs=attrs,
-        )
+        coords = {
+            "time": ("time", np.asarray(self.time), {"units": "s", "long_name": "simulated time"}),
+            "step": ("time", np.asarray(self.step, dtype=np.int64), {"long_name": "fluid time step index"}),
+        }
+        if kappa is not None:
+            coords["kappa"] = ("kappa", np.asarray(kappa), {"units": "1/m", "long_name": "wavenumber shell centre"})
+            coords["spectrum_time"] = ("spectrum_time", np.asarray(self.spectrum_time),
+                                       {"units": "s", "long_name": "simulated time of the spectra"})
+        ds = xr.Dataset(coords=coords, attrs=attrs)
         for k, (units, long_name) in self.variables.items():
             ds[k] = ("time", np.asarray(self.values[k]), {"units": units, "long_name": long_name})
-        spectra = np.asarray(self.spectra) if self.spectra else np.zeros((0, len(kappa)))
-        ds["energy_spectrum"] = (("spectrum_time", "kappa"), spectra,
-                                 {"units": "m^3/s^2", "long_name": "energy spectrum E(kappa), shells of width kappa0"})
+        if kappa is not None:
+            spectra = np.asarray(self.spectra) if self.spectra else np.zeros((0, len(kappa)))
+            ds["energy_spectrum"] = (("spectrum_time", "kappa"), spectra,
+                                     {"units": "m^3/s^2", "long_name": "energy spectrum E(kappa), shells of width kappa0"})
         for name, (dims, data, a) in (extra or {}).items():
-            coords = {d: ds.coords[d] for d in dims if d in ds.coords}
-            ds[name] = xr.DataArray(data, dims=dims, coords=coords, attrs=a)
+            crd = {d: ds.coords[d] for d in dims if d in ds.coords}
+            ds[name] = xr.DataArray(data, dims=dims, coords=crd, attrs=a)
         return ds
 
-    def write(self, path: str | Path, kappa: np.ndarray, attrs: dict, extra: dict | None = None) -> None:
+    def write(self, path: str | Path, kappa: np.ndarray | None, attrs: dict, extra: dict | None = None) -> None:
         ds = self.to_dataset(kappa, attrs, extra)
         with atomic_write(path) as tmp:
             ds.to_netcdf(tmp, engine="h5netcdf")

@@ -105,53 +105,44 @@ class FluidStatistics:
         return {k: float(v) for k, v in out.items()}
 
 
-class EulerianAutocorrelation:
-    """On-line estimate of ``R_E(tau) = <u(x,t).u(x,t+tau)> / <u.u>`` at fixed grid points.
+class RunningAutocorrelation:
+    """On-line estimate of ``R(tau) = <a(t).a(t+tau)> / <a.a>`` from samples of a vector signal.
 
-    The velocity at ``points`` fixed grid points (a regular sub-lattice, at
-    least one point per ``(N/m)^3`` block) is sampled every ``interval`` steps
-    into a ring buffer of ``lags`` samples. Each new sample is correlated with
-    all buffered ones, accumulating ``sum u(t).u(t - j dt_s)`` and counts per lag
-    ``j``. The estimate therefore uses all pairs of samples in the run (after
-    the start) at every lag, and is exact arithmetic on the samples, so a
-    resumed run restores it from the checkpoint and continues identically.
+    Each sample (``(3, m)``: ``m`` points or particles, followed in a fixed
+    order) is correlated with the last ``lags - 1`` samples kept in a ring
+    buffer, accumulating ``sum a(t).a(t - j dt_s)`` and counts per lag ``j``.
+    The estimate uses all sample pairs of the run at every lag; it is exact
+    arithmetic on the samples, so a checkpoint restores it and a resumed run
+    continues identically.
 
     Parameters
     ----------
-    grid_points : int   N of the grid
-    points : int        target number of sampled points (rounded to a cube)
+    samples : int       ``m``
     interval : int      steps between samples
     lags : int          samples kept (window = (lags - 1) * interval * dt)
     dt : float          fluid time step [s]
     """
 
-    def __init__(self, grid_points: int, points: int, interval: int, lags: int, dt: float):
-        m = max(1, min(grid_points, int(round(points ** (1 / 3)))))
-        self.stride = max(1, grid_points // m)
+    def __init__(self, samples: int, interval: int, lags: int, dt: float):
         self.interval = int(interval)
         self.lags = int(max(lags, 2))
         self.sample_dt = self.interval * dt
-        n = len(range(0, grid_points, self.stride)) ** 3
-        self.buffer = np.zeros((self.lags, 3, n))
+        self.buffer = np.zeros((self.lags, 3, samples))
         self.sums = np.zeros(self.lags)
         self.counts = np.zeros(self.lags, dtype=np.int64)
         self.samples = 0
 
-    def sample(self, velocity: np.ndarray) -> None:
-        """Add one sample from the physical velocity (3, N, N, N)."""
-        s = self.stride
-        u = velocity[:, ::s, ::s, ::s].reshape(3, -1)
-        slot = self.samples % self.lags
-        self.buffer[slot] = u
-        avail = min(self.samples + 1, self.lags)
-        for j in range(avail):
+    def add(self, a: np.ndarray) -> None:
+        """Add one sample, shape (3, m)."""
+        self.buffer[self.samples % self.lags] = a
+        for j in range(min(self.samples + 1, self.lags)):
             past = self.buffer[(self.samples - j) % self.lags]
-            self.sums[j] += float(np.sum(u * past))
-            self.counts[j] += u.shape[1]
+            self.sums[j] += float(np.sum(a * past))
+            self.counts[j] += a.shape[1]
         self.samples += 1
 
     def correlation(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(tau [s], R_E(tau))`` over the lags with data."""
+        """``(tau [s], R(tau))`` over the lags with data."""
         ok = self.counts > 0
         if not ok[0]:
             return np.zeros(0), np.zeros(0)
@@ -161,7 +152,7 @@ class EulerianAutocorrelation:
         return tau[ok], r[ok]
 
     def integral_time(self) -> float:
-        """``T_E``: trapezoidal integral of ``R_E`` up to its first zero crossing [s]."""
+        """Trapezoidal integral of ``R`` up to its first zero crossing (or the whole window) [s]."""
         tau, r = self.correlation()
         if tau.size < 2:
             return float("nan")
@@ -182,3 +173,22 @@ class EulerianAutocorrelation:
         self.sums[...] = d["sums"]
         self.counts[...] = d["counts"]
         self.samples = int(d["samples"])
+
+
+class EulerianAutocorrelation(RunningAutocorrelation):
+    """``R_E(tau)`` of the velocity at fixed grid points (for ``T_E``).
+
+    About ``points`` points on a regular sub-lattice (every ``N // m``-th point
+    per direction, ``m = points^(1/3)``).
+    """
+
+    def __init__(self, grid_points: int, points: int, interval: int, lags: int, dt: float):
+        m = max(1, min(grid_points, int(round(points ** (1 / 3)))))
+        self.stride = max(1, grid_points // m)
+        n = len(range(0, grid_points, self.stride)) ** 3
+        super().__init__(n, interval, lags, dt)
+
+    def sample(self, velocity: np.ndarray) -> None:
+        """Add one sample from the physical velocity (3, N, N, N)."""
+        s = self.stride
+        self.add(velocity[:, ::s, ::s, ::s].reshape(3, -1))

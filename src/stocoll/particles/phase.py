@@ -1,0 +1,131 @@
+"""The particle phase of a simulation: its clouds, their time stepping and their statistics.
+
+One-way coupled: the clouds read the fluid velocity on the grid and never
+act on it, so any number of clouds (the paper's four cases, tracers, and
+later one per collision model) share one turbulent flow.
+
+Order of work in :meth:`ParticlePhase.advance` (called before the fluid
+step, with the velocity at ``t_n`` frozen): for each cloud,
+``particle_substeps`` sub-steps of ``dt_f / particle_substeps`` in one
+fused kernel (interpolation, drag, push). Clouds are re-sorted by grid cell
+every ``particle_sort_every`` steps.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..io import TimeSeries
+from ..statistics.particles import PARTICLE_VARIABLES, ParticleStatistics
+from . import kernels
+from .cloud import DRAG_LAWS, INTEGRATORS, INTERPOLATIONS, ParticleCloud, make_cloud
+
+#: 1/tau_p of a tracer [1/s]: with the exponential integrator the velocity is the fluid's
+TRACER_INV_TAU = 1e12
+
+
+class ParticlePhase:
+    """All clouds of a simulation (``config.particles``), with their statistics and output."""
+
+    def __init__(self, config, grid_points: int):
+        self.config = config
+        self.n = grid_points
+        self.length = config.box.length
+        self.dt = config.numerics.time_step
+        self.substeps = config.numerics.particle_substeps
+        out = config.output
+        ac = out.particle_autocorrelation
+        interval = ac.interval(self.dt)
+        lags = int(round(out.particle_autocorrelation_window / (max(interval, 1) * self.dt))) + 1
+        self.clouds: list[ParticleCloud] = []
+        self.settings: list[tuple[int, int, int]] = []
+        self.statistics: list[ParticleStatistics] = []
+        self.series: list[TimeSeries] = []
+        for cc in config.particles:
+            count = cc.particle_count(self.length)
+            try:
+                cloud = make_cloud(count, self.length, cc.diameter, cc.density, cc.seed, name=cc.name)
+            except ValueError as err:
+                raise ValueError(f"particles {cc.name!r}: {err}") from None
+            cloud.set_fluid(config.fluid.density, config.fluid.viscosity)
+            if cc.tracer:
+                cloud.inv_tau_stokes[:] = TRACER_INV_TAU
+                cloud.re_coef[:] = 0.0
+                self.settings.append((INTERPOLATIONS[cc.interpolation], kernels.STOKES, kernels.EXPONENTIAL))
+            else:
+                self.settings.append((INTERPOLATIONS[cc.interpolation], DRAG_LAWS[cc.drag], INTEGRATORS[cc.integrator]))
+            self.clouds.append(cloud)
+            self.statistics.append(ParticleStatistics(count, out.particle_autocorrelation_samples, interval, lags,
+                                                      self.dt))
+            self.series.append(TimeSeries(PARTICLE_VARIABLES))
+            cloud.sort_by_cell(self.n, self.length)
+
+    def __len__(self) -> int:
+        return len(self.clouds)
+
+    @property
+    def count(self) -> int:
+        return sum(c.count for c in self.clouds)
+
+    def initialize(self, velocity: np.ndarray) -> None:
+        """Fluid velocity seen at the initial positions; initial particle velocity from the config."""
+        for cloud, cc, (scheme, _, _) in zip(self.clouds, self.config.particles, self.settings):
+            kernels.interpolate(velocity, cloud.x, self.n / self.length, scheme, cloud.uf)
+            cloud.v[...] = cloud.uf if (cc.initial_velocity == "fluid" or cc.tracer) else 0.0
+
+    def advance(self, velocity: np.ndarray, step: int) -> None:
+        """Advance every cloud over one fluid step on the frozen ``velocity`` (3, N, N, N)."""
+        dtp = self.dt / self.substeps
+        inv_dx = self.n / self.length
+        sort = self.config.numerics.particle_sort_every
+        for cloud, (scheme, law, integ) in zip(self.clouds, self.settings):
+            kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
+                            cloud.re_coef, dtp, self.substeps, scheme, law, integ)
+            if sort and (step + 1) % sort == 0:
+                cloud.sort_by_cell(self.n, self.length)
+
+    def record(self, step: int, time: float) -> None:
+        """Statistics, autocorrelation samples and PDFs due at ``step``."""
+        o = self.config.output
+        if o.particle_autocorrelation.due(step, self.dt):
+            for cloud, st in zip(self.clouds, self.statistics):
+                if st.autocorrelation is not None:
+                    st.sample_autocorrelation(cloud)
+        if not o.particle_statistics.due(step, self.dt):
+            return
+        values = [st.compute(cloud, law, cc.tracer) for cloud, st, cc, (_, law, _) in
+                  zip(self.clouds, self.statistics, self.config.particles, self.settings)]
+        tl = next((v["tau_fatp_t"] for v, cc in zip(values, self.config.particles) if cc.tracer), np.nan)
+        for v, series in zip(values, self.series):
+            v["st_t"] = v["tau_fp_f"] / tl if np.isfinite(tl) and tl > 0 else np.nan
+            series.append(step, time, v)
+        if time >= o.pdf_start_time:
+            for cloud, st in zip(self.clouds, self.statistics):
+                st.accumulate_pdfs(cloud)
+
+    def write(self, run_dir: Path, attrs: dict) -> None:
+        for cloud, cc, st, series in zip(self.clouds, self.config.particles, self.statistics, self.series):
+            a = {**attrs, "cloud": cc.name, "particles": cloud.count, "diameter_m": cloud.diameter,
+                 "density_kg_m3": cloud.density, "tracer": int(cc.tracer),
+                 "stokes_response_time_s": cloud.stokes_time(self.config.fluid.viscosity) if not cc.tracer else 0.0}
+            series.write(run_dir / f"particles_{cc.name}.nc", None, a, st.pdf_variables())
+
+    def state(self) -> dict:
+        d = {}
+        for cloud, st, series in zip(self.clouds, self.statistics, self.series):
+            d[cloud.name] = {"x": cloud.x, "v": cloud.v, "uf": cloud.uf, "ids": cloud.ids,
+                             "inv_tau_stokes": cloud.inv_tau_stokes, "re_coef": cloud.re_coef,
+                             "statistics": st.state(), "series": series.state()}
+        return d
+
+    def load_state(self, d: dict) -> None:
+        for cloud, st, series in zip(self.clouds, self.statistics, self.series):
+            c = d[cloud.name]
+            cloud.x, cloud.v, cloud.uf = (np.ascontiguousarray(c[k]) for k in ("x", "v", "uf"))
+            cloud.ids = np.asarray(c["ids"])
+            cloud.inv_tau_stokes = np.asarray(c["inv_tau_stokes"], dtype=float)
+            cloud.re_coef = np.asarray(c["re_coef"], dtype=float)
+            st.load_state(c["statistics"])
+            series.load_state(c["series"])
