@@ -37,6 +37,19 @@ def derived_quantities(cfg: SimulationConfig) -> list[str]:
     bound = cfl_bound(cfg)
     lines.append(f"CFL linear stability bound     {bound:.3g} ({cfg.numerics.scheme})")
     lines.append(f"viscous factor nu kmax^2 dt    {nu * 3 * grid.kmax_dealiased**2 * dt:.3g} (integrated exactly)")
+    for cc in cfg.particles:
+        n_p = cc.particle_count(cfg.box.length)
+        alpha = n_p * np.pi * cc.diameter**3 / 6 / cfg.box.length**3
+        if cc.tracer:
+            lines.append(f"particles {cc.name:12s} {n_p} tracers")
+        else:
+            tau = cc.density * cc.diameter**2 / (18 * cfg.fluid.viscosity)
+            lines.append(f"particles {cc.name:12s} {n_p} (volume fraction {alpha:.4f}), Stokes tau_p {tau:.4g} s "
+                         f"= {tau / dt:.3g} dt_f, {cc.drag}, {cc.interpolation}, {cc.integrator}; "
+                         f"{n_p * 104 / 2**20:.0f} MiB")
+    if cfg.particles:
+        lines.append(f"particle sub-step dt_p                {dt / cfg.numerics.particle_substeps:.4g} s "
+                     f"({cfg.numerics.particle_substeps} per fluid step)")
     steps = cfg.total_steps
     lines.append(f"steps                          {steps} (t_end = {steps * dt:g} s)")
     n = cfg.numerics.grid_points

@@ -83,9 +83,34 @@ def _source_dict(source) -> dict:
         text = preset_text(str(source))
         where = f"preset {source!r}"
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{where}: not valid TOML: {err}") from None
+    return _resolve_extends(data, where)
+
+
+def _resolve_extends(data: dict, where: str, depth: int = 0) -> dict:
+    """``extends = "preset"`` at the top of a config: start from that preset, then apply this file.
+
+    Tables merge key by key; arrays (such as ``[[particles]]``) replace the base's.
+    """
+    base_name = data.pop("extends", None)
+    if base_name is None:
+        return data
+    if depth > 8:
+        raise ConfigError(f"{where}: 'extends' chain too long (a cycle?)")
+    if base_name not in preset_names():
+        raise ConfigError(f"{where}: extends = {base_name!r}: not a preset{_did_you_mean(base_name, preset_names())}; "
+                          f"available: {', '.join(preset_names())}")
+    base = _resolve_extends(tomllib.loads(preset_text(base_name)), f"preset {base_name!r}", depth + 1)
+    return _merge(base, data)
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
 
 
 def _apply_override(data: dict, item: str) -> None:
@@ -100,9 +125,16 @@ def _apply_override(data: dict, item: str) -> None:
     parts = key.split(".")
     d = data
     for p in parts[:-1]:
+        if isinstance(d, list):  # particles.0.density: an item of an array of tables
+            if not p.isdigit() or int(p) >= len(d):
+                raise ConfigError(f"override {item!r}: {p!r} is not an index of the {len(d)} items there")
+            d = d[int(p)]
+            continue
         d = d.setdefault(p, {})
-        if not isinstance(d, dict):
+        if not isinstance(d, (dict, list)):
             raise ConfigError(f"override {item!r}: {p!r} is not a section")
+    if isinstance(d, list):
+        raise ConfigError(f"override {item!r}: give an item index before {parts[-1]!r}")
     d[parts[-1]] = value
 
 

@@ -80,9 +80,11 @@ class ParticlePhase:
         dtp = self.dt / self.substeps
         inv_dx = self.n / self.length
         sort = self.config.numerics.particle_sort_every
-        for cloud, (scheme, law, integ) in zip(self.clouds, self.settings):
+        for cloud, cc, (scheme, law, integ) in zip(self.clouds, self.config.particles, self.settings):
             kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
                             cloud.re_coef, dtp, self.substeps, scheme, law, integ)
+            if cc.tracer:  # a tracer's velocity is the fluid's where it is now, not one sub-step ago
+                cloud.v[...] = cloud.uf
             if sort and (step + 1) % sort == 0:
                 cloud.sort_by_cell(self.n, self.length)
 
