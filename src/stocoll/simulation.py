@@ -45,7 +45,7 @@ from .fluid import initial as initial_fields
 from .grid import PeriodicBox, SpectralGrid
 from .io import TimeSeries, load_checkpoint, save_checkpoint
 from .io.atomic import atomic_write
-from .io.snapshots import write_velocity_snapshot
+from .io.snapshots import write_particle_snapshot, write_velocity_snapshot
 from .particles.phase import ParticlePhase
 from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidStatistics
 from .threads import set_threads
@@ -299,6 +299,10 @@ class Simulation:
         if self.write and o.snapshots.due(step, dt):
             write_velocity_snapshot(self.run_dir / "snapshots" / f"velocity_{step:08d}.nc", self.fluid.velocity(),
                                     self.grid.physical_coordinates(), self.fluid.time, step, self.attributes())
+        if self.write and self.particles is not None and o.particle_snapshots.due(step, dt):
+            for cloud in self.particles.clouds:
+                write_particle_snapshot(self.run_dir / "snapshots" / f"particles_{cloud.name}_{step:08d}.nc", cloud,
+                                        self.fluid.time, step, self.attributes())
         self.timers.output += _time.perf_counter() - t1
 
     # ----------------------------------------------------------------- run

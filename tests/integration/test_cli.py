@@ -129,9 +129,12 @@ def test_same_seed_same_result_whatever_the_thread_count(planner):
 
 def test_snapshots_open_in_xarray(tmp_path):
     out = tmp_path / "s"
-    r = invoke("run", "smoke", "--set", "output.snapshots=12", "--set", "run.stop_steps=12", "--output", str(out),
-               "--no-progress", "--no-plot")
+    r = invoke("run", "smoke", "--set", "output.snapshots=12", "--set", "output.particle_snapshots=12", "--set",
+               "run.stop_steps=12", "--output", str(out), "--no-progress", "--no-plot")
     assert r.exit_code == 0, r.output
+    p = xr.load_dataset(out / "snapshots" / "particles_heavy_00000012.nc")
+    np.testing.assert_array_equal(p["id"].values, np.arange(2000))
+    assert p["x"].attrs["units"] == "m" and np.all((p["x"] >= 0) & (p["x"] < 0.128))
     files = sorted((out / "snapshots").glob("velocity_*.nc"))
     assert [f.name for f in files] == ["velocity_00000000.nc", "velocity_00000012.nc"]
     ds = xr.open_dataset(files[-1], engine="h5netcdf")

@@ -199,3 +199,54 @@ def test_same_result_with_one_and_two_threads():
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     np.testing.assert_array_equal(results[0][0], results[1][0])
     np.testing.assert_array_equal(results[0][1], results[1][1])
+
+
+@pytest.mark.parametrize("scheme,order", [(K.TRILINEAR, 2), (K.TRICUBIC, 4)])
+def test_interpolation_of_a_spectral_field_against_exact_evaluation(scheme, order):
+    """A band-limited random field on grids of 16, 32, 64: the error against the exact Fourier sum falls as dx^order."""
+    from stocoll.fluid.initial import random_isotropic
+    from stocoll.grid import PeriodicBox, SpectralGrid
+    from stocoll.particles.spectral import spectral_velocity
+
+    rng = np.random.default_rng(4)
+    pts = rng.random((3, 300)) * L
+    coarse = SpectralGrid(PeriodicBox(L, 16))
+    c16 = random_isotropic(coarse, 0.1, 100.0, seed=2)  # energy at |n| <= 5
+    exact = spectral_velocity(coarse, c16, pts)
+    errs = []
+    for n in (16, 32, 64):
+        g = SpectralGrid(PeriodicBox(L, n))
+        c = np.zeros((3,) + g.spectral_shape, dtype=complex)
+        # the same modes on a finer grid: pad the coefficients
+        ix, iy, iz = (a.ravel() for a in coarse.integer_wavenumbers)
+        c[:, ix[:, None, None] % n, iy[None, :, None] % n, iz[None, None, :]] = c16
+        u = np.fft.irfftn(c * n**3, s=(n, n, n), axes=(1, 2, 3))
+        out = np.empty_like(pts)
+        K.interpolate(np.ascontiguousarray(u), pts, n / L, scheme, out)
+        errs.append(np.abs(out - exact).max())
+    rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert rates[-1] > order - 0.3, rates
+
+
+@pytest.mark.parametrize("integrator,order", [(K.VERLET, 2), (K.EXPONENTIAL, 1)])
+def test_integrator_order_in_a_nonuniform_flow(integrator, order):
+    """Inertial particles (tau = 0.02 s) in a steady ABC flow: error against dt -> 0 falls as dt^order.
+
+    The exponential integrator is exact for a frozen u_f; freezing u_f over a sub-step makes it first
+    order along a path through a varying field.
+    """
+    n, k = 32, 2 * np.pi / L
+    g = np.arange(n) * L / n
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    u = np.stack([0.3 * np.sin(k * Z) + 0.25 * np.cos(k * Y), 0.2 * np.sin(k * X) + 0.3 * np.cos(k * Z),
+                  0.25 * np.sin(k * Y) + 0.2 * np.cos(k * X)])
+    x0 = np.random.default_rng(5).random((3, 10)) * L
+    finals = []
+    for dt in (4e-4, 2e-4, 1e-4, 1.25e-5):
+        x, v = x0.copy(), np.zeros((3, 10))
+        run(u, x, v, np.full(10, 50.0), np.zeros(10), dt, int(round(0.04 / dt)), scheme=K.TRICUBIC,
+            integrator=integrator)
+        finals.append(v.copy())
+    errs = [np.abs(f - finals[-1]).max() for f in finals[:-1]]
+    rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    np.testing.assert_allclose(rates, order, atol=0.25)

@@ -218,6 +218,7 @@ class OutputConfig(Section):
     autocorrelation_points: int = _field(4096, "-", "grid points sampled for the Eulerian autocorrelation",
                                          ge=1, le=10_000_000)
     particle_statistics: Schedule = _schedule(10)
+    particle_snapshots: Schedule = _schedule(0)
     particle_autocorrelation: Schedule = _schedule(2)
     particle_autocorrelation_window: float = _field(0.2, "s", "longest time lag of the Lagrangian "
                                                     "autocorrelation of the fluid velocity seen", gt=0,
