@@ -47,7 +47,7 @@ def test_run_writes_run_directory(tmp_path):
     r = invoke("run", "smoke", "--output", str(out), "--no-progress")
     assert r.exit_code == 0, r.output
     for name in ("config.toml", "run.json", "log.txt", "statistics.nc", "checkpoint.npz", "summary.json",
-                 "figures/fluid_history.png", "figures/spectrum.png"):
+                 "figures/fluid_history.png", "figures/spectrum.png", "figures/particles.png"):
         assert (out / name).is_file(), name
     assert str(out.resolve()) in r.output
     ds = xr.open_dataset(out / "statistics.nc", engine="h5netcdf")

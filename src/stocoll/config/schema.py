@@ -223,7 +223,7 @@ class OutputConfig(Section):
     particle_autocorrelation_window: float = _field(0.2, "s", "longest time lag of the Lagrangian "
                                                     "autocorrelation of the fluid velocity seen", gt=0,
                                                     allow_inf_nan=False)
-    particle_autocorrelation_samples: int = _field(4096, "-", "particles per cloud followed for the Lagrangian "
+    particle_autocorrelation_samples: int = _field(2048, "-", "particles per cloud followed for the Lagrangian "
                                                    "autocorrelation", ge=1, le=10_000_000)
     pdf_start_time: float = _field(0.25, "s", "particle PDFs are accumulated after this time", ge=0,
                                    allow_inf_nan=False)

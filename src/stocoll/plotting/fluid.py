@@ -70,4 +70,37 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         fig.savefig(p, dpi=110)
         plt.close(fig)
         paths.append(p)
+    paths += plot_particles(run_dir, out)
     return paths
+
+
+def plot_particles(run_dir: Path, out: Path) -> list[Path]:
+    """``particles.png``: per cloud, energies and R_fp over time, and the velocity PDFs."""
+    import xarray as xr
+
+    files = sorted(run_dir.glob("particles_*.nc"))
+    if not files:
+        return []
+    plt = _mpl()
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+    for i, f in enumerate(files):
+        ds = xr.load_dataset(f, engine="h5netcdf")
+        name = ds.attrs.get("cloud", f.stem)
+        col = f"C{i}"
+        t = ds["time"].values
+        axes[0].plot(t, ds["q_p2"].values, color=col, label=f"{name}: $q_p^2$")
+        axes[0].plot(t, ds["qp2_theory"].values, color=col, ls=":", label=f"{name}: $q_{{fp}}/2$ (Eq. 50)")
+        axes[1].plot(t, ds["r_fp"].values, color=col, label=name)
+        if ds["pdf_v"].values.any():
+            axes[2].semilogy(ds["component_bin"].values, ds["pdf_v"].values, color=col, label=name)
+    z = np.linspace(-5, 5, 200)
+    axes[2].semilogy(z, np.exp(-z**2 / 2) / np.sqrt(2 * np.pi), "k:", label="Gaussian")
+    axes[0].set(xlabel="t [s]", ylabel="[m$^2$/s$^2$]", title="particle kinetic energy")
+    axes[1].set(xlabel="t [s]", ylabel="$R_{fp}$", title="fluid-particle correlation (Eq. 21)")
+    axes[2].set(xlabel=r"$v_i/\sigma$", ylabel="PDF", title="particle velocity components", ylim=(1e-5, 1))
+    for ax in axes:
+        ax.legend(fontsize=7)
+    p = out / "particles.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return [p]
