@@ -29,12 +29,10 @@ VERLET, EXPONENTIAL = 0, 1
 def _cell(x, inv_dx, n):
     """Cell index ``i`` with ``x_i <= x < x_i+1`` and the fraction ``t`` in [0, 1), for ``x`` in [0, L)."""
     s = x * inv_dx
-    i = int(math.floor(s))
+    i = int(s)  # truncation is floor here: positions are kept in [0, L)
     t = s - i
-    if i >= n:  # x rounded up to L
+    if i >= n:  # x * inv_dx rounded up to N
         i -= n
-    elif i < 0:
-        i += n
     return i, t
 
 
