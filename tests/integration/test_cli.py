@@ -110,11 +110,16 @@ def test_console_script_runs():
     assert r.returncode == 0 and "run" in r.stdout
 
 
-@pytest.mark.parametrize("planner", ["estimate", "measure"])
-def test_same_seed_same_result_whatever_the_thread_count(planner):
-    """1 or 2 threads, whole-field or in-transform FFT parallelism: bitwise the same run."""
+@pytest.mark.parametrize("planner,modes", [
+    ("estimate", ((1, "components"), (2, "components"), (2, "transform"))),
+    # measured plans are chosen by timing: a 2-thread plan may be another algorithm (round-off apart),
+    # so with "measure" only whole-field parallelism, always on 1-thread plans, is bitwise reproducible
+    ("measure", ((1, "components"), (2, "components"))),
+])
+def test_same_seed_same_result_whatever_the_thread_count(planner, modes):
+    """1 or 2 threads (and whole-field or in-transform FFT parallelism): bitwise the same run."""
     runs = []
-    for threads, parallelism in ((1, "components"), (2, "components"), (2, "transform")):
+    for threads, parallelism in modes:
         cfg = load_config("smoke", [f"numerics.threads={threads}", f"numerics.fft_planner=\"{planner}\"",
                                     f"numerics.fft_parallelism=\"{parallelism}\"", "numerics.grid_points=24",
                                     "run.stop_steps=12"])

@@ -237,9 +237,15 @@ def describe_parameters() -> str:
     """One line per parameter with unit, default and allowed range (for docs and ``stocoll check``)."""
     out = []
 
+    import typing
+
     def walk(model, prefix, instance):
         for name, f in model.model_fields.items():
             ann = f.annotation
+            if typing.get_origin(ann) is list:  # an array of tables, e.g. [[particles]]
+                item = typing.get_args(ann)[0]
+                walk(item, f"{prefix}{name}[].", item.model_construct())
+                continue
             default = getattr(instance, name)
             if isinstance(ann, type) and issubclass(ann, BaseModel):
                 walk(ann, prefix + name + ".", default)

@@ -105,7 +105,9 @@ class NumericsConfig(Section):
     scheme: Literal["RK3", "RK4"] = _field("RK3", "-", "explicit Runge-Kutta scheme (integrating factor for viscosity)")
     fft_library: Literal["fftw", "scipy"] = _field("fftw", "-", "FFT library: FFTW via pyFFTW, or scipy.fft")
     fft_planner: Literal["estimate", "measure", "patient"] = _field(
-        "measure", "-", "FFTW planning effort; the plan is saved with checkpoints so a resumed run is identical")
+        "estimate", "-", "FFTW planning effort. 'estimate' plans are the same in every process, so a seed fixes "
+        "the results; 'measure'/'patient' plans are chosen by timing (no faster here at 64^3) and may differ at "
+        "round-off between processes; the plan is saved with checkpoints so a resumed run is identical")
     fft_parallelism: Literal["auto", "components", "transform"] = _field(
         "auto", "-", "'components': each thread transforms whole fields; 'transform': all threads on one "
         "transform; 'auto': components up to 96^3")
