@@ -187,16 +187,17 @@ def test_sort_by_cell_keeps_particles_and_ids():
 def test_same_result_with_one_and_two_threads():
     rng = np.random.default_rng(2)
     u = rng.standard_normal((3, 16, 16, 16))
+    x0 = rng.random((3, 3000)) * L
     results = []
-    for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
-        numba.set_num_threads(threads)
-        x = rng.random((3, 3000)) * L if not results else x0.copy()
-        if not results:
-            x0 = x.copy()
-        v = np.zeros_like(x)
-        run(u, x, v, np.full(3000, 30.0), np.full(3000, 45.0), 1e-4, 10, scheme=K.TRICUBIC, law=K.SCHILLER_NAUMANN)
-        results.append((x, v))
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    try:
+        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(threads)
+            x, v = x0.copy(), np.zeros_like(x0)
+            run(u, x, v, np.full(3000, 30.0), np.full(3000, 45.0), 1e-4, 10, scheme=K.TRICUBIC,
+                law=K.SCHILLER_NAUMANN)
+            results.append((x, v))
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     np.testing.assert_array_equal(results[0][0], results[1][0])
     np.testing.assert_array_equal(results[0][1], results[1][1])
 

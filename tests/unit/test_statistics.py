@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from stocoll.fluid.initial import random_isotropic, taylor_green_2d
+from stocoll.fluid.initial import taylor_green_2d
 from stocoll.statistics import EulerianAutocorrelation, FluidStatistics, energy_spectrum
 
 
