@@ -1,0 +1,62 @@
+"""Binary, instantaneous hard-sphere collisions (paper Eqs. 11–12; ``equations.md`` section 4).
+
+For two spheres in contact with unit normal ``k = (x2 - x1) / |x2 - x1|`` (from 1
+to 2) and relative velocity ``w = v1 - v2``, frictionless, restitution ``e_c``:
+
+    J  = (1 + e_c) m1 m2 / (m1 + m2) (w . k)        (impulse, only if w . k > 0: approaching)
+    v1' = v1 - J / m1 k,    v2' = v2 + J / m2 k.
+
+For equal masses ``v1' = v1 - (1 + e_c)/2 (w.k) k`` and ``v2' = v2 + (1 + e_c)/2 (w.k) k``.
+**Sign trap**: the paper prints these with the signs the other way round for
+``w = v1 - v2``; as printed, the update would pump energy in. The form here
+conserves momentum exactly, conserves kinetic energy for ``e_c = 1``, removes
+``(1 - e_c^2) m1 m2 / (m1 + m2) (w.k)^2 / 2`` otherwise, and reverses the
+normal relative velocity scaled by ``e_c`` so the pair separates.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def collide_pair(v1, v2, k, m1, m2, restitution):
+    """Post-collision velocities ``(v1', v2')`` as 3-tuples; unchanged if the pair is not approaching.
+
+    ``v1``, ``v2``: 3-tuples [m/s]; ``k``: unit normal from 1 to 2; ``m1``, ``m2``: masses
+    (any consistent unit; only their ratio matters); ``restitution``: ``e_c`` in [0, 1].
+    """
+    wk = (v1[0] - v2[0]) * k[0] + (v1[1] - v2[1]) * k[1] + (v1[2] - v2[2]) * k[2]
+    if wk <= 0.0:
+        return v1, v2
+    j = (1.0 + restitution) * m1 * m2 / (m1 + m2) * wk
+    a = j / m1
+    b = j / m2
+    return ((v1[0] - a * k[0], v1[1] - a * k[1], v1[2] - a * k[2]),
+            (v2[0] + b * k[0], v2[1] + b * k[1], v2[2] + b * k[2]))
+
+
+@njit(cache=True, inline="always")
+def contact_time(r, w, distance, horizon):
+    """Time in ``[0, horizon]`` at which two spheres moving apart by ``r + w t`` first touch, or -1.
+
+    ``r = x2 - x1`` (minimum image) [m], ``w = v2 - v1`` [m/s] (velocity of 2 relative to 1),
+    ``distance`` the contact distance ``(d1 + d2)/2`` [m]. Solves
+    ``|r + w t|^2 = distance^2`` for its first root; a pair already overlapping
+    and approaching gives 0 (the caller resolves it at once), a receding or
+    missing pair gives -1. Uses the numerically stable root formula.
+    """
+    b = r[0] * w[0] + r[1] * w[1] + r[2] * w[2]  # half the linear coefficient
+    if b >= 0.0:
+        return -1.0  # receding (or tangential): no future contact
+    c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - distance * distance
+    if c <= 0.0:
+        return 0.0  # overlapping and approaching
+    a = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    disc = b * b - a * c
+    if disc < 0.0:
+        return -1.0  # passes by
+    t = c / (-b + math.sqrt(disc))  # smaller root, written to avoid cancellation
+    return t if t <= horizon else -1.0

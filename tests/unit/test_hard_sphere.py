@@ -1,0 +1,85 @@
+"""The binary hard-sphere collision and the contact-time solver (paper Eqs. 11-12, with the sign trap fixed)."""
+
+import numpy as np
+import pytest
+from numba import njit
+
+from stocoll.collisions import collide_pair, contact_time
+
+
+@njit
+def _collide(v1, v2, k, m1, m2, e):
+    a, b = collide_pair((v1[0], v1[1], v1[2]), (v2[0], v2[1], v2[2]), (k[0], k[1], k[2]), m1, m2, e)
+    return np.array(a), np.array(b)
+
+
+@njit
+def _contact(r, w, d, h):
+    return contact_time((r[0], r[1], r[2]), (w[0], w[1], w[2]), d, h)
+
+
+def test_head_on_equal_masses_exchange_velocities():
+    a, b = _collide(np.array([1.0, 0, 0]), np.array([-0.5, 0, 0]), np.array([1.0, 0, 0]), 1.0, 1.0, 1.0)
+    np.testing.assert_allclose(a, [-0.5, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(b, [1.0, 0, 0], atol=1e-15)
+
+
+def test_oblique_collision_against_analytic_result():
+    """Normal components exchange (equal masses, elastic), tangential components are kept."""
+    k = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
+    v1, v2 = np.array([1.0, 0.2, 0.3]), np.array([0.0, -0.4, 0.1])
+    a, b = _collide(v1, v2, k, 1.0, 1.0, 1.0)
+    n1, n2 = v1 @ k, v2 @ k
+    np.testing.assert_allclose(a, v1 - n1 * k + n2 * k, atol=1e-15)
+    np.testing.assert_allclose(b, v2 - n2 * k + n1 * k, atol=1e-15)
+
+
+@pytest.mark.parametrize("m1,m2", [(1.0, 1.0), (1.0, 3.7), (8.0, 0.5)])
+@pytest.mark.parametrize("e", [1.0, 0.8, 0.0])
+def test_conservation_and_restitution(m1, m2, e):
+    rng = np.random.default_rng(int(10 * m1 + m2 + 7 * e))
+    for _ in range(200):
+        v1, v2 = rng.standard_normal(3), rng.standard_normal(3)
+        k = rng.standard_normal(3)
+        k /= np.linalg.norm(k)
+        if (v1 - v2) @ k <= 0:
+            k = -k  # approaching
+        a, b = _collide(v1, v2, k, m1, m2, e)
+        np.testing.assert_allclose(m1 * a + m2 * b, m1 * v1 + m2 * v2, atol=1e-13)  # momentum
+        wk, wk2 = (v1 - v2) @ k, (a - b) @ k
+        assert wk2 == pytest.approx(-e * wk, abs=1e-13)  # normal relative velocity reversed, scaled
+        assert wk2 <= 1e-15  # the pair separates
+        ke0 = 0.5 * (m1 * v1 @ v1 + m2 * v2 @ v2)
+        ke1 = 0.5 * (m1 * a @ a + m2 * b @ b)
+        loss = 0.5 * (1 - e**2) * m1 * m2 / (m1 + m2) * wk**2
+        assert ke0 - ke1 == pytest.approx(loss, abs=1e-12 * ke0)  # exact for e = 1: no change
+
+
+def test_receding_pair_is_left_alone():
+    v1, v2 = np.array([-1.0, 0, 0]), np.array([1.0, 0, 0])
+    a, b = _collide(v1, v2, np.array([1.0, 0, 0]), 1.0, 1.0, 1.0)
+    np.testing.assert_array_equal(a, v1)
+    np.testing.assert_array_equal(b, v2)
+
+
+def test_contact_time_of_crossing_pair():
+    """Two spheres that would pass through each other within the horizon touch at the first root."""
+    d = 1e-3
+    r = np.array([5e-3, 0.2e-3, 0.0])
+    w = np.array([-10.0, 0.0, 0.0])  # closes 10 m/s: a sub-step of 1e-3 s would jump right through
+    t = _contact(r, w, d, 1e-3)
+    x = r + w * t
+    assert 0 < t < 1e-3 and np.linalg.norm(x) == pytest.approx(d, rel=1e-12)
+    expected = (5e-3 - np.sqrt(d**2 - 0.2e-3**2)) / 10.0
+    assert t == pytest.approx(expected, rel=1e-12)
+
+
+def test_contact_time_edge_cases():
+    d = 1e-3
+    assert _contact(np.array([2e-3, 0, 0]), np.array([1.0, 0, 0]), d, 1.0) == -1.0  # receding
+    assert _contact(np.array([2e-3, 0, 0]), np.array([-1.0, 0, 0]), d, 1e-4) == -1.0  # beyond the horizon
+    assert _contact(np.array([2e-3, 2e-3, 0]), np.array([-1.0, 0, 0]), d, 1.0) == -1.0  # misses
+    assert _contact(np.array([0.9e-3, 0, 0]), np.array([-1.0, 0, 0]), d, 1.0) == 0.0  # overlapping, approaching
+    # grazing at a large distance: the stable formula keeps full precision
+    t = _contact(np.array([1.0, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]), d, 2.0)
+    assert t == pytest.approx(1.0 - d, rel=1e-14)
