@@ -1,0 +1,125 @@
+"""Hard-sphere gas in the periodic box without fluid: the DPS engine against kinetic theory.
+
+Enskog: collision frequency per particle ``f = 4 sqrt(pi) g0 d^2 n sigma`` (``sigma^2`` the
+per-component velocity variance, Maxwellian), with the Carnahan–Starling
+``g0 = (1 - alpha/2) / (1 - alpha)^3``. Haff: with restitution ``e`` the
+granular temperature decays as ``T0 / (1 + t/tau_H)^2``, ``tau_H = 6 / ((1 - e^2) f(T0))``.
+"""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from stocoll.collisions.dps import collide_substep
+from stocoll.particles import random_positions
+
+L, D = 1.0, 0.02
+
+
+def gas(alpha, seed):
+    n = int(round(alpha * L**3 / (np.pi * D**3 / 6)))
+    x = random_positions(n, L, D, seed=seed)
+    v = np.random.default_rng(seed).standard_normal((3, n))
+    v -= v.mean(axis=1, keepdims=True)
+    return x, v
+
+
+def enskog(alpha, n, sigma):
+    g0 = (1 - alpha / 2) / (1 - alpha) ** 3
+    return 4 * np.sqrt(np.pi) * g0 * D**2 * (n / L**3) * sigma
+
+
+def run(x, v, dt, steps, e=1.0):
+    count = 0
+    temps = []
+    for _ in range(steps):
+        x1 = (x + v * dt) % L
+        count += collide_substep(x, x1, v, D, L, dt, restitution=e)["collisions"]
+        x = x1
+        temps.append(np.mean(v * v))
+    return x, v, count, np.array(temps)
+
+
+@pytest.mark.parametrize("alpha", [0.014, 0.044])
+def test_collision_frequency_is_enskogs(alpha):
+    x, v = gas(alpha, seed=1)
+    n = x.shape[1]
+    e0, p0 = np.sum(v * v), v.sum(axis=1)
+    sigma = np.sqrt(np.mean(v * v))
+    dt = 0.02 * D / sigma  # 2 % of a diameter per step at the rms speed
+    steps = 400 if alpha > 0.02 else 800
+    x, v, count, _ = run(x, v, dt, steps)
+    f = 2 * count / (n * steps * dt)
+    # Poisson error of the count, 1/sqrt(collisions); 3 sigma
+    assert f == pytest.approx(enskog(alpha, n, sigma), rel=3 / np.sqrt(count))
+    assert np.sum(v * v) == pytest.approx(e0, rel=1e-12)  # energy exactly conserved (e_c = 1)
+    np.testing.assert_allclose(v.sum(axis=1), p0, atol=1e-10)  # momentum
+    dist, _ = cKDTree(x.T, boxsize=L).query(x.T, k=2)
+    assert dist[:, 1].min() > D * (1 - 1e-9)  # no overlap survives
+
+
+def test_velocity_distribution_relaxes_to_maxwellian():
+    """From uniform velocities (kurtosis 1.8) elastic collisions lead to the Maxwellian (kurtosis 3)."""
+    x, _ = gas(0.044, seed=2)
+    n = x.shape[1]
+    v = np.random.default_rng(5).uniform(-np.sqrt(3), np.sqrt(3), (3, n))
+    v -= v.mean(axis=1, keepdims=True)
+    x, v, count, _ = run(x, v, 0.02 * D, 400)
+    assert 2 * count / n > 5  # each particle collided about five times or more
+    z = (v / np.sqrt(np.mean(v * v, axis=1, keepdims=True))).ravel()
+    # kurtosis of a Gaussian is 3; its sampling std is sqrt(24 / N)
+    assert np.mean(z**4) == pytest.approx(3.0, abs=4 * np.sqrt(24 / z.size))
+
+
+def test_haff_cooling_law():
+    alpha, e = 0.044, 0.9
+    x, v = gas(alpha, seed=3)
+    n = x.shape[1]
+    t0 = np.mean(v * v)
+    f0 = enskog(alpha, n, np.sqrt(t0))
+    tau_h = 6.0 / ((1 - e**2) * f0)
+    dt = 0.02 * D / np.sqrt(t0)
+    steps = int(0.5 * tau_h / dt)
+    _, v, count, temps = run(x, v, dt, steps, e=e)
+    t = dt * np.arange(1, steps + 1)
+    haff = t0 / (1 + t / tau_h) ** 2
+    # the temperature is a sum over ~1e4 particles and ~1e4 collisions: a few per cent at most
+    np.testing.assert_allclose(temps[::50], haff[::50], rtol=0.03)
+    assert temps[-1] / t0 == pytest.approx(1 / 1.5**2, rel=0.03)
+
+
+def test_pair_crossing_inside_one_substep_collides():
+    """Two spheres that would pass through each other within one sub-step are found and bounce."""
+    x0 = np.array([[0.40, 0.46], [0.5, 0.5], [0.5, 0.5]])
+    v = np.array([[10.0, -10.0], [0.0, 0.0], [0.0, 0.0]])
+    dt = 0.01  # 0.1 each: they would swap places
+    x1 = (x0 + v * dt) % L
+    r = collide_substep(x0, x1, v, D, L, dt)
+    assert r["collisions"] == 1
+    np.testing.assert_allclose(v[0], [-10.0, 10.0])
+    assert x1[0, 0] < x1[0, 1] and x1[0, 1] - x1[0, 0] >= D  # bounced back, not through
+    # contact at |x2 - x1| = d: (0.06 - 0.02) / 20 = 2e-3
+    assert r["t"][0] == pytest.approx(0.002)
+
+
+def test_collision_across_the_periodic_boundary():
+    x0 = np.array([[0.995, 0.025], [0.5, 0.5], [0.5, 0.5]])  # 0.03 apart through x = 0
+    v = np.array([[1.0, -1.0], [0.0, 0.0], [0.0, 0.0]])
+    dt = 0.01
+    x1 = (x0 + v * dt) % L
+    r = collide_substep(x0, x1, v, D, L, dt)
+    assert r["collisions"] == 1 and r["t"][0] == pytest.approx(0.005)
+    np.testing.assert_allclose(v[0], [-1.0, 1.0])
+    np.testing.assert_allclose(r["k"][:, 0], [1.0, 0.0, 0.0])  # normal from 1 to 2 through the boundary
+
+
+def test_chain_of_collisions_in_one_substep():
+    """Newton's cradle: a moving sphere hits a row of touching-close ones; the momentum runs to the end."""
+    x0 = np.array([[0.30, 0.3205, 0.341, 0.3615], [0.5] * 4, [0.5] * 4])
+    v = np.array([[1.0, 0.0, 0.0, 0.0], [0.0] * 4, [0.0] * 4])
+    dt = 0.002
+    x1 = (x0 + v * dt) % L
+    r = collide_substep(x0, x1, v, D, L, dt)
+    assert r["collisions"] == 3
+    np.testing.assert_allclose(v[0], [0.0, 0.0, 0.0, 1.0], atol=1e-12)
+    assert np.all(np.diff(x1[0]) >= D * (1 - 1e-9))
