@@ -72,13 +72,13 @@ def test_interrupted_and_resumed_run_is_identical(tmp_path):
     a, b = open_statistics(full), open_statistics(part)
     for name in list(a.data_vars):
         np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
-    for cloud in ("heavy", "tracers"):  # the smoke preset's particle clouds
+    for cloud in ("heavy", "tracers", "colliding"):  # the smoke preset's particle clouds
         a, b = xr.load_dataset(full / f"particles_{cloud}.nc"), xr.load_dataset(part / f"particles_{cloud}.nc")
         for name in list(a.data_vars):
             np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=f"{cloud}: {name}")
     ca, cb = load_checkpoint(full / "checkpoint.npz"), load_checkpoint(part / "checkpoint.npz")
     np.testing.assert_array_equal(ca["fluid"]["c"], cb["fluid"]["c"])
-    for cloud in ("heavy", "tracers"):
+    for cloud in ("heavy", "tracers", "colliding"):
         for key in ("x", "v", "uf", "ids"):
             np.testing.assert_array_equal(ca["particles"][cloud][key], cb["particles"][cloud][key])
 
@@ -126,7 +126,8 @@ def test_same_seed_same_result_whatever_the_thread_count(planner, modes):
         sim = Simulation(cfg, write=False)
         sim.run(progress=False)
         runs.append((sim.fluid.c.copy(), sim.series.column("q_f2"), sim.particles.clouds[0].x.copy(),
-                     sim.particles.series[0].column("q_fp")))
+                     sim.particles.series[0].column("q_fp"), sim.particles.clouds[2].v.copy(),
+                     sim.particles.series[2].column("collisions_total")))
     for run in runs[1:]:
         for a, b in zip(run, runs[0]):
             np.testing.assert_array_equal(a, b)

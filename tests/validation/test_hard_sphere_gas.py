@@ -123,3 +123,35 @@ def test_chain_of_collisions_in_one_substep():
     assert r["collisions"] == 3
     np.testing.assert_allclose(v[0], [0.0, 0.0, 0.0, 1.0], atol=1e-12)
     assert np.all(np.diff(x1[0]) >= D * (1 - 1e-9))
+
+
+def test_collision_statistics_of_a_maxwellian_gas():
+    """Molecular chaos: impact points uniform on the cross-section ((b/d)^2 uniform); partners drawn with
+    weight |v1 - v2| from independent Maxwellians, which gives R_pp = -1/7 exactly (V = (v1+v2)/2 and
+    w = v1 - v2 are independent: <V^2> = 3/2 sigma^2, <w^2>_|w| = 8 sigma^2), the collision-weighted mean
+    relative speed 1.5 sqrt(pi) sigma, and a mean angle computed here by weighted sampling."""
+    from scipy.stats import chisquare
+
+    from stocoll.statistics.collisions import CollisionStatistics
+
+    x, v = gas(0.044, seed=4)
+    sigma = np.sqrt(np.mean(v * v))
+    dt = 0.02 * D / sigma
+    cs = CollisionStatistics()
+    for _ in range(150):
+        x1 = (x + v * dt) % L
+        rec = collide_substep(x, x1, v, D, L, dt)
+        cs.add(rec, np.zeros_like(v))
+        x = x1
+    n_coll = cs.total
+    assert n_coll > 5000
+    assert chisquare(cs.h_b2).pvalue > 1e-3  # uniform (b/d)^2
+    s = cs.compute(x.shape[1], 150 * dt, L**3, D, 1.5 * sigma**2, 0.0)
+    err = 4 / np.sqrt(n_coll)
+    assert s["r_pp"] == pytest.approx(-1 / 7, abs=err)
+    assert s["mean_relative_velocity"] == pytest.approx(1.5 * np.sqrt(np.pi) * sigma, rel=0.35 * err)
+    rng = np.random.default_rng(0)
+    a, b = rng.standard_normal((2, 3, 1_000_000))
+    wgt = np.linalg.norm(a - b, axis=0)
+    ang = np.arccos(np.sum(a * b, axis=0) / (np.linalg.norm(a, axis=0) * np.linalg.norm(b, axis=0)))
+    assert s["mean_collision_angle"] == pytest.approx(np.sum(wgt * ang) / np.sum(wgt), abs=0.7 * err)

@@ -153,12 +153,19 @@ class ParticleCloudConfig(Section):
         "verlet", "-", "'verlet' (the paper's) or 'exponential' (exact for a frozen fluid velocity and tau_p)")
     initial_velocity: Literal["fluid", "zero"] = _field("fluid", "-",
                                                         "initial velocity: the fluid velocity seen, or zero")
+    collisions: Literal["none", "dps"] = _field(
+        "none", "-", "particle-particle collisions: 'none' or 'dps' (deterministic hard spheres, paper Sect. 2.3)")
+    restitution: float = _field(1.0, "-", "restitution coefficient e_c of the collisions (paper: 1, elastic)",
+                                ge=0, le=1, allow_inf_nan=False)
     seed: int = _field(3, "-", "seed of the initial positions", ge=0)
 
     @model_validator(mode="after")
     def _how_many(self):
         if (self.count is None) == (self.volume_fraction is None):
             raise ValueError(f"cloud {self.name!r}: give exactly one of count and volume_fraction")
+        if self.tracer and self.collisions != "none":
+            raise ValueError(f"cloud {self.name!r}: tracers do not collide (collisions = {self.collisions!r}; "
+                             f"allowed for tracers: 'none')")
         return self
 
     def particle_count(self, box_length: float) -> int:

@@ -26,7 +26,7 @@ def particle_count(volume_fraction: float, box_length: float, diameter: float) -
     return int(round(volume_fraction * box_length**3 / (np.pi * diameter**3 / 6.0)))
 
 
-@dataclass
+@dataclass(eq=False)
 class ParticleCloud:
     """Monodisperse inertial particles (one cloud), structure of arrays.
 

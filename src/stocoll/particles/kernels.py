@@ -157,6 +157,18 @@ def _periodic(x, length):
     return x
 
 
+@njit(cache=True, nogil=True)
+def interpolate_subset(u, x, idx, inv_dx, scheme, out):
+    """``out[:, p] = u(x[:, p])`` for the particles ``p`` in ``idx`` (after collisions moved them)."""
+    n = u.shape[1]
+    for m in range(idx.size):
+        p = idx[m]
+        r0, r1, r2 = interpolate_one(u, x[0, p], x[1, p], x[2, p], inv_dx, n, scheme)
+        out[0, p] = r0
+        out[1, p] = r1
+        out[2, p] = r2
+
+
 @njit(**_PAR)
 def interpolate(u, x, inv_dx, scheme, out):
     """Fluid velocity at every particle: ``out[:, p] = u(x[:, p])``."""

@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from ..io import TimeSeries
+from ..collisions.dps import collide_substep
+from ..statistics.collisions import COLLISION_VARIABLES, CollisionStatistics
 from ..statistics.particles import PARTICLE_VARIABLES, ParticleStatistics
 from . import kernels
 from .cloud import DRAG_LAWS, INTEGRATORS, INTERPOLATIONS, ParticleCloud, make_cloud
@@ -43,6 +45,8 @@ class ParticlePhase:
         self.settings: list[tuple[int, int, int]] = []
         self.statistics: list[ParticleStatistics] = []
         self.series: list[TimeSeries] = []
+        self.collisions: list[CollisionStatistics | None] = []
+        self._last_sample_step = 0
         for cc in config.particles:
             count = cc.particle_count(self.length)
             try:
@@ -59,7 +63,9 @@ class ParticlePhase:
             self.clouds.append(cloud)
             self.statistics.append(ParticleStatistics(count, out.particle_autocorrelation_samples, interval, lags,
                                                       self.dt))
-            self.series.append(TimeSeries(PARTICLE_VARIABLES))
+            dps = cc.collisions == "dps"
+            self.collisions.append(CollisionStatistics() if dps else None)
+            self.series.append(TimeSeries({**PARTICLE_VARIABLES, **(COLLISION_VARIABLES if dps else {})}))
             cloud.sort_by_cell(self.n, self.length)
 
     def __len__(self) -> int:
@@ -80,13 +86,31 @@ class ParticlePhase:
         dtp = self.dt / self.substeps
         inv_dx = self.n / self.length
         sort = self.config.numerics.particle_sort_every
-        for cloud, cc, (scheme, law, integ) in zip(self.clouds, self.config.particles, self.settings):
-            kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
-                            cloud.re_coef, dtp, self.substeps, scheme, law, integ)
+        for cloud, cc, cs, (scheme, law, integ) in zip(self.clouds, self.config.particles, self.collisions,
+                                                       self.settings):
+            if cs is None:
+                kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
+                                cloud.re_coef, dtp, self.substeps, scheme, law, integ)
+            else:
+                self._advance_colliding(cloud, cc, cs, velocity, dtp, scheme, law, integ)
             if cc.tracer:  # a tracer's velocity is the fluid's where it is now, not one sub-step ago
                 cloud.v[...] = cloud.uf
             if sort and (step + 1) % sort == 0:
                 cloud.sort_by_cell(self.n, self.length)
+
+    def _advance_colliding(self, cloud, cc, cs, velocity, dtp, scheme, law, integ) -> None:
+        """Sub-steps with deterministic collisions (DPS): push, then find and resolve every contact."""
+        inv_dx = self.n / self.length
+        for _ in range(self.substeps):
+            x0 = cloud.x.copy()
+            uf_before = cloud.uf.copy()
+            kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
+                            cloud.re_coef, dtp, 1, scheme, law, integ)
+            rec = collide_substep(x0, cloud.x, cloud.v, cloud.diameter, self.length, dtp, cc.restitution)
+            if rec["collisions"]:
+                cs.add(rec, uf_before)
+                moved = np.unique(np.concatenate([rec["p"], rec["q"]]))
+                kernels.interpolate_subset(velocity, cloud.x, moved, inv_dx, scheme, cloud.uf)
 
     def record(self, step: int, time: float) -> None:
         """Statistics, autocorrelation samples and PDFs due at ``step``."""
@@ -100,31 +124,46 @@ class ParticlePhase:
         values = [st.compute(cloud, law, cc.tracer) for cloud, st, cc, (_, law, _) in
                   zip(self.clouds, self.statistics, self.config.particles, self.settings)]
         tl = next((v["tau_fatp_t"] for v, cc in zip(values, self.config.particles) if cc.tracer), np.nan)
-        for v, series in zip(values, self.series):
+        interval = (step - self._last_sample_step) * self.dt
+        self._last_sample_step = step
+        for v, series, cloud, cs in zip(values, self.series, self.clouds, self.collisions):
             v["st_t"] = v["tau_fp_f"] / tl if np.isfinite(tl) and tl > 0 else np.nan
+            if cs is not None:
+                v.update(cs.compute(cloud.count, interval, self.length**3, cloud.diameter, v["q_p2"], v["r_fp"]))
             series.append(step, time, v)
         if time >= o.pdf_start_time:
             for cloud, st in zip(self.clouds, self.statistics):
                 st.accumulate_pdfs(cloud)
 
     def write(self, run_dir: Path, attrs: dict) -> None:
-        for cloud, cc, st, series in zip(self.clouds, self.config.particles, self.statistics, self.series):
+        for cloud, cc, st, series, cs in zip(self.clouds, self.config.particles, self.statistics, self.series,
+                                             self.collisions):
             a = {**attrs, "cloud": cc.name, "particles": cloud.count, "diameter_m": cloud.diameter,
                  "density_kg_m3": cloud.density, "tracer": int(cc.tracer),
                  "stokes_response_time_s": cloud.stokes_time(self.config.fluid.viscosity) if not cc.tracer else 0.0}
-            series.write(run_dir / f"particles_{cc.name}.nc", None, a, st.pdf_variables())
+            extra = st.pdf_variables()
+            if cs is not None:
+                extra.update(cs.pdf_variables())
+                a["collisions"] = cc.collisions
+                a["restitution"] = cc.restitution
+            series.write(run_dir / f"particles_{cc.name}.nc", None, a, extra)
 
     def state(self) -> dict:
-        d = {}
-        for cloud, st, series in zip(self.clouds, self.statistics, self.series):
+        d = {"last_sample_step": self._last_sample_step}
+        for cloud, st, series, cs in zip(self.clouds, self.statistics, self.series, self.collisions):
             d[cloud.name] = {"x": cloud.x, "v": cloud.v, "uf": cloud.uf, "ids": cloud.ids,
                              "inv_tau_stokes": cloud.inv_tau_stokes, "re_coef": cloud.re_coef,
                              "statistics": st.state(), "series": series.state()}
+            if cs is not None:
+                d[cloud.name]["collisions"] = cs.state()
         return d
 
     def load_state(self, d: dict) -> None:
-        for cloud, st, series in zip(self.clouds, self.statistics, self.series):
+        self._last_sample_step = int(d["last_sample_step"])
+        for cloud, st, series, cs in zip(self.clouds, self.statistics, self.series, self.collisions):
             c = d[cloud.name]
+            if cs is not None:
+                cs.load_state(c["collisions"])
             cloud.x, cloud.v, cloud.uf = (np.ascontiguousarray(c[k]) for k in ("x", "v", "uf"))
             cloud.ids = np.asarray(c["ids"])
             cloud.inv_tau_stokes = np.asarray(c["inv_tau_stokes"], dtype=float)

@@ -1,0 +1,139 @@
+"""Statistics of the collisions of a cloud (paper Figs. 4, 8, 10–12, Table 3, Eqs. 16, 42, 45, 55).
+
+Accumulated from the collision records of every sub-step (pre-collision
+velocities ``v1``, ``v2``, fluid velocities seen ``u_f1``, ``u_f2``, normal ``k``
+from 1 to 2):
+
+- collision frequency per particle ``f_c = 2 N_coll / (N T)`` per statistics interval;
+- ``|w| = |v1 - v2|`` PDF (Fig. 11) and mean; collision angle ``theta = angle(v1, v2)``
+  PDF (Fig. 12) and mean;
+- impact parameter: the normal's component across the relative velocity,
+  ``b = |k - (k.w^) w^|`` in units of ``d_p``; uniform impact points on the
+  cross-section make ``b^2`` uniform on [0, 1] (Fig. 4);
+- ``R_pp = <v1.v2> / sqrt(<v1^2><v2^2>)`` over colliding pairs (Eq. 16, Fig. 10);
+- ``R_fp^coll`` over colliding particles (Table 3);
+- PDFs of ``|v1 - u_f1|`` and ``|v2 - u_f2|`` (Fig. 8).
+
+Theory (per component variance ``sigma_p^2 = 2 q_p^2 / 3``, number density ``n``):
+Eq. 45 ``f = 4 sqrt(pi) g0 d^2 n sigma_p sqrt(1 - R_fp^2)``; Eq. 42 (Abrahamson) the same
+with ``R_fp = 0``; ``g0`` = 1 (paper) and Carnahan–Starling both reported.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+W_EDGES = np.linspace(0.0, 3.0, 151)        # m/s
+ANGLE_EDGES = np.linspace(0.0, np.pi, 91)   # rad
+B2_EDGES = np.linspace(0.0, 1.0, 21)
+SLIP_EDGES = np.linspace(0.0, 2.0, 101)     # m/s
+
+COLLISION_VARIABLES: dict[str, tuple[str, str]] = {
+    "collision_frequency": ("1/s", "collisions per particle per second f_c over the last interval"),
+    "collision_frequency_eq45": ("1/s", "Eq. 45 with g0 = 1 and the cloud's R_fp"),
+    "collision_frequency_eq45_cs": ("1/s", "Eq. 45 with the Carnahan-Starling g0"),
+    "collision_frequency_eq42": ("1/s", "Eq. 42 (Abrahamson, R_fp = 0), g0 = 1"),
+    "mean_relative_velocity": ("m/s", "mean |v1 - v2| of colliding pairs (running)"),
+    "mean_collision_angle": ("rad", "mean angle between v1 and v2 of colliding pairs (running)"),
+    "r_pp": ("1", "R_pp of colliding pairs (running, Eq. 16)"),
+    "r_fp_coll": ("1", "R_fp over colliding particles (running, Table 3)"),
+    "collisions_total": ("1", "collisions since the start"),
+}
+
+
+class CollisionStatistics:
+    """Running collision statistics of one cloud; see the module docstring."""
+
+    def __init__(self):
+        self.total = 0
+        self.interval_count = 0
+        self.sums = np.zeros(9)  # |w|, angle, v1.v2, v1^2, v2^2, v.uf, v^2, uf^2 (both partners), pairs
+        self.h_w = np.zeros(W_EDGES.size - 1, dtype=np.int64)
+        self.h_angle = np.zeros(ANGLE_EDGES.size - 1, dtype=np.int64)
+        self.h_b2 = np.zeros(B2_EDGES.size - 1, dtype=np.int64)
+        self.h_slip = np.zeros(SLIP_EDGES.size - 1, dtype=np.int64)
+
+    def add(self, rec: dict, uf: np.ndarray) -> None:
+        """Add the records of one sub-step; ``uf`` (3, n) the fluid velocity seen (before the update)."""
+        m = rec["t"].size
+        self.total += rec["collisions"]
+        self.interval_count += rec["collisions"]
+        if m == 0:
+            return
+        v1, v2, k = rec["v1"], rec["v2"], rec["k"]
+        f1, f2 = uf[:, rec["p"]], uf[:, rec["q"]]
+        w = v1 - v2
+        wn = np.sqrt(np.sum(w * w, axis=0))
+        n1 = np.sqrt(np.sum(v1 * v1, axis=0))
+        n2 = np.sqrt(np.sum(v2 * v2, axis=0))
+        cosang = np.clip(np.sum(v1 * v2, axis=0) / np.maximum(n1 * n2, 1e-300), -1.0, 1.0)
+        ang = np.arccos(cosang)
+        what = w / np.maximum(wn, 1e-300)
+        kn = np.sum(k * what, axis=0)
+        b2 = np.clip(1.0 - kn * kn, 0.0, 1.0)
+        self.sums += [wn.sum(), ang.sum(), np.sum(v1 * v2), np.sum(v1 * v1), np.sum(v2 * v2),
+                      np.sum(v1 * f1) + np.sum(v2 * f2), np.sum(v1 * v1) + np.sum(v2 * v2),
+                      np.sum(f1 * f1) + np.sum(f2 * f2), m]
+        self.h_w += np.histogram(wn, W_EDGES)[0]
+        self.h_angle += np.histogram(ang, ANGLE_EDGES)[0]
+        self.h_b2 += np.histogram(b2, B2_EDGES)[0]
+        s1 = np.sqrt(np.sum((v1 - f1) ** 2, axis=0))
+        s2 = np.sqrt(np.sum((v2 - f2) ** 2, axis=0))
+        self.h_slip += np.histogram(np.concatenate([s1, s2]), SLIP_EDGES)[0]
+
+    def compute(self, count: int, interval_time: float, volume: float, diameter: float, q_p2: float,
+                r_fp: float) -> dict[str, float]:
+        """Scalars for the time series; resets the interval counter."""
+        n = count / volume
+        alpha = n * np.pi * diameter**3 / 6
+        g0_cs = (1 - alpha / 2) / (1 - alpha) ** 3
+        sigma = np.sqrt(2.0 * q_p2 / 3.0)
+        base = 4.0 * np.sqrt(np.pi) * diameter**2 * n * sigma
+        corr = np.sqrt(max(1.0 - r_fp**2, 0.0)) if np.isfinite(r_fp) else np.nan
+        s = self.sums
+        pairs = s[8]
+        out = {
+            "collision_frequency": 2.0 * self.interval_count / (count * interval_time) if interval_time > 0 else np.nan,
+            "collision_frequency_eq45": base * corr,
+            "collision_frequency_eq45_cs": base * corr * g0_cs,
+            "collision_frequency_eq42": base,
+            "mean_relative_velocity": s[0] / pairs if pairs else np.nan,
+            "mean_collision_angle": s[1] / pairs if pairs else np.nan,
+            "r_pp": s[2] / np.sqrt(s[3] * s[4]) if pairs else np.nan,
+            "r_fp_coll": s[5] / np.sqrt(s[6] * s[7]) if pairs and s[6] * s[7] > 0 else np.nan,
+            "collisions_total": float(self.total),
+        }
+        self.interval_count = 0
+        return out
+
+    def pdf_variables(self) -> dict:
+        def density(h, e):
+            t = h.sum()
+            return h / (t * np.diff(e)) if t else np.zeros(h.size)
+
+        mid = lambda e: 0.5 * (e[1:] + e[:-1])  # noqa: E731
+        return {
+            "w_bin": (("w_bin",), mid(W_EDGES), {"units": "m/s", "long_name": "|v1 - v2|"}),
+            "pdf_relative_velocity": (("w_bin",), density(self.h_w, W_EDGES),
+                                      {"long_name": "PDF of |w| of colliding pairs (Fig. 11)"}),
+            "angle_bin": (("angle_bin",), mid(ANGLE_EDGES), {"units": "rad", "long_name": "angle(v1, v2)"}),
+            "pdf_collision_angle": (("angle_bin",), density(self.h_angle, ANGLE_EDGES),
+                                    {"long_name": "PDF of the collision angle (Fig. 12)"}),
+            "b2_bin": (("b2_bin",), mid(B2_EDGES), {"long_name": "squared impact parameter (b/d_p)^2"}),
+            "pdf_impact_b2": (("b2_bin",), density(self.h_b2, B2_EDGES),
+                              {"long_name": "PDF of (b/d_p)^2; 1 for impact points uniform on the cross-section"}),
+            "coll_slip_bin": (("coll_slip_bin",), mid(SLIP_EDGES), {"units": "m/s", "long_name": "|v - u_f|"}),
+            "pdf_collision_slip": (("coll_slip_bin",), density(self.h_slip, SLIP_EDGES),
+                                   {"long_name": "PDF of |v1 - u_f1| and |v2 - u_f2| of colliding pairs (Fig. 8)"}),
+        }
+
+    def state(self) -> dict:
+        return {"total": self.total, "interval_count": self.interval_count, "sums": self.sums.copy(),
+                "h_w": self.h_w.copy(), "h_angle": self.h_angle.copy(), "h_b2": self.h_b2.copy(),
+                "h_slip": self.h_slip.copy()}
+
+    def load_state(self, d: dict) -> None:
+        self.total = int(d["total"])
+        self.interval_count = int(d["interval_count"])
+        for k in ("sums", "h_w", "h_angle", "h_b2", "h_slip"):
+            getattr(self, k)[...] = d[k]
