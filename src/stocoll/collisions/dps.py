@@ -15,9 +15,9 @@ so chains of collisions inside one sub-step are handled.
 1. A linked cell list on ``x0`` with cells of side at least ``d + 2 s``, ``s``
    the largest displacement in the sub-step (times a margin for paths changed
    by collisions), so every pair that can touch lies in neighbouring cells.
-2. Candidate contacts of all pairs, each pair once, in two parallel passes
-   (count, then fill at prefix-sum offsets: the result does not depend on the
-   thread count).
+2. Candidate contacts of all pairs, each pair once, in one parallel pass into
+   per-particle slots (a second, exact pass only if a particle has more than
+   ``EVENTS_PER_PARTICLE``); the result does not depend on the thread count.
 3. Events in time order from a heap; an event is stale when one of its
    particles collided after it was found. A collision moves both particles to
    the contact point, applies the hard-sphere update to their velocities
@@ -77,20 +77,23 @@ def _min_image(d, length):
     return d
 
 
-@njit(cache=True, inline="always")
-def _pair_time(p, q, xs, us, ts, t_from, length, dist, dt):
-    """First contact of p and q in [t_from, dt] on their current paths ``xs + us (t - ts)``, or -1."""
-    r0 = _min_image(xs[0, q] + us[0, q] * (t_from - ts[q]) - xs[0, p] - us[0, p] * (t_from - ts[p]), length)
-    r1 = _min_image(xs[1, q] + us[1, q] * (t_from - ts[q]) - xs[1, p] - us[1, p] * (t_from - ts[p]), length)
-    r2 = _min_image(xs[2, q] + us[2, q] * (t_from - ts[q]) - xs[2, p] - us[2, p] * (t_from - ts[p]), length)
-    w = (us[0, q] - us[0, p], us[1, q] - us[1, p], us[2, q] - us[2, p])
-    t = contact_time((r0, r1, r2), w, dist, dt - t_from)
-    return t + t_from if t >= 0.0 else -1.0
+#: the own cell and the 13 neighbour cells of a half shell: each pair of neighbouring cells once
+HALF_SHELL = np.array([(0, 0, 0)] + [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
+                                     if (a, b, c) > (0, 0, 0)], dtype=np.int64)
+
+#: contacts stored per particle in the single-pass scan; more (dense chains) trigger a second, exact pass
+EVENTS_PER_PARTICLE = 8
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _scan(x0, u, zeros, length, dist, dt, nc, head, nxt, offsets, ev_t, ev_p, ev_q, fill):
-    """One pass over all pairs (q > p): count contacts per particle, or write them at ``offsets``."""
+def _scan(x0, u, length, dist, dt, nc, head, nxt, counts, ev_t, ev_q, fill_all, offsets):
+    """Contacts of every pair within the sub-step, each pair tested once (half-shell cell stencil).
+
+    ``fill_all`` False: at most ``EVENTS_PER_PARTICLE`` per particle into slots
+    ``p * EVENTS_PER_PARTICLE + i`` (``counts[p]`` is the true count, so the
+    caller sees an overflow). True: all of them at ``offsets[p] + i``. Either
+    way the result does not depend on the thread count.
+    """
     side = length / nc
     n = x0.shape[1]
     for p in prange(n):
@@ -98,36 +101,74 @@ def _scan(x0, u, zeros, length, dist, dt, nc, head, nxt, offsets, ev_t, ev_p, ev
         j = min(int(x0[1, p] / side), nc - 1)
         k = min(int(x0[2, p] / side), nc - 1)
         found = 0
-        for a in range(-1, 2):
-            ia = (i + a) % nc
-            for b in range(-1, 2):
-                jb = (j + b) % nc
-                for c in range(-1, 2):
-                    q = head[(ia * nc + jb) * nc + (k + c) % nc]
-                    while q >= 0:
-                        if q > p:
-                            t = _pair_time(p, q, x0, u, zeros, 0.0, length, dist, dt)
-                            if t >= 0.0:
-                                if fill:
-                                    s = offsets[p] + found
-                                    ev_t[s] = t
-                                    ev_p[s] = p
-                                    ev_q[s] = q
-                                found += 1
-                        q = nxt[q]
-        if not fill:
-            offsets[p] = found
+        base = offsets[p] if fill_all else p * EVENTS_PER_PARTICLE
+        for s in range(14):  # own cell (pairs q > p) and the 13 cells of the half shell (every q)
+            q = head[(((i + HALF_SHELL[s, 0]) % nc) * nc + (j + HALF_SHELL[s, 1]) % nc) * nc
+                     + (k + HALF_SHELL[s, 2]) % nc]
+            while q >= 0:
+                if s > 0 or q > p:
+                    t = _pair_time_static(p, q, x0, u, length, dist, dt)
+                    if t >= 0.0:
+                        if fill_all or found < EVENTS_PER_PARTICLE:
+                            ev_t[base + found] = t
+                            ev_q[base + found] = q
+                        found += 1
+                q = nxt[q]
+        counts[p] = found
+
+
+@njit(cache=True, inline="always")
+def _pair_time_static(p, q, x0, u, length, dist, dt):
+    r0 = _min_image(x0[0, q] - x0[0, p], length)
+    r1 = _min_image(x0[1, q] - x0[1, p], length)
+    r2 = _min_image(x0[2, q] - x0[2, p], length)
+    w = (u[0, q] - u[0, p], u[1, q] - u[1, p], u[2, q] - u[2, p])
+    return contact_time((r0, r1, r2), w, dist, dt)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def path_velocity(x0, x1, dt, length, u):
+    """``u = minimum-image(x1 - x0) / dt`` (3, n); returns the largest displacement [m]."""
+    n = x0.shape[1]
+    big = np.zeros(n)
+    for p in prange(n):
+        s2 = 0.0
+        for a in range(3):
+            d = _min_image(x1[a, p] - x0[a, p], length)
+            u[a, p] = d / dt
+            s2 += d * d
+        big[p] = s2
+    return math.sqrt(np.max(big)) if n else 0.0
+
+
+@njit(cache=True, inline="always")
+def _path(m, x0, u, xs, us, ts, version):
+    """Origin, velocity and start time of the current path of particle m (its initial one until it collides)."""
+    if version[m] == 0:
+        return (x0[0, m], x0[1, m], x0[2, m]), (u[0, m], u[1, m], u[2, m]), 0.0
+    return (xs[0, m], xs[1, m], xs[2, m]), (us[0, m], us[1, m], us[2, m]), ts[m]
+
+
+@njit(cache=True, inline="always")
+def _pair_time_paths(p, q, t_from, x0, u, xs, us, ts, version, length, dist, dt):
+    """First contact of p and q in [t_from, dt] along their current paths, or -1."""
+    ap, up, tp = _path(p, x0, u, xs, us, ts, version)
+    aq, uq, tq = _path(q, x0, u, xs, us, ts, version)
+    r0 = _min_image(aq[0] + uq[0] * (t_from - tq) - ap[0] - up[0] * (t_from - tp), length)
+    r1 = _min_image(aq[1] + uq[1] * (t_from - tq) - ap[1] - up[1] * (t_from - tp), length)
+    r2 = _min_image(aq[2] + uq[2] * (t_from - tq) - ap[2] - up[2] * (t_from - tp), length)
+    t = contact_time((r0, r1, r2), (uq[0] - up[0], uq[1] - up[1], uq[2] - up[2]), dist, dt - t_from)
+    return t + t_from if t >= 0.0 else -1.0
 
 
 @njit(cache=True, nogil=True)
 def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, dist, dt, mass, restitution, nc, head, nxt,
-             rec_t, rec_p, rec_q, rec_v1, rec_v2, rec_k):
-    """Time-ordered resolution; returns the number of collisions (records beyond capacity are dropped)."""
-    n = x0.shape[1]
-    xs = x0.copy()
-    us = u.copy()
-    ts = np.zeros(n)
-    version = np.zeros(n, dtype=np.int64)
+             xs, us, ts, version, rec_t, rec_p, rec_q, rec_v1, rec_v2, rec_k):
+    """Time-ordered resolution; returns the number of collisions (records beyond capacity are dropped).
+
+    ``xs``, ``us``, ``ts``, ``version`` are work arrays of length n with ``version`` all 0 on entry;
+    only the particles that collide touch them, and they are reset before returning.
+    """
     heap = [(ev_t[e], ev_p[e], ev_q[e], np.int64(0), np.int64(0)) for e in range(ev_t.size)]
     if len(heap) == 0:
         return 0
@@ -135,15 +176,19 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, dist, dt, mass, restitution
     side = length / nc
     cap = rec_t.size
     ncoll = 0
+    touched = []
     while len(heap) > 0:
         t, p, q, vp, vq = heapq.heappop(heap)
         if vp != version[p] or vq != version[q]:
             continue  # stale: one of them collided since
-        # both to the contact point
-        for m in (p, q):
+        for m in (p, q):  # both to the contact point, on explicit paths from now on
+            a0, um, tm = _path(m, x0, u, xs, us, ts, version)
             for a in range(3):
-                xs[a, m] = xs[a, m] + us[a, m] * (t - ts[m])
+                xs[a, m] = a0[a] + um[a] * (t - tm)
+                us[a, m] = um[a]
             ts[m] = t
+            if version[m] == 0:
+                touched.append(m)
         r0 = _min_image(xs[0, q] - xs[0, p], length)
         r1 = _min_image(xs[1, q] - xs[1, p], length)
         r2 = _min_image(xs[2, q] - xs[2, p], length)
@@ -180,9 +225,9 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, dist, dt, mass, restitution
         version[q] += 1
         # new contacts of p and q later in the sub-step, against everyone nearby
         for m in (p, q):
-            c0 = min(int(((x0[0, m] % length) / side)), nc - 1)
-            c1 = min(int(((x0[1, m] % length) / side)), nc - 1)
-            c2 = min(int(((x0[2, m] % length) / side)), nc - 1)
+            c0 = min(int(x0[0, m] / side), nc - 1)
+            c1 = min(int(x0[1, m] / side), nc - 1)
+            c2 = min(int(x0[2, m] / side), nc - 1)
             for a in range(-1, 2):
                 ia = (c0 + a) % nc
                 for b in range(-1, 2):
@@ -191,54 +236,84 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, dist, dt, mass, restitution
                         o = head[(ia * nc + jb) * nc + (c2 + c) % nc]
                         while o >= 0:
                             if o != m:
-                                t2 = _pair_time(m, o, xs, us, ts, t, length, dist, dt)
-                                if t2 >= 0.0 and not (t2 == t and (o == p or o == q)):
+                                t2 = _pair_time_paths(m, o, t, x0, u, xs, us, ts, version, length, dist, dt)
+                                if t2 >= 0.0:
                                     lo, hi = (m, o) if m < o else (o, m)
                                     heapq.heappush(heap, (t2, lo, hi, version[lo], version[hi]))
                             o = nxt[o]
     # the particles that collided continue along their new paths to the end of the sub-step
-    for m in range(n):
-        if version[m] > 0:
-            for a in range(3):
-                y = xs[a, m] + us[a, m] * (dt - ts[m])
-                y = y % length
-                x1[a, m] = y if y < length else 0.0
+    for m in touched:
+        for a in range(3):
+            y = (xs[a, m] + us[a, m] * (dt - ts[m])) % length
+            x1[a, m] = y if y < length else 0.0
+        version[m] = 0
     return ncoll
 
 
-def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_records=None):
+class Workspace:
+    """Work arrays of :func:`collide_substep`, kept between calls (allocated for the largest cloud seen)."""
+
+    def __init__(self):
+        self.n = -1
+
+    def ensure(self, n: int) -> "Workspace":
+        if n != self.n:
+            self.n = n
+            self.u = np.empty((3, n))
+            self.xs = np.empty((3, n))
+            self.us = np.empty((3, n))
+            self.ts = np.empty(n)
+            self.version = np.zeros(n, dtype=np.int64)
+            self.nxt = np.empty(n, dtype=np.int64)
+            self.counts = np.empty(n, dtype=np.int64)
+            self.ev_t = np.empty(n * EVENTS_PER_PARTICLE)
+            self.ev_q = np.empty(n * EVENTS_PER_PARTICLE, dtype=np.int64)
+            self.head = np.empty(0, dtype=np.int64)
+        return self
+
+
+_default_workspace = Workspace()
+
+
+def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_records=None, workspace=None):
     """Find and resolve every hard-sphere contact of one sub-step (equal spheres); see the module docstring.
 
     ``x0``, ``x1``: positions (3, n) at the start and end of the sub-step (in [0, L)); ``v``:
     velocities at the end (3, n), updated in place with ``x1``. Returns a dict with the number of
-    collisions and their records (``t``, ``p``, ``q``, pre-collision ``v1``, ``v2``, normal ``k``).
+    collisions, of candidate contacts, and the collision records (``t``, ``p``, ``q``, pre-collision
+    ``v1``, ``v2``, normal ``k``).
     """
     n = x0.shape[1]
-    d = np.asarray(x1 - x0)
-    d -= length * np.rint(d / length)  # minimum image of the displacement (periodic wrap in the push)
-    u = d / dt
-    smax = float(np.sqrt(np.max(np.sum(d * d, axis=0)))) if n else 0.0
+    ws = (workspace or _default_workspace).ensure(n)
+    smax = path_velocity(x0, x1, dt, length, ws.u)
     nc = cells_per_side(length, diameter, smax)
-    head = np.empty(nc**3, dtype=np.int64)
-    nxt = np.empty(n, dtype=np.int64)
-    build_cells(x0, length, nc, head, nxt)
-    zeros = np.zeros(n)
-    counts = np.zeros(n, dtype=np.int64)
-    empty_f, empty_i = np.zeros(0), np.zeros(0, dtype=np.int64)
-    _scan(x0, u, zeros, length, diameter, dt, nc, head, nxt, counts, empty_f, empty_i, empty_i, False)
+    if ws.head.size != nc**3:
+        ws.head = np.empty(nc**3, dtype=np.int64)
+    build_cells(x0, length, nc, ws.head, ws.nxt)
+    no_offsets = ws.counts  # unused when fill_all is False
+    _scan(x0, ws.u, length, diameter, dt, nc, ws.head, ws.nxt, ws.counts, ws.ev_t, ws.ev_q, False, no_offsets)
+    counts = ws.counts
     total = int(counts.sum())
-    offsets = np.zeros(n, dtype=np.int64)
-    offsets[1:] = np.cumsum(counts)[:-1]
-    ev_t = np.empty(total)
-    ev_p = np.empty(total, dtype=np.int64)
-    ev_q = np.empty(total, dtype=np.int64)
-    if total:
-        _scan(x0, u, zeros, length, diameter, dt, nc, head, nxt, offsets, ev_t, ev_p, ev_q, True)
+    if counts.max(initial=0) > EVENTS_PER_PARTICLE:  # rare: an exact second pass into exact slots
+        offsets = np.zeros(n, dtype=np.int64)
+        offsets[1:] = np.cumsum(counts)[:-1]
+        ev_t = np.empty(total)
+        ev_q = np.empty(total, dtype=np.int64)
+        _scan(x0, ws.u, length, diameter, dt, nc, ws.head, ws.nxt, counts.copy(), ev_t, ev_q, True, offsets)
+        ev_p = np.repeat(np.arange(n, dtype=np.int64), counts)
+    else:
+        has = np.flatnonzero(counts)
+        c = counts[has]
+        ev_p = np.repeat(has, c)
+        slot = np.repeat(has * EVENTS_PER_PARTICLE - np.concatenate([[0], np.cumsum(c)[:-1]]), c) + np.arange(total)
+        ev_t = ws.ev_t[slot]
+        ev_q = ws.ev_q[slot]
     cap = max_records if max_records is not None else max(16, 4 * total)
     rec = {"t": np.empty(cap), "p": np.empty(cap, dtype=np.int64), "q": np.empty(cap, dtype=np.int64),
            "v1": np.empty((3, cap)), "v2": np.empty((3, cap)), "k": np.empty((3, cap))}
-    ncoll = _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, diameter, dt, 1.0, restitution, nc, head, nxt,
-                     rec["t"], rec["p"], rec["q"], rec["v1"], rec["v2"], rec["k"])
+    ncoll = _resolve(x0, x1, v, ws.u, ev_t, ev_p, ev_q, length, diameter, dt, 1.0, restitution, nc, ws.head,
+                     ws.nxt, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"], rec["v2"],
+                     rec["k"])
     kept = min(ncoll, cap)
     out = {key: (a[..., :kept] if a.ndim > 1 else a[:kept]) for key, a in rec.items()}
     out["collisions"] = int(ncoll)
