@@ -1,7 +1,13 @@
 import pytest
 
-from stocoll.config import (ConfigError, config_to_toml, describe_parameters, load_config, preset_names,
-                            validate)
+from stocoll.config import (
+    ConfigError,
+    config_to_toml,
+    describe_parameters,
+    load_config,
+    preset_names,
+    validate,
+)
 
 
 def test_presets_are_valid():

@@ -99,3 +99,15 @@ def test_case_presets_extend_the_papers_flow():
         assert len(heavy) == 1 and heavy[0].density == rho and heavy[0].particle_count(0.128) == n
         assert any(c.tracer for c in cfg.particles)
     assert len(load_config("cases").particles) == 5
+
+
+def test_dps_cloud_in_the_les(smoke_run):
+    """The smoke preset's colliding cloud: collisions happen, no overlap survives, the statistics are filled."""
+    i = [c.name for c in smoke_run.particles.clouds].index("colliding")
+    s = smoke_run.particles.series[i]
+    assert s.column("collisions_total")[-1] > 0
+    assert np.all(s.column("max_overlap") == 0.0)
+    f, f45 = s.column("collision_frequency")[1:], s.column("collision_frequency_eq45")[1:]
+    assert np.all(np.isfinite(f)) and np.all(f45 > 0)
+    r = s.column("r_fp_coll")[-1]
+    assert -1 <= r <= 1

@@ -319,3 +319,38 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
     out["collisions"] = int(ncoll)
     out["candidates"] = total
     return out
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _overlap_scan(x, length, dist, nc, head, nxt, worst):
+    side = length / nc
+    for p in prange(x.shape[1]):
+        i = min(int(x[0, p] / side), nc - 1)
+        j = min(int(x[1, p] / side), nc - 1)
+        k = min(int(x[2, p] / side), nc - 1)
+        m = 0.0
+        for s in range(14):
+            q = head[(((i + HALF_SHELL[s, 0]) % nc) * nc + (j + HALF_SHELL[s, 1]) % nc) * nc
+                     + (k + HALF_SHELL[s, 2]) % nc]
+            while q >= 0:
+                if s > 0 or q > p:
+                    r0 = _min_image(x[0, q] - x[0, p], length)
+                    r1 = _min_image(x[1, q] - x[1, p], length)
+                    r2 = _min_image(x[2, q] - x[2, p], length)
+                    o = dist - math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+                    if o > m:
+                        m = o
+                q = nxt[q]
+        worst[p] = m
+
+
+def worst_overlap(x: np.ndarray, diameter: float, length: float) -> float:
+    """Largest overlap ``d - |x_q - x_p|`` over all pairs, in units of ``d`` (0 when none overlap)."""
+    n = x.shape[1]
+    nc = max(3, int(length // diameter))
+    head = np.empty(nc**3, dtype=np.int64)
+    nxt = np.empty(n, dtype=np.int64)
+    build_cells(x, length, nc, head, nxt)
+    worst = np.zeros(n)
+    _overlap_scan(x, length, diameter, nc, head, nxt, worst)
+    return float(worst.max(initial=0.0)) / diameter

@@ -13,13 +13,18 @@ every ``particle_sort_every`` steps.
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
 
+from ..collisions.dps import Workspace, collide_substep, worst_overlap
 from ..io import TimeSeries
-from ..collisions.dps import collide_substep
-from ..statistics.collisions import COLLISION_VARIABLES, CollisionStatistics
+from ..statistics.collisions import (
+    COLLISION_VARIABLES,
+    OVERLAP_TOLERANCE,
+    CollisionStatistics,
+)
 from ..statistics.particles import PARTICLE_VARIABLES, ParticleStatistics
 from . import kernels
 from .cloud import DRAG_LAWS, INTEGRATORS, INTERPOLATIONS, ParticleCloud, make_cloud
@@ -47,6 +52,7 @@ class ParticlePhase:
         self.series: list[TimeSeries] = []
         self.collisions: list[CollisionStatistics | None] = []
         self._last_sample_step = 0
+        self._workspace = Workspace()
         for cc in config.particles:
             count = cc.particle_count(self.length)
             try:
@@ -106,7 +112,8 @@ class ParticlePhase:
             uf_before = cloud.uf.copy()
             kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
                             cloud.re_coef, dtp, 1, scheme, law, integ)
-            rec = collide_substep(x0, cloud.x, cloud.v, cloud.diameter, self.length, dtp, cc.restitution)
+            rec = collide_substep(x0, cloud.x, cloud.v, cloud.diameter, self.length, dtp, cc.restitution,
+                                  workspace=self._workspace)
             if rec["collisions"]:
                 cs.add(rec, uf_before)
                 moved = np.unique(np.concatenate([rec["p"], rec["q"]]))
@@ -129,7 +136,13 @@ class ParticlePhase:
         for v, series, cloud, cs in zip(values, self.series, self.clouds, self.collisions):
             v["st_t"] = v["tau_fp_f"] / tl if np.isfinite(tl) and tl > 0 else np.nan
             if cs is not None:
-                v.update(cs.compute(cloud.count, interval, self.length**3, cloud.diameter, v["q_p2"], v["r_fp"]))
+                v.update(cs.compute(cloud.count, interval, self.length**3, cloud.diameter, v["q_p2"], v["r_fp"],
+                                    v["q_fatp2"], v["eta_r"]))
+                v["max_overlap"] = worst_overlap(cloud.x, cloud.diameter, self.length)
+                if v["max_overlap"] > OVERLAP_TOLERANCE:
+                    logging.getLogger("stocoll").warning(
+                        "cloud %s: spheres overlap by %.3g d_p at step %d (tolerance %.0e d_p)", cloud.name,
+                        v["max_overlap"], step, OVERLAP_TOLERANCE)
             series.append(step, time, v)
         if time >= o.pdf_start_time:
             for cloud, st in zip(self.clouds, self.statistics):

@@ -38,7 +38,13 @@ COLLISION_VARIABLES: dict[str, tuple[str, str]] = {
     "r_pp": ("1", "R_pp of colliding pairs (running, Eq. 16)"),
     "r_fp_coll": ("1", "R_fp over colliding particles (running, Table 3)"),
     "collisions_total": ("1", "collisions since the start"),
+    "collision_frequency_normalised": ("1", "f_c / (4 sqrt(pi) d^2 n sigma_f@p), Eq. 55 left side"),
+    "collision_frequency_eq55": ("1", "sqrt(eta_r) / (1 + eta_r), Eq. 55 right side"),
+    "max_overlap": ("1", "largest overlap between two spheres at the sampling time, in d_p"),
 }
+
+#: overlaps above this (in d_p) at a sampling time are reported as warnings
+OVERLAP_TOLERANCE = 1e-6
 
 
 class CollisionStatistics:
@@ -82,7 +88,7 @@ class CollisionStatistics:
         self.h_slip += np.histogram(np.concatenate([s1, s2]), SLIP_EDGES)[0]
 
     def compute(self, count: int, interval_time: float, volume: float, diameter: float, q_p2: float,
-                r_fp: float) -> dict[str, float]:
+                r_fp: float, q_fatp2: float = np.nan, eta_r: float = np.nan) -> dict[str, float]:
         """Scalars for the time series; resets the interval counter."""
         n = count / volume
         alpha = n * np.pi * diameter**3 / 6
@@ -103,6 +109,10 @@ class CollisionStatistics:
             "r_fp_coll": s[5] / np.sqrt(s[6] * s[7]) if pairs and s[6] * s[7] > 0 else np.nan,
             "collisions_total": float(self.total),
         }
+        sigma_f = np.sqrt(2.0 * q_fatp2 / 3.0)
+        norm = 4.0 * np.sqrt(np.pi) * diameter**2 * n * sigma_f
+        out["collision_frequency_normalised"] = out["collision_frequency"] / norm if norm > 0 else np.nan
+        out["collision_frequency_eq55"] = np.sqrt(eta_r) / (1.0 + eta_r) if np.isfinite(eta_r) else np.nan
         self.interval_count = 0
         return out
 
