@@ -26,7 +26,8 @@ from particles import DT, MU, RHO_F, RHO_P, D, L, field  # noqa: E402  (same dir
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--count", type=int, default=625_000)
+    ap.add_argument("--counts", type=int, nargs="+", default=[625_000, 200_000],
+                    help="particle counts (the paper's cases: 625 000 at 0.044, 200 000 at 0.014)")
     ap.add_argument("--steps", type=int, default=10)
     args = ap.parse_args(argv)
     import numba
@@ -35,12 +36,17 @@ def main(argv=None):
 
     print(f"machine: {_cpu_name()}, numba {numba.__version__}, {numba.get_num_threads()} threads")
     u = field(64)
-    c = make_cloud(args.count, L, D, RHO_P, seed=2)
+    for count in args.counts:
+        measure(u, count, args.steps)
+
+
+def measure(u, count: int, steps: int) -> None:
+    c = make_cloud(count, L, D, RHO_P, seed=2)
     c.set_fluid(RHO_F, MU)
     c.sort_by_cell(64, L)
     K.interpolate(u, c.x, 64 / L, K.TRICUBIC, c.uf)
     c.v[...] = c.uf
-    alpha = args.count * np.pi * D**3 / 6 / L**3
+    alpha = count * np.pi * D**3 / 6 / L**3
     print(f"{c.count} particles, volume fraction {alpha:.4f}, sub-step {DT:g} s")
 
     def push():
@@ -48,11 +54,10 @@ def main(argv=None):
                   K.SCHILLER_NAUMANN, K.VERLET)
 
     push()
-    x0 = c.x.copy()
-    collide_substep(x0, c.x.copy(), c.v.copy(), D, L, DT)  # compile
+    collide_substep(c.x.copy(), c.x.copy(), c.v.copy(), D, L, DT)  # compile
     t_push = t_dps = 0.0
     collisions = 0
-    for _ in range(args.steps):
+    for _ in range(steps):
         x0 = c.x.copy()
         t0 = time.perf_counter()
         push()
@@ -62,7 +67,7 @@ def main(argv=None):
         t_push += t1 - t0
         t_dps += t2 - t1
         collisions += r["collisions"]
-    n = args.steps
+    n = steps
     print(f"  push (collision-free sub-step)  {t_push / n * 1e3:8.2f} ms")
     print(f"  DPS detection + resolution      {t_dps / n * 1e3:8.2f} ms")
     print(f"  DPS sub-step / push             {(t_push + t_dps) / t_push:8.2f}  (target: 3)")
