@@ -45,7 +45,9 @@ def derived_quantities(cfg: SimulationConfig) -> list[str]:
         else:
             tau = cc.density * cc.diameter**2 / (18 * cfg.fluid.viscosity)
             lines.append(f"particles {cc.name:12s} {n_p} (volume fraction {alpha:.4f}), Stokes tau_p {tau:.4g} s "
-                         f"= {tau / dt:.3g} dt_f, {cc.drag}, {cc.interpolation}, {cc.integrator}; "
+                         f"= {tau / dt:.3g} dt_f, {cc.drag}, {cc.interpolation}, {cc.integrator}, "
+                         f"collisions {cc.collisions}" + (f" (e_c = {cc.restitution:g})" if cc.collisions != "none" else "")
+                         + "; "
                          f"{n_p * 104 / 2**20:.0f} MiB")
     if cfg.particles:
         lines.append(f"particle sub-step dt_p                {dt / cfg.numerics.particle_substeps:.4g} s "
