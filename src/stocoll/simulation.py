@@ -31,7 +31,7 @@ import signal
 import socket
 import sys
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -111,7 +111,6 @@ class Timers:
     statistics: float = 0.0
     output: float = 0.0
     checkpoint: float = 0.0
-    extra: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return {"fluid": self.fluid, "particles": self.particles, "statistics": self.statistics,
