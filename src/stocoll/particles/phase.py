@@ -52,7 +52,7 @@ class ParticlePhase:
         self.series: list[TimeSeries] = []
         self.collisions: list[CollisionStatistics | None] = []
         self._last_sample_step = 0
-        self._workspace = Workspace()
+        self._workspaces = {cc.name: Workspace() for cc in config.particles if cc.collisions == "dps"}
         for cc in config.particles:
             count = cc.particle_count(self.length)
             try:
@@ -109,13 +109,12 @@ class ParticlePhase:
         inv_dx = self.n / self.length
         for _ in range(self.substeps):
             x0 = cloud.x.copy()
-            uf_before = cloud.uf.copy()
             kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
                             cloud.re_coef, dtp, 1, scheme, law, integ)
             rec = collide_substep(x0, cloud.x, cloud.v, cloud.diameter, self.length, dtp, cc.restitution,
-                                  workspace=self._workspace)
+                                  workspace=self._workspaces[cloud.name])
             if rec["collisions"]:
-                cs.add(rec, uf_before)
+                cs.add(rec, cloud.uf)  # the fluid seen at the end of the push, before the collided move
                 moved = np.unique(np.concatenate([rec["p"], rec["q"]]))
                 kernels.interpolate_subset(velocity, cloud.x, moved, inv_dx, scheme, cloud.uf)
 

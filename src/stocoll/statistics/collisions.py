@@ -60,7 +60,7 @@ class CollisionStatistics:
         self.h_slip = np.zeros(SLIP_EDGES.size - 1, dtype=np.int64)
 
     def add(self, rec: dict, uf: np.ndarray) -> None:
-        """Add the records of one sub-step; ``uf`` (3, n) the fluid velocity seen (before the update)."""
+        """Add the records of one sub-step; ``uf`` (3, n) the fluid velocity seen at the end of the push."""
         m = rec["t"].size
         self.total += rec["collisions"]
         self.interval_count += rec["collisions"]
