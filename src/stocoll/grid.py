@@ -20,7 +20,7 @@ discrete nonlinear term conserve energy to round-off.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -71,7 +71,6 @@ class SpectralGrid:
     """
 
     box: PeriodicBox
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n(self) -> int:

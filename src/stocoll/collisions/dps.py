@@ -259,6 +259,7 @@ class Workspace:
     def ensure(self, n: int) -> "Workspace":
         if n != self.n:
             self.n = n
+            self.x0 = np.empty((3, n))  # positions at the start of the sub-step, for the caller
             self.u = np.empty((3, n))
             self.xs = np.empty((3, n))
             self.us = np.empty((3, n))

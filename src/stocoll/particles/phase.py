@@ -108,11 +108,13 @@ class ParticlePhase:
         """Sub-steps with deterministic collisions (DPS): push, then find and resolve every contact."""
         inv_dx = self.n / self.length
         for _ in range(self.substeps):
-            x0 = cloud.x.copy()
+            ws = self._workspaces[cloud.name].ensure(cloud.count)
+            x0 = ws.x0
+            np.copyto(x0, cloud.x)  # no allocation per sub-step
             kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
                             cloud.re_coef, dtp, 1, scheme, law, integ)
             rec = collide_substep(x0, cloud.x, cloud.v, cloud.diameter, self.length, dtp, cc.restitution,
-                                  workspace=self._workspaces[cloud.name])
+                                  workspace=ws)
             if rec["collisions"]:
                 cs.add(rec, cloud.uf)  # the fluid seen at the end of the push, before the collided move
                 moved = np.unique(np.concatenate([rec["p"], rec["q"]]))
