@@ -286,7 +286,10 @@ class Simulation:
         o, dt = self.config.output, self.fluid.dt
         t0 = _time.perf_counter()
         if o.statistics.due(step, dt):
-            self.series.append(step, self.fluid.time, self.statistics.compute(self.fluid))
+            values = self.statistics.compute(self.fluid)
+            self.series.append(step, self.fluid.time, values)
+            if self.particles is not None:
+                self.particles.set_flow(values)
         if o.spectra.due(step, dt):
             from .statistics.fluid import energy_spectrum
 

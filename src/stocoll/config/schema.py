@@ -128,6 +128,61 @@ class NumericsConfig(Section):
         return self
 
 
+class StochasticConfig(Section):
+    """Settings of a stochastic collision model (``collisions = 'sop'`` or ``'csop'``; paper Sect. 2.5, 3).
+
+    The statistics the model needs are estimated on-line from the cloud
+    (``'online'``) or given as numbers; see :mod:`stocoll.collisions.estimates`.
+    """
+
+    frequency: Literal["lfa", "gfa"] = _field(
+        "lfa", "-", "collision frequency algorithm: 'lfa' (local, Eq. 36) or 'gfa' (global, Eq. 45)")
+    number_density: Literal["local", "global"] = _field(
+        "local", "-", "LFA: n_p from the 3x3x3 grid cells around the particle, or global (paper: global for "
+        "cases III, IV)")
+    rpp_model: Literal["sommerfeld", "zaichik", "rfp2", "constant"] = _field(
+        "sommerfeld", "-", "R_pp model: Sommerfeld Eq. 17, Zaichik Eqs. 52-53, R_fp^2 Eq. 51, or 'constant'")
+    rpp: float = _field(0.5, "-", "R_pp of the 'constant' model", ge=-1, le=1, allow_inf_nan=False)
+    zaichik_z: float | Literal["flow"] = _field(
+        0.4, "-", "Zaichik's z = tau_T / T_L (paper: 0.4), or 'flow' to take it from the run's Taylor and "
+        "Lagrangian times")
+    g0: Literal["one", "carnahan_starling"] = _field(
+        "one", "-", "radial distribution at contact g0: 1 (the paper) or Carnahan-Starling at the cloud's "
+        "volume fraction")
+    covariance: Literal["error", "project"] = _field(
+        "error", "-", "CSOP with R_pp < 2 R_fp^2 - 1 (outside Eq. 26): stop with an error, or 'project' onto "
+        "R_pp = 2 R_fp^2 - 1")
+    start_step: int = _field(0, "steps", "no stochastic collisions before this fluid step (paper: 100)", ge=0)
+    start_time: float = _field(0.0, "s", "no stochastic collisions before this time", ge=0, allow_inf_nan=False)
+    weight: float = _field(1.0, "-", "real particles represented by each computational particle (parcels): "
+                           "scales n_p of the partners", gt=0, le=1e9, allow_inf_nan=False)
+    estimates_window: float = _field(0.01, "s", "time constant of the running averages of the on-line "
+                                     "estimates", gt=0, allow_inf_nan=False)
+    q_p2: float | Literal["online"] = _field("online", "m^2/s^2", "particle kinetic energy q_p^2 the model "
+                                             "uses: 'online' or a number")
+    q_fatp2: float | Literal["online"] = _field("online", "m^2/s^2", "kinetic energy of the fluid seen q_f@p^2 "
+                                                "the model uses: 'online' or a number")
+    r_fp: float | Literal["online"] = _field("online", "-", "fluid-particle correlation R_fp the model uses: "
+                                             "'online' or a number (the paper: from LES-DPS)")
+    st_t: float | Literal["online"] = _field("online", "-", "turbulent Stokes number for the R_pp model: "
+                                             "'online' (tau_fp^F / T_L) or a number")
+    lagrangian_time: float | Literal["fluid"] = _field(
+        "fluid", "s", "fluid Lagrangian integral time T_L in St_t: 'fluid' (the run's Eulerian integral time "
+        "T_E, as the paper) or a number")
+    seed: int | None = _field(None, "-", "seed of the collision random stream (default: the cloud's seed)", ge=0)
+
+    @model_validator(mode="after")
+    def _values(self):
+        bounds = {"q_p2": (0.0, math.inf, "online"), "q_fatp2": (0.0, math.inf, "online"),
+                  "r_fp": (-1.0, 1.0, "online"), "st_t": (0.0, math.inf, "online"),
+                  "lagrangian_time": (0.0, math.inf, "fluid"), "zaichik_z": (0.0, math.inf, "flow")}
+        for name, (lo, hi, word) in bounds.items():
+            val = getattr(self, name)
+            if not isinstance(val, str) and not (math.isfinite(val) and lo < val < hi):
+                raise ValueError(f"stochastic.{name} = {val!r}: must be a number in ({lo:g}, {hi:g}) or {word!r}")
+        return self
+
+
 class ParticleCloudConfig(Section):
     """One cloud of monodisperse point particles, one-way coupled (paper Sect. 2.2, Eqs. 6–10).
 
@@ -153,11 +208,17 @@ class ParticleCloudConfig(Section):
         "verlet", "-", "'verlet' (the paper's) or 'exponential' (exact for a frozen fluid velocity and tau_p)")
     initial_velocity: Literal["fluid", "zero"] = _field("fluid", "-",
                                                         "initial velocity: the fluid velocity seen, or zero")
-    collisions: Literal["none", "dps"] = _field(
-        "none", "-", "particle-particle collisions: 'none' or 'dps' (deterministic hard spheres, paper Sect. 2.3)")
+    collisions: Literal["none", "dps", "sop", "csop"] = _field(
+        "none", "-", "particle-particle collisions: 'none', 'dps' (deterministic hard spheres, paper Sect. 2.3), "
+        "or a stochastic model 'sop' (Eq. 15) or 'csop' (Eq. 30) set in [particles.stochastic]")
     restitution: float = _field(1.0, "-", "restitution coefficient e_c of the collisions (paper: 1, elastic)",
                                 ge=0, le=1, allow_inf_nan=False)
     seed: int = _field(3, "-", "seed of the initial positions", ge=0)
+    stochastic: StochasticConfig = Field(default_factory=StochasticConfig)
+
+    @property
+    def is_stochastic(self) -> bool:
+        return self.collisions in ("sop", "csop")
 
     @model_validator(mode="after")
     def _how_many(self):

@@ -180,6 +180,39 @@ def interpolate(u, x, inv_dx, scheme, out):
         out[2, p] = r2
 
 
+@njit(**_INL)
+def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, inv_dx, n, length, inv_tau_stokes, re_coef, dt, scheme, law,
+             integrator):
+    """One sub-step of one particle (see :func:`advance`): returns ``(x', v', u_f(x'))`` as nine floats."""
+    w0 = f0 - v0
+    w1 = f1 - v1
+    w2 = f2 - v2
+    fd = drag_factor(re_coef * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), law)
+    inv_tau = fd * inv_tau_stokes
+    if integrator == EXPONENTIAL:
+        e = math.exp(-dt * inv_tau)
+        g = (1.0 - e) / inv_tau
+        x0 = _periodic(x0 + f0 * dt - w0 * g, length)
+        x1 = _periodic(x1 + f1 * dt - w1 * g, length)
+        x2 = _periodic(x2 + f2 * dt - w2 * g, length)
+        v0 = f0 - w0 * e
+        v1 = f1 - w1 * e
+        v2 = f2 - w2 * e
+        f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, scheme)
+    else:
+        c = 0.5 * dt * inv_tau
+        h = c * dt
+        x0 = _periodic(x0 + v0 * dt + h * w0, length)
+        x1 = _periodic(x1 + v1 * dt + h * w1, length)
+        x2 = _periodic(x2 + v2 * dt + h * w2, length)
+        f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, scheme)
+        den = 1.0 / (1.0 + c)
+        v0 = (v0 + c * (w0 + f0)) * den
+        v1 = (v1 + c * (w1 + f1)) * den
+        v2 = (v2 + c * (w2 + f2)) * den
+    return x0, x1, x2, v0, v1, v2, f0, f1, f2
+
+
 #: particles advanced together through all sub-steps: their state stays in L1 (a chunk of 9 x 256
 #: doubles is 18 KB) while the innermost loop runs over independent particles, so the core overlaps
 #: their interpolation gathers and drag arithmetic (one particle at a time is latency-bound)
@@ -216,50 +249,17 @@ def advance(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, 
         hi = min(lo + CHUNK, npart)
         for _ in range(substeps):
             for p in range(lo, hi):
-                x0 = x[0, p]
-                x1 = x[1, p]
-                x2 = x[2, p]
-                v0 = v[0, p]
-                v1 = v[1, p]
-                v2 = v[2, p]
-                f0 = uf[0, p]
-                f1 = uf[1, p]
-                f2 = uf[2, p]
-                w0 = f0 - v0
-                w1 = f1 - v1
-                w2 = f2 - v2
-                fd = drag_factor(re_coef[p] * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), law)
-                inv_tau = fd * inv_tau_stokes[p]
-                if integrator == EXPONENTIAL:
-                    e = math.exp(-dt * inv_tau)
-                    g = (1.0 - e) / inv_tau
-                    x0 = _periodic(x0 + f0 * dt - w0 * g, length)
-                    x1 = _periodic(x1 + f1 * dt - w1 * g, length)
-                    x2 = _periodic(x2 + f2 * dt - w2 * g, length)
-                    v0 = f0 - w0 * e
-                    v1 = f1 - w1 * e
-                    v2 = f2 - w2 * e
-                    f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, scheme)
-                else:
-                    c = 0.5 * dt * inv_tau
-                    h = c * dt
-                    x0 = _periodic(x0 + v0 * dt + h * w0, length)
-                    x1 = _periodic(x1 + v1 * dt + h * w1, length)
-                    x2 = _periodic(x2 + v2 * dt + h * w2, length)
-                    f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, scheme)
-                    den = 1.0 / (1.0 + c)
-                    v0 = (v0 + c * (w0 + f0)) * den
-                    v1 = (v1 + c * (w1 + f1)) * den
-                    v2 = (v2 + c * (w2 + f2)) * den
-                x[0, p] = x0
-                x[1, p] = x1
-                x[2, p] = x2
-                v[0, p] = v0
-                v[1, p] = v1
-                v[2, p] = v2
-                uf[0, p] = f0
-                uf[1, p] = f1
-                uf[2, p] = f2
+                r = push_one(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
+                             u, inv_dx, n, length, inv_tau_stokes[p], re_coef[p], dt, scheme, law, integrator)
+                x[0, p] = r[0]
+                x[1, p] = r[1]
+                x[2, p] = r[2]
+                v[0, p] = r[3]
+                v[1, p] = r[4]
+                v[2, p] = r[5]
+                uf[0, p] = r[6]
+                uf[1, p] = r[7]
+                uf[2, p] = r[8]
 
 
 @njit(cache=True, nogil=True)

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..collisions.dps import Workspace, collide_substep, worst_overlap
+from ..collisions.stochastic import STOCHASTIC_VARIABLES, StochasticCollisions
 from ..io import TimeSeries
 from ..statistics.collisions import (
     COLLISION_VARIABLES,
@@ -53,6 +54,7 @@ class ParticlePhase:
         self.collisions: list[CollisionStatistics | None] = []
         self._last_sample_step = 0
         self._workspaces = {cc.name: Workspace() for cc in config.particles if cc.collisions == "dps"}
+        self.stochastic: dict[str, StochasticCollisions] = {}
         for cc in config.particles:
             count = cc.particle_count(self.length)
             try:
@@ -69,9 +71,14 @@ class ParticlePhase:
             self.clouds.append(cloud)
             self.statistics.append(ParticleStatistics(count, out.particle_autocorrelation_samples, interval, lags,
                                                       self.dt))
-            dps = cc.collisions == "dps"
-            self.collisions.append(CollisionStatistics() if dps else None)
-            self.series.append(TimeSeries({**PARTICLE_VARIABLES, **(COLLISION_VARIABLES if dps else {})}))
+            colliding = cc.collisions != "none"
+            self.collisions.append(CollisionStatistics(1 if cc.is_stochastic else 2) if colliding else None)
+            if cc.is_stochastic:
+                self.stochastic[cc.name] = StochasticCollisions(cc, cloud, self.length, self.n, self.dt,
+                                                                self.substeps, self.settings[-1][1],
+                                                                self.collisions[-1])
+            self.series.append(TimeSeries({**PARTICLE_VARIABLES, **(COLLISION_VARIABLES if colliding else {}),
+                                           **(STOCHASTIC_VARIABLES if cc.is_stochastic else {})}))
             cloud.sort_by_cell(self.n, self.length)
 
     def __len__(self) -> int:
@@ -86,6 +93,17 @@ class ParticlePhase:
         for cloud, cc, (scheme, _, _) in zip(self.clouds, self.config.particles, self.settings):
             kernels.interpolate(velocity, cloud.x, self.n / self.length, scheme, cloud.uf)
             cloud.v[...] = cloud.uf if (cc.initial_velocity == "fluid" or cc.tracer) else 0.0
+            if cc.name in self.stochastic:
+                self.stochastic[cc.name].initialize(cloud)
+
+    def set_flow(self, fluid_values: dict) -> None:
+        """Pass the latest fluid statistics to the stochastic models: ``T_L`` (the Eulerian integral time
+        ``T_E``, or the large-eddy time ``L_11/u'`` while ``T_E`` is not yet known) and the Taylor time."""
+        t_l = fluid_values.get("eulerian_integral_time", np.nan)
+        if not (np.isfinite(t_l) and t_l > 0):
+            t_l = fluid_values.get("eddy_turnover_time", np.nan)
+        for sc in self.stochastic.values():
+            sc.set_flow(float(t_l), float(fluid_values.get("taylor_time", np.nan)))
 
     def advance(self, velocity: np.ndarray, step: int) -> None:
         """Advance every cloud over one fluid step on the frozen ``velocity`` (3, N, N, N)."""
@@ -94,7 +112,9 @@ class ParticlePhase:
         sort = self.config.numerics.particle_sort_every
         for cloud, cc, cs, (scheme, law, integ) in zip(self.clouds, self.config.particles, self.collisions,
                                                        self.settings):
-            if cs is None:
+            if cc.name in self.stochastic:
+                self.stochastic[cc.name].advance(cloud, velocity, inv_dx, scheme, integ, step, step * self.dt)
+            elif cs is None:
                 kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
                                 cloud.re_coef, dtp, self.substeps, scheme, law, integ)
             else:
@@ -136,9 +156,12 @@ class ParticlePhase:
         self._last_sample_step = step
         for v, series, cloud, cs in zip(values, self.series, self.clouds, self.collisions):
             v["st_t"] = v["tau_fp_f"] / tl if np.isfinite(tl) and tl > 0 else np.nan
+            if cloud.name in self.stochastic:
+                v.update(self.stochastic[cloud.name].inputs)
             if cs is not None:
                 v.update(cs.compute(cloud.count, interval, self.length**3, cloud.diameter, v["q_p2"], v["r_fp"],
                                     v["q_fatp2"], v["eta_r"]))
+            if cloud.name in self._workspaces:
                 v["max_overlap"] = worst_overlap(cloud.x, cloud.diameter, self.length)
                 if v["max_overlap"] > OVERLAP_TOLERANCE:
                     logging.getLogger("stocoll").warning(
@@ -160,6 +183,9 @@ class ParticlePhase:
                 extra.update(cs.pdf_variables())
                 a["collisions"] = cc.collisions
                 a["restitution"] = cc.restitution
+                if cc.is_stochastic:
+                    a.update({f"stochastic_{k}": (v if not isinstance(v, bool) else int(v))
+                              for k, v in cc.stochastic.model_dump().items() if v is not None})
             series.write(run_dir / f"particles_{cc.name}.nc", None, a, extra)
 
     def state(self) -> dict:
@@ -170,6 +196,8 @@ class ParticlePhase:
                              "statistics": st.state(), "series": series.state()}
             if cs is not None:
                 d[cloud.name]["collisions"] = cs.state()
+            if cloud.name in self.stochastic:
+                d[cloud.name]["stochastic"] = self.stochastic[cloud.name].state()
         return d
 
     def load_state(self, d: dict) -> None:
@@ -178,6 +206,8 @@ class ParticlePhase:
             c = d[cloud.name]
             if cs is not None:
                 cs.load_state(c["collisions"])
+            if cloud.name in self.stochastic:
+                self.stochastic[cloud.name].load_state(c["stochastic"])
             cloud.x, cloud.v, cloud.uf = (np.ascontiguousarray(c[k]) for k in ("x", "v", "uf"))
             cloud.ids = np.asarray(c["ids"])
             cloud.inv_tau_stokes = np.asarray(c["inv_tau_stokes"], dtype=float)

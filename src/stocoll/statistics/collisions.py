@@ -4,15 +4,19 @@ Accumulated from the collision records of every sub-step (pre-collision
 velocities ``v1``, ``v2``, fluid velocities seen ``u_f1``, ``u_f2``, normal ``k``
 from 1 to 2):
 
-- collision frequency per particle ``f_c = 2 N_coll / (N T)`` per statistics interval;
+- collision frequency per particle ``f_c = m N_coll / (N T)`` per statistics interval, ``m``
+  the real particles per collision (2 for DPS pairs, 1 for a real particle and its fictitious partner);
 - ``|w| = |v1 - v2|`` PDF (Fig. 11) and mean; collision angle ``theta = angle(v1, v2)``
   PDF (Fig. 12) and mean;
 - impact parameter: the normal's component across the relative velocity,
   ``b = |k - (k.w^) w^|`` in units of ``d_p``; uniform impact points on the
-  cross-section make ``b^2`` uniform on [0, 1] (Fig. 4);
+  cross-section make ``b^2`` uniform on [0, 1] (Fig. 4); and the impact point itself,
+  ``(k.t1, k.t2)`` in the frame of :func:`stocoll.collisions.partner.tangent_frame` of ``w^``, as a
+  2-D histogram on the unit disk (Fig. 4);
 - ``R_pp = <v1.v2> / sqrt(<v1^2><v2^2>)`` over colliding pairs (Eq. 16, Fig. 10);
 - ``R_fp^coll`` over colliding particles (Table 3);
-- PDFs of ``|v1 - u_f1|`` and ``|v2 - u_f2|`` (Fig. 8).
+- PDFs of ``|v1 - u_f1|`` and ``|v2 - u_f2|`` (Fig. 8); for a stochastic cloud particle 1 is the
+  real one and 2 its fictitious partner, both against the fluid the real one sees.
 
 Theory (per component variance ``sigma_p^2 = 2 q_p^2 / 3``, number density ``n``):
 Eq. 45 ``f = 4 sqrt(pi) g0 d^2 n sigma_p sqrt(1 - R_fp^2)``; Eq. 42 (Abrahamson) the same
@@ -27,6 +31,7 @@ W_EDGES = np.linspace(0.0, 3.0, 151)        # m/s
 ANGLE_EDGES = np.linspace(0.0, np.pi, 91)   # rad
 B2_EDGES = np.linspace(0.0, 1.0, 21)
 SLIP_EDGES = np.linspace(0.0, 2.0, 101)     # m/s
+IMPACT_EDGES = np.linspace(-1.0, 1.0, 41)   # impact point / d_p, both axes
 
 COLLISION_VARIABLES: dict[str, tuple[str, str]] = {
     "collision_frequency": ("1/s", "collisions per particle per second f_c over the last interval"),
@@ -48,26 +53,35 @@ OVERLAP_TOLERANCE = 1e-6
 
 
 class CollisionStatistics:
-    """Running collision statistics of one cloud; see the module docstring."""
+    """Running collision statistics of one cloud; see the module docstring.
 
-    def __init__(self):
+    ``participants``: real particles per recorded collision (2 for DPS, 1 for stochastic models).
+    """
+
+    def __init__(self, participants: int = 2):
+        self.participants = int(participants)
         self.total = 0
         self.interval_count = 0
         self.sums = np.zeros(9)  # |w|, angle, v1.v2, v1^2, v2^2, v.uf, v^2, uf^2 (both partners), pairs
         self.h_w = np.zeros(W_EDGES.size - 1, dtype=np.int64)
         self.h_angle = np.zeros(ANGLE_EDGES.size - 1, dtype=np.int64)
         self.h_b2 = np.zeros(B2_EDGES.size - 1, dtype=np.int64)
-        self.h_slip = np.zeros(SLIP_EDGES.size - 1, dtype=np.int64)
+        self.h_slip1 = np.zeros(SLIP_EDGES.size - 1, dtype=np.int64)
+        self.h_slip2 = np.zeros(SLIP_EDGES.size - 1, dtype=np.int64)
+        self.h_impact = np.zeros((IMPACT_EDGES.size - 1,) * 2, dtype=np.int64)
 
     def add(self, rec: dict, uf: np.ndarray) -> None:
-        """Add the records of one sub-step; ``uf`` (3, n) the fluid velocity seen at the end of the push."""
-        m = rec["t"].size
-        self.total += rec["collisions"]
-        self.interval_count += rec["collisions"]
+        """Add the DPS records of one sub-step; ``uf`` (3, n) the fluid velocity seen at the end of the push."""
+        self.add_records(rec["v1"], rec["v2"], rec["k"], uf[:, rec["p"]], uf[:, rec["q"]], rec["collisions"])
+
+    def add_records(self, v1, v2, k, f1, f2, collisions: int) -> None:
+        """Add recorded collisions: pre-collision velocities ``v1, v2``, normals ``k`` (1 to 2), fluid seen
+        ``f1, f2``, all (3, m); ``collisions`` the number that happened (>= m if some were not recorded)."""
+        m = v1.shape[1]
+        self.total += int(collisions)
+        self.interval_count += int(collisions)
         if m == 0:
             return
-        v1, v2, k = rec["v1"], rec["v2"], rec["k"]
-        f1, f2 = uf[:, rec["p"]], uf[:, rec["q"]]
         w = v1 - v2
         wn = np.sqrt(np.sum(w * w, axis=0))
         n1 = np.sqrt(np.sum(v1 * v1, axis=0))
@@ -77,15 +91,17 @@ class CollisionStatistics:
         what = w / np.maximum(wn, 1e-300)
         kn = np.sum(k * what, axis=0)
         b2 = np.clip(1.0 - kn * kn, 0.0, 1.0)
+        t1, t2 = _tangent_frames(what)
         self.sums += [wn.sum(), ang.sum(), np.sum(v1 * v2), np.sum(v1 * v1), np.sum(v2 * v2),
                       np.sum(v1 * f1) + np.sum(v2 * f2), np.sum(v1 * v1) + np.sum(v2 * v2),
                       np.sum(f1 * f1) + np.sum(f2 * f2), m]
         self.h_w += np.histogram(wn, W_EDGES)[0]
         self.h_angle += np.histogram(ang, ANGLE_EDGES)[0]
         self.h_b2 += np.histogram(b2, B2_EDGES)[0]
-        s1 = np.sqrt(np.sum((v1 - f1) ** 2, axis=0))
-        s2 = np.sqrt(np.sum((v2 - f2) ** 2, axis=0))
-        self.h_slip += np.histogram(np.concatenate([s1, s2]), SLIP_EDGES)[0]
+        self.h_impact += np.histogram2d(np.sum(k * t1, axis=0), np.sum(k * t2, axis=0),
+                                        [IMPACT_EDGES, IMPACT_EDGES])[0].astype(np.int64)
+        self.h_slip1 += np.histogram(np.sqrt(np.sum((v1 - f1) ** 2, axis=0)), SLIP_EDGES)[0]
+        self.h_slip2 += np.histogram(np.sqrt(np.sum((v2 - f2) ** 2, axis=0)), SLIP_EDGES)[0]
 
     def compute(self, count: int, interval_time: float, volume: float, diameter: float, q_p2: float,
                 r_fp: float, q_fatp2: float = np.nan, eta_r: float = np.nan) -> dict[str, float]:
@@ -99,7 +115,7 @@ class CollisionStatistics:
         s = self.sums
         pairs = s[8]
         out = {
-            "collision_frequency": 2.0 * self.interval_count / (count * interval_time) if interval_time > 0 else np.nan,
+            "collision_frequency": self.participants * self.interval_count / (count * interval_time) if interval_time > 0 else np.nan,
             "collision_frequency_eq45": base * corr,
             "collision_frequency_eq45_cs": base * corr * g0_cs,
             "collision_frequency_eq42": base,
@@ -133,17 +149,38 @@ class CollisionStatistics:
             "pdf_impact_b2": (("b2_bin",), density(self.h_b2, B2_EDGES),
                               {"long_name": "PDF of (b/d_p)^2; 1 for impact points uniform on the cross-section"}),
             "coll_slip_bin": (("coll_slip_bin",), mid(SLIP_EDGES), {"units": "m/s", "long_name": "|v - u_f|"}),
-            "pdf_collision_slip": (("coll_slip_bin",), density(self.h_slip, SLIP_EDGES),
+            "pdf_collision_slip": (("coll_slip_bin",), density(self.h_slip1 + self.h_slip2, SLIP_EDGES),
                                    {"long_name": "PDF of |v1 - u_f1| and |v2 - u_f2| of colliding pairs (Fig. 8)"}),
+            "pdf_collision_slip_1": (("coll_slip_bin",), density(self.h_slip1, SLIP_EDGES),
+                                     {"long_name": "PDF of |v1 - u_f1|: (real) particle 1 (Fig. 8, solid)"}),
+            "pdf_collision_slip_2": (("coll_slip_bin",), density(self.h_slip2, SLIP_EDGES),
+                                     {"long_name": "PDF of |v2 - u_f2|: particle 2, the fictitious partner of a "
+                                                   "stochastic model against u_f1 (Fig. 8, dashed)"}),
+            "impact_bin": (("impact_bin",), mid(IMPACT_EDGES), {"long_name": "impact point / d_p on the "
+                                                                             "collision plane"}),
+            "impact_bin_2": (("impact_bin_2",), mid(IMPACT_EDGES), {"long_name": "impact point / d_p, second "
+                                                                                 "tangent"}),
+            "impact_points": (("impact_bin", "impact_bin_2"), self.h_impact.astype(float),
+                              {"long_name": "2-D histogram of the impact points (k.t1, k.t2) (Fig. 4)"}),
         }
 
     def state(self) -> dict:
         return {"total": self.total, "interval_count": self.interval_count, "sums": self.sums.copy(),
-                "h_w": self.h_w.copy(), "h_angle": self.h_angle.copy(), "h_b2": self.h_b2.copy(),
-                "h_slip": self.h_slip.copy()}
+                **{k: getattr(self, k).copy() for k in _HISTOGRAMS}}
 
     def load_state(self, d: dict) -> None:
         self.total = int(d["total"])
         self.interval_count = int(d["interval_count"])
-        for k in ("sums", "h_w", "h_angle", "h_b2", "h_slip"):
+        for k in ("sums", *_HISTOGRAMS):
             getattr(self, k)[...] = d[k]
+
+
+_HISTOGRAMS = ("h_w", "h_angle", "h_b2", "h_slip1", "h_slip2", "h_impact")
+
+
+def _tangent_frames(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorised :func:`stocoll.collisions.partner.tangent_frame` of unit vectors ``n`` (3, m)."""
+    s = np.where(n[2] >= 0.0, 1.0, -1.0)
+    a = -1.0 / (s + n[2])
+    b = n[0] * n[1] * a
+    return (np.array([1.0 + s * n[0] ** 2 * a, s * b, -s * n[0]]), np.array([b, s + n[1] ** 2 * a, -n[1]]))

@@ -46,6 +46,18 @@ COMPONENT_EDGES = np.linspace(-6.0, 6.0, 121)
 SLIP_EDGES = np.linspace(0.0, 8.0, 161)
 
 
+def cloud_moments(cloud, law: int):
+    """``<v.v>, <u_f.u_f>, <v.u_f>, <1/tau_p>`` of a cloud, with the slip ``|u_f - v|`` and ``Re_p`` per particle."""
+    v, uf = cloud.v, cloud.uf
+    vv = float(np.mean(np.sum(v * v, axis=0)))
+    ff = float(np.mean(np.sum(uf * uf, axis=0)))
+    vf = float(np.mean(np.sum(v * uf, axis=0)))
+    w = np.sqrt(np.sum((uf - v) ** 2, axis=0))
+    re = cloud.re_coef * w
+    fd = 1.0 + 0.15 * re**0.687 if law == 1 else np.ones_like(re)
+    return vv, ff, vf, float(np.mean(fd * cloud.inv_tau_stokes)), w, re
+
+
 class ParticleStatistics:
     """Per-cloud statistics, PDFs and the Lagrangian autocorrelation of the fluid seen.
 
@@ -71,17 +83,8 @@ class ParticleStatistics:
         self.autocorrelation.add(cloud.uf[:, idx])
 
     def compute(self, cloud, law: int, tracer: bool) -> dict[str, float]:
-        v, uf = cloud.v, cloud.uf
-        vv = float(np.mean(np.sum(v * v, axis=0)))
-        ff = float(np.mean(np.sum(uf * uf, axis=0)))
-        vf = float(np.mean(np.sum(v * uf, axis=0)))
-        w = np.sqrt(np.sum((uf - v) ** 2, axis=0))
-        re = cloud.re_coef * w
-        if tracer:
-            tau_f = 0.0
-        else:
-            fd = 1.0 + 0.15 * re**0.687 if law == 1 else np.ones_like(re)
-            tau_f = 1.0 / float(np.mean(fd * cloud.inv_tau_stokes))
+        vv, ff, vf, inv_tau, w, re = cloud_moments(cloud, law)
+        tau_f = 0.0 if tracer else 1.0 / inv_tau
         tau_t = self.autocorrelation.integral_time() if self.autocorrelation is not None else np.nan
         eta = tau_t / tau_f if tau_f > 0 else np.inf
         out = {

@@ -1,0 +1,93 @@
+"""Collision frequency of the stochastic models (paper Sect. 3.2–3.4, Eqs. 36–46).
+
+- Radial distribution at contact ``g0`` (:data:`G0_MODELS`): ``one`` (the
+  paper), or Carnahan–Starling ``g0 = (1 - alpha/2) / (1 - alpha)^3`` at the
+  cloud's volume fraction ``alpha``.
+- Local frequency algorithm (LFA, Eq. 36): ``f_c = g0 pi d_p^2 n_p(x1) |v1 - v2|``
+  for each real particle and its generated partner; ``n_p(x1)`` from the
+  particles in the 3x3x3 block of grid cells around ``x1``
+  (:func:`block_counts`), or the global ``n_p``.
+- Global frequency algorithm (GFA, Eq. 45):
+  ``f_c = 4 sqrt(pi) g0 d_p^2 n_p sigma_p sqrt(1 - R_fp^2)``, the same for every
+  particle (``R_fp = 0`` is Abrahamson's Eq. 42).
+- Probability of a collision in a sub-step of ``dt`` (Eq. 46): ``P = 1 - exp(-f_c dt)``.
+  Counting at most one collision per particle and sub-step makes the
+  measured frequency ``P/dt = f_c (1 - f_c dt/2 + ...)``; hence the paper's
+  condition ``dt < tau_c / 10`` (``tau_c = 1/f_c``), warned about when broken.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+G0_MODELS = ("one", "carnahan_starling")
+LFA, GFA = 0, 1
+FREQUENCY_ALGORITHMS = {"lfa": LFA, "gfa": GFA}
+
+
+def radial_distribution(model: str, alpha: float) -> float:
+    """``g0`` at contact for the volume fraction ``alpha`` in [0, 1)."""
+    if model == "one":
+        return 1.0
+    if model == "carnahan_starling":
+        return (1.0 - 0.5 * alpha) / (1.0 - alpha) ** 3
+    raise ValueError(f"g0 model {model!r}: must be one of {', '.join(G0_MODELS)}")
+
+
+def gfa_frequency(g0: float, diameter: float, number_density: float, sigma_p2: float, r_fp: float) -> float:
+    """Eq. 45 [1/s]: ``4 sqrt(pi) g0 d^2 n sigma_p sqrt(1 - R_fp^2)``."""
+    return 4.0 * math.sqrt(math.pi) * g0 * diameter**2 * number_density * math.sqrt(max(sigma_p2, 0.0)) * \
+        math.sqrt(max(1.0 - r_fp * r_fp, 0.0))
+
+
+def collision_probability(frequency: float, dt: float) -> float:
+    """Eq. 46: ``1 - exp(-f_c dt)``."""
+    return -math.expm1(-frequency * dt)
+
+
+@njit(cache=True, nogil=True)
+def _histogram(x, inv_dx, n, counts):
+    counts[...] = 0
+    for p in range(x.shape[1]):
+        i = min(int(x[0, p] * inv_dx), n - 1)
+        j = min(int(x[1, p] * inv_dx), n - 1)
+        k = min(int(x[2, p] * inv_dx), n - 1)
+        counts[i, j, k] += 1
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def _box3(src, dst, axis):
+    """``dst = src`` summed over the three neighbouring cells along ``axis`` (periodic)."""
+    n = src.shape[0]
+    for i in prange(n):
+        for j in range(n):
+            for k in range(n):
+                if axis == 0:
+                    dst[i, j, k] = src[(i - 1) % n, j, k] + src[i, j, k] + src[(i + 1) % n, j, k]
+                elif axis == 1:
+                    dst[i, j, k] = src[i, (j - 1) % n, k] + src[i, j, k] + src[i, (j + 1) % n, k]
+                else:
+                    dst[i, j, k] = src[i, j, (k - 1) % n] + src[i, j, k] + src[i, j, (k + 1) % n]
+
+
+def block_counts(x: np.ndarray, length: float, n: int, work: np.ndarray | None = None,
+                 out: np.ndarray | None = None) -> np.ndarray:
+    """Particles in the 3x3x3 block of grid cells around each cell, shape (n, n, n) int32 (paper Fig. 5).
+
+    ``x`` (3, m) positions in [0, L); cell ``(i, j, k)`` spans ``[i dx, (i+1) dx)``...
+    A particle in cell ``c`` sees ``n_p = (out[c] - 1) / (27 dx^3)`` (itself excluded).
+    ``work`` and ``out`` may be given to avoid allocating.
+    """
+    if work is None:
+        work = np.empty((n, n, n), dtype=np.int32)
+    if out is None:
+        out = np.empty((n, n, n), dtype=np.int32)
+    _histogram(x, n / length, n, out)
+    _box3(out, work, 0)
+    _box3(work, out, 1)
+    _box3(out, work, 2)
+    out[...] = work
+    return out

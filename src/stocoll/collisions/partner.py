@@ -1,0 +1,121 @@
+"""The fictitious collision partner of the stochastic models: its velocity and its position.
+
+Velocity (per component, homogeneous flow with zero mean velocity):
+
+- ``SOP`` (Sommerfeld 2001; paper Eq. 15):
+  ``v2 = R_pp v1 + sqrt(sigma_p^2) sqrt(1 - R_pp^2) xi``;
+- ``CSOP`` (paper Eqs. 18–30): ``(v1, u_f, v2)`` jointly Gaussian with covariance
+  (Eq. 18)
+
+      [[sigma_p^2, s_fp, s_pp], [s_fp, sigma_f^2, s_fp], [s_pp, s_fp, sigma_p^2]],
+
+  ``R_fp = s_fp / (sigma_f sigma_p)``, ``R_pp = s_pp / sigma_p^2``; from its
+  Cholesky factor, given the real particle's ``v1`` and the fluid ``u_f`` it sees
+  (Eq. 30),
+
+      v2 = a v1 + b (sigma_p / sigma_f) u_f + c sigma_p xi,
+      a = R_pp - R_fp^2 (1 - R_pp) / (1 - R_fp^2),   b = R_fp (1 - R_pp) / (1 - R_fp^2),
+      c = sqrt((1 - R_pp)(1 + R_pp - 2 R_fp^2) / (1 - R_fp^2)).
+
+  ``c^2 >= 0`` is Eq. 26, ``R_pp >= 2 R_fp^2 - 1``: outside it the matrix is
+  not a covariance. ``R_fp = 0`` gives SOP; ``R_pp = R_fp^2`` (Eq. 51) gives
+  Eq. 54, ``v2 = R_fp (sigma_p/sigma_f) u_f + sqrt(1 - R_fp^2) sigma_p xi``.
+
+``sigma_p^2 = <v.v>/3`` and ``sigma_f^2 = <u_f.u_f>/3`` are per-component variances
+[m^2/s^2]. The kernels take ``(a, b sigma_p/sigma_f, c sigma_p)``
+from :func:`partner_coefficients`.
+
+Position (paper Eqs. 31–35, ``equations.md`` section 7): the impact point is
+uniform on the collision cross-section, ``beta ~ U[0, 1]``,
+``alpha ~ U[0, 2 pi)``; with ``n = w/|w|``, ``w = v1 - v2``, and a tangent frame
+``(t1, t2)`` that is well defined for every ``n`` (:func:`tangent_frame`; the
+paper's ``t1 = (1, 1, -(n_x + n_y)/n_z)`` divides by ``n_z``), the collision
+normal from the real particle to the partner is
+
+    k = sqrt(1 - beta) n + sqrt(beta) (cos(alpha) t1 + sin(alpha) t2),
+
+so the partner, at ``x1 + d_p k``, is on the approaching side (``k.w > 0``) and
+``(b/d_p)^2 = beta`` is uniform.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+_INL = dict(cache=True, inline="always")
+
+SOP, CSOP = 0, 1
+PARTNER_MODELS = {"sop": SOP, "csop": CSOP}
+
+
+class CovarianceError(ValueError):
+    """The requested (R_fp, R_pp) do not make Eq. 18 a covariance matrix (Eq. 26)."""
+
+
+def partner_coefficients(model: str, r_fp: float, r_pp: float, sigma_p2: float, sigma_f2: float,
+                         covariance: str = "error") -> tuple[float, float, float, float]:
+    """``(a, b sigma_p/sigma_f, c sigma_p, R_pp used)`` of the partner velocity (see the module docstring).
+
+    ``model`` 'sop' or 'csop'; ``r_fp`` in (-1, 1), ``r_pp`` in [-1, 1];
+    ``sigma_p2``, ``sigma_f2`` per-component variances [m^2/s^2] (> 0, except
+    ``sigma_f2`` may be 0 when ``r_fp = 0``). ``covariance``: 'error' raises
+    :class:`CovarianceError` outside Eq. 26; 'project' moves ``R_pp`` onto the
+    nearest valid value, ``max(R_pp, 2 R_fp^2 - 1)`` (then ``c = 0``).
+    """
+    if model not in PARTNER_MODELS:
+        raise ValueError(f"partner model {model!r}: must be one of {sorted(PARTNER_MODELS)}")
+    checks = (("R_pp", r_pp),) if model == "sop" else (("R_pp", r_pp), ("R_fp", r_fp))
+    for name, val in checks:
+        if not (math.isfinite(val) and -1.0 <= val <= 1.0):
+            raise CovarianceError(f"{name} = {val!r}: must be a number in [-1, 1]")
+    if not (math.isfinite(sigma_p2) and sigma_p2 >= 0):
+        raise CovarianceError(f"particle velocity variance sigma_p^2 = {sigma_p2!r} m^2/s^2: must be >= 0")
+    sp = math.sqrt(sigma_p2)
+    if model == "sop":
+        return r_pp, 0.0, sp * math.sqrt(max(1.0 - r_pp * r_pp, 0.0)), r_pp
+    if abs(r_fp) >= 1.0:
+        raise CovarianceError(f"R_fp = {r_fp!r}: CSOP needs |R_fp| < 1 (the partner would be the fluid itself)")
+    bound = 2.0 * r_fp * r_fp - 1.0
+    if r_pp < bound:
+        if covariance != "project":
+            raise CovarianceError(
+                f"R_pp = {r_pp:.4g} with R_fp = {r_fp:.4g} is outside Eq. 26 (R_pp >= 2 R_fp^2 - 1 = {bound:.4g}): "
+                "Eq. 18 would not be a covariance matrix. Choose another R_pp model or set "
+                "covariance = 'project' to use the nearest valid R_pp")
+        r_pp = bound
+    one = 1.0 - r_fp * r_fp
+    a = r_pp - r_fp * r_fp * (1.0 - r_pp) / one
+    b = r_fp * (1.0 - r_pp) / one
+    c = math.sqrt(max((1.0 - r_pp) * (1.0 + r_pp - 2.0 * r_fp * r_fp) / one, 0.0))
+    if b != 0.0:
+        if not (math.isfinite(sigma_f2) and sigma_f2 > 0):
+            raise CovarianceError(f"fluid velocity variance seen sigma_f^2 = {sigma_f2!r} m^2/s^2: must be > 0 "
+                                  "when R_fp != 0")
+        b *= sp / math.sqrt(sigma_f2)
+    return a, b, c * sp, r_pp
+
+
+@njit(**_INL)
+def tangent_frame(n0, n1, n2):
+    """Unit vectors ``t1, t2`` (as six floats) completing the unit vector ``n`` to a right-handed orthonormal frame.
+
+    Branchless except for the sign of ``n_z`` (Duff et al., J. Comput. Graph. Tech. 6(1), 2017):
+    well defined and continuous away from ``n_z = 0``, and exact for every ``n``.
+    """
+    s = 1.0 if n2 >= 0.0 else -1.0
+    a = -1.0 / (s + n2)
+    b = n0 * n1 * a
+    return 1.0 + s * n0 * n0 * a, s * b, -s * n0, b, s + n1 * n1 * a, -n1
+
+
+@njit(**_INL)
+def impact_normal(n0, n1, n2, beta, alpha):
+    """Collision normal ``k`` from the real particle to its partner (see the module docstring)."""
+    a0, a1, a2, b0, b1, b2 = tangent_frame(n0, n1, n2)
+    cn = math.sqrt(1.0 - beta)
+    sb = math.sqrt(beta)
+    ca = sb * math.cos(alpha)
+    sa = sb * math.sin(alpha)
+    return cn * n0 + ca * a0 + sa * b0, cn * n1 + ca * a1 + sa * b1, cn * n2 + ca * a2 + sa * b2
