@@ -1,13 +1,18 @@
-"""Cost of deterministic collisions (DPS) per particle sub-step, against the collision-free push.
+"""Cost of collisions per particle sub-step, against the collision-free push, all in one run.
 
-    python benchmarks/collisions.py [--count 625000] [--alpha 0.044]
+    python benchmarks/collisions.py [--counts 625000 200000] [--steps 10] [--no-dps]
 
-Case I particles (d_p = 656 um, rho_p = 25 kg/m^3) at the given volume
-fraction in the 64^3 field of ``benchmarks/particles.py``; one sub-step of
-dt_f / 10 with the tricubic/Schiller-Naumann/Verlet push, then the DPS
-detection and resolution of ``stocoll.collisions.dps``, timed in the same run.
-Prints both costs, their ratio, and collisions resolved per second.
-(Issue 4 is in progress: the engine is not yet in the simulation loop.)
+Case I particles (d_p = 656 um, rho_p = 25 kg/m^3) at the paper's counts
+(625 000: volume fraction 0.044; 200 000: 0.014) in the 64^3 field of
+``benchmarks/particles.py``, tricubic/Schiller-Naumann/Verlet push of dt_f / 10.
+
+- DPS: one sub-step, then the detection and resolution of
+  ``stocoll.collisions.dps``; prints the ratio to the push and collisions
+  resolved per second.
+- Stochastic models (SOP, CSOP x GFA, LFA; LFA with the local n_p at 625 000
+  and the global one at 200 000, as the paper): one fluid step of 10 sub-steps
+  in the fused push + collision kernel against the fused collision-free push
+  of the same 10 sub-steps; prints the ratios and collisions per second.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ def main(argv=None):
     ap.add_argument("--counts", type=int, nargs="+", default=[625_000, 200_000],
                     help="particle counts (the paper's cases: 625 000 at 0.044, 200 000 at 0.014)")
     ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--no-dps", action="store_true", help="only the stochastic models")
     args = ap.parse_args(argv)
     import numba
 
@@ -37,7 +43,9 @@ def main(argv=None):
     print(f"machine: {_cpu_name()}, numba {numba.__version__}, {numba.get_num_threads()} threads")
     u = field(64)
     for count in args.counts:
-        measure(u, count, args.steps)
+        if not args.no_dps:
+            measure(u, count, args.steps)
+        measure_stochastic(u, count, args.steps)
 
 
 def measure(u, count: int, steps: int) -> None:
@@ -72,6 +80,71 @@ def measure(u, count: int, steps: int) -> None:
     print(f"  DPS detection + resolution      {t_dps / n * 1e3:8.2f} ms")
     print(f"  DPS sub-step / push             {(t_push + t_dps) / t_push:8.2f}  (target: 3)")
     print(f"  collisions per sub-step         {collisions / n:8.1f}  ({collisions / t_dps:.3g} resolved per second)")
+
+
+def measure_stochastic(u, count: int, steps: int) -> None:
+    """Fluid steps (10 sub-steps) with each stochastic model against the collision-free push, same run."""
+    from stocoll.collisions.stochastic import StochasticCollisions
+    from stocoll.config.schema import ParticleCloudConfig
+    from stocoll.statistics.collisions import CollisionStatistics
+
+    substeps = 10
+    density = "local" if count >= 400_000 else "global"
+    c = make_cloud(count, L, D, RHO_P, seed=2)
+    c.set_fluid(RHO_F, MU)
+    c.sort_by_cell(64, L)
+    K.interpolate(u, c.x, 64 / L, K.TRICUBIC, c.uf)
+    c.v[...] = c.uf
+    state = (c.x.copy(), c.v.copy(), c.uf.copy())
+    models = {}
+    for model in ("sop", "csop"):
+        for freq in ("gfa", "lfa"):
+            cc = ParticleCloudConfig(name=f"{model}-{freq}", count=count, diameter=D, density=RHO_P,
+                                     collisions=model, stochastic=dict(frequency=freq, number_density=density,
+                                                                       r_fp=0.82, lagrangian_time=0.026))
+            sc = StochasticCollisions(cc, c, L, 64, DT * substeps, substeps, K.SCHILLER_NAUMANN,
+                                      CollisionStatistics(1))
+            sc.initialize(c)
+            models[cc.name] = sc
+
+    def push():
+        K.advance(c.x, c.v, c.uf, u, 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, substeps, K.TRICUBIC,
+                  K.SCHILLER_NAUMANN, K.VERLET)
+
+    def reset():
+        for a, b in zip((c.x, c.v, c.uf), state):
+            a[...] = b
+
+    push()
+    for sc in models.values():
+        sc.advance(c, u, 64 / L, K.TRICUBIC, K.VERLET, 0, 0.0)  # compile
+    times = {name: 0.0 for name in ("push", *models)}
+    colls = dict.fromkeys(models, 0)
+    for step in range(steps):  # interleaved, so drifts of the machine hit all alike
+        reset()
+        t0 = time.perf_counter()
+        push()
+        times["push"] += time.perf_counter() - t0
+        for name, sc in models.items():
+            reset()
+            before = sc.stats.total
+            t0 = time.perf_counter()
+            sc.advance(c, u, 64 / L, K.TRICUBIC, K.VERLET, step + 1, (step + 1) * DT * substeps)
+            times[name] += time.perf_counter() - t0
+            colls[name] += sc.stats.total - before
+    tp = times["push"] / steps
+    print(f"{count} particles, stochastic models ({density} n_p for the LFA), fluid step of {substeps} sub-steps")
+    print(f"  push (collision-free, {substeps} sub-steps)  {tp * 1e3:8.2f} ms   "
+          f"{count * substeps / tp / 1e6:6.1f} M particle sub-steps/s")
+    targets = {"csop-gfa": 1.2, "csop-lfa": 1.5}
+    for name in models:
+        t = times[name] / steps
+        tgt = f"  (target: {targets[name]})" if name in targets else ""
+        print(f"  {name:9s} / push                   {t / tp:8.3f}{tgt}   {colls[name] / steps / t:.3g} "
+              f"collisions per second, {colls[name] / steps / substeps:.0f} per sub-step")
+    for freq in ("gfa", "lfa"):
+        print(f"  csop-{freq} / sop-{freq}                 {times[f'csop-{freq}'] / times[f'sop-{freq}']:8.3f}"
+              "  (target: within 15 %; the paper: 10 %)")
 
 
 if __name__ == "__main__":

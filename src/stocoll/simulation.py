@@ -307,6 +307,13 @@ class Simulation:
                                         self.fluid.time, step, self.attributes())
         self.timers.output += _time.perf_counter() - t1
 
+    def _check_finite(self) -> None:
+        fluid = self.fluid
+        if not fluid.is_finite():
+            raise SimulationDiverged(
+                f"the velocity field is not finite at step {fluid.step_index} (t = {fluid.time:.6g} s); "
+                f"last CFL = {fluid.cfl:.3g}. Reduce numerics.time_step.")
+
     # ----------------------------------------------------------------- run
     def run(self, until_step: int | None = None, progress: bool | None = None) -> dict:
         """Run to the stop criterion (or to ``until_step``, as if interrupted there).
@@ -333,6 +340,8 @@ class Simulation:
         start_wall, start_step = _time.perf_counter(), fluid.step_index
         last_wall, last_step = start_wall, start_step
         try:
+            if o.nan_check.interval(dt):
+                self._check_finite()  # the state we start from (a resumed or hand-edited one)
             while fluid.step_index < end and not self._stop_requested:
                 if self.particles is not None:
                     t0 = _time.perf_counter()
@@ -343,10 +352,8 @@ class Simulation:
                 self.timers.fluid += _time.perf_counter() - t0
                 step = fluid.step_index
                 self._check_cfl()
-                if o.nan_check.due(step, dt) and not fluid.is_finite():
-                    raise SimulationDiverged(
-                        f"the velocity field is not finite at step {step} (t = {fluid.time:.6g} s); "
-                        f"last CFL = {fluid.cfl:.3g}. Reduce numerics.time_step.")
+                if o.nan_check.due(step, dt):
+                    self._check_finite()
                 if self.autocorrelation is not None and o.autocorrelation.due(step, dt):
                     t1 = _time.perf_counter()
                     self.autocorrelation.sample(fluid.velocity())
@@ -428,6 +435,7 @@ class Simulation:
                                    if k != "tau_fatp_t"}
                 if series.time:
                     clouds[cc.name]["tau_fatp_t"] = float(series.column("tau_fatp_t")[-1])
+                clouds[cc.name]["model"] = collision_label(cc)
         return {
             "particles": clouds,
             "steps": int(steps),
@@ -464,6 +472,7 @@ def format_summary(s: dict) -> str:
                          f"{g.get('tau_fatp_t', 'n/a')} s, St_t = {g['st_t']}; Eq. 49: q_fp/(2 q_f@p^2) = "
                          f"{g['qfp_ratio']} vs eta_r/(1+eta_r) = {g['qfp_ratio_theory']}; Eq. 50: q_p^2 vs "
                          f"q_fp/2 = {g['qp2_theory']}")
+    lines += collision_table(s)
     if s["averages"]:
         a, d = s["averages"], s["std"]
         lines.append(f"  averages over t >= {s['averages_from_time']:g} s ({s['averaged_samples']} samples):")
@@ -473,6 +482,29 @@ def format_summary(s: dict) -> str:
                 spread = "(final running estimate)" if k in RUNNING_ESTIMATES else f"± {d[k]:.2g}"
                 lines.append(f"    {k:24s} {a[k]:.4g} {spread} {unit}")
     return "\n".join(lines)
+
+
+def collision_label(cc) -> str:
+    """'none', 'dps', or '<sop|csop>-<lfa|gfa>' for a cloud config."""
+    if cc.is_stochastic:
+        return f"{cc.collisions}-{cc.stochastic.frequency}"
+    return cc.collisions
+
+
+def collision_table(s: dict) -> list[str]:
+    """Side-by-side averages of the colliding clouds of a run summary (empty if there are none)."""
+    rows = [(name, a) for name, a in s.get("particles", {}).items() if a and a.get("model", "none") != "none"]
+    if not rows:
+        return []
+    cols = (("q_p2", "q_p^2"), ("q_fp", "q_fp"), ("r_fp", "R_fp"), ("collision_frequency", "f_c [1/s]"),
+            ("collision_frequency_eq45", "Eq.45 [1/s]"), ("r_pp", "R_pp coll"), ("r_fp_coll", "R_fp coll"),
+            ("mean_relative_velocity", "<|w|> [m/s]"), ("mean_collision_angle", "angle [rad]"))
+    fmt = lambda v: f"{v:11.4g}" if isinstance(v, float) else f"{'n/a':>11s}"  # noqa: E731
+    out = [f"  collisions, averages over t >= {s['averages_from_time']:g} s:",
+           "    " + f"{'cloud':14s}{'model':10s}" + "".join(f"{h:>12s}" for _, h in cols)]
+    for name, a in rows:
+        out.append("    " + f"{name[:13]:14s}{a['model']:10s}" + "".join(" " + fmt(a.get(k)) for k, _ in cols))
+    return out
 
 
 def machine_info() -> dict:

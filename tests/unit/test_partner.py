@@ -1,0 +1,111 @@
+"""The fictitious partner of the stochastic models: velocity covariance (Eq. 18), reductions, position."""
+
+import math
+
+import numpy as np
+import pytest
+
+from stocoll.collisions.partner import CovarianceError, impact_normal, partner_coefficients, tangent_frame
+from stocoll.collisions.stochastic import partner_velocities
+from stocoll.philox import ZIG_F, ZIG_K, ZIG_W
+
+SP2, SF2 = 0.06, 0.09  # per-component variances [m^2/s^2]
+
+
+def joint_real_and_fluid(r_fp, n, seed):
+    """Real-particle and fluid velocities per component with variances SP2, SF2 and correlation r_fp."""
+    rng = np.random.default_rng(seed)
+    z1, z2 = rng.standard_normal((2, 3, n))
+    v = math.sqrt(SP2) * z1
+    f = math.sqrt(SF2) * (r_fp * z1 + math.sqrt(1 - r_fp**2) * z2)
+    return v, f
+
+
+def draw(model, r_fp, r_pp, n=200_000, seed=1):
+    v, f = joint_real_and_fluid(r_fp, n, seed)
+    a, b, c, _ = partner_coefficients(model, r_fp, r_pp, SP2, SF2)
+    w = partner_velocities(v, f, np.arange(n, dtype=np.int64), a, b, c, np.uint64(seed), np.uint64(99), 5,
+                           ZIG_K, ZIG_W, ZIG_F)
+    return v, f, w
+
+
+GRID = [(r_fp, r_pp) for r_fp in (0.0, 0.3, 0.6, 0.82) for r_pp in (0.1, 0.4, 0.7, 0.95)
+        if r_pp >= 2 * r_fp**2 - 1]
+
+
+@pytest.mark.parametrize("r_fp,r_pp", GRID)
+def test_csop_reproduces_the_covariance_of_eq18(r_fp, r_pp):
+    n = 200_000
+    v, f, w = draw("csop", r_fp, r_pp, n)
+    s_fp = r_fp * math.sqrt(SP2 * SF2)
+    target = np.array([[SP2, s_fp, r_pp * SP2], [s_fp, SF2, s_fp], [r_pp * SP2, s_fp, SP2]])
+    for comp in range(3):
+        cov = np.cov(np.vstack([v[comp], f[comp], w[comp]]))
+        # standard error of a sample covariance of Gaussians: sqrt((S_ii S_jj + S_ij^2) / n); 4.5 sigma
+        se = np.sqrt((np.outer(np.diag(target), np.diag(target)) + target**2) / n)
+        assert np.all(np.abs(cov - target) < 4.5 * se), (comp, cov, target)
+    # components independent of each other
+    assert abs(np.corrcoef(w[0], w[1])[0, 1]) < 4.5 / math.sqrt(n)
+
+
+def test_csop_with_zero_r_fp_is_sop():
+    assert partner_coefficients("csop", 0.0, 0.4, SP2, SF2)[:3] == pytest.approx(
+        partner_coefficients("sop", 0.0, 0.4, SP2, SF2)[:3], abs=1e-15)
+    _, _, w1 = draw("csop", 0.0, 0.4)
+    _, _, w2 = draw("sop", 0.0, 0.4)
+    np.testing.assert_allclose(w1, w2, atol=1e-15)
+
+
+def test_csop_with_rpp_equal_rfp_squared_is_eq54():
+    r_fp = 0.7
+    a, b, c, _ = partner_coefficients("csop", r_fp, r_fp**2, SP2, SF2)
+    # Eq. 54: v2 = R_fp sqrt(sp2/sf2) u_f + sqrt(1 - R_fp^2) sqrt(sp2) xi, independent of v1
+    assert a == pytest.approx(0.0, abs=1e-15)
+    assert b == pytest.approx(r_fp * math.sqrt(SP2 / SF2), rel=1e-14)
+    assert c == pytest.approx(math.sqrt(1 - r_fp**2) * math.sqrt(SP2), rel=1e-14)
+
+
+def test_outside_eq26_is_a_clear_error_or_a_projection():
+    r_fp, r_pp = 0.9, 0.5  # 2 R_fp^2 - 1 = 0.62
+    with pytest.raises(CovarianceError, match=r"Eq\. 26.*0\.62"):
+        partner_coefficients("csop", r_fp, r_pp, SP2, SF2)
+    a, b, c, used = partner_coefficients("csop", r_fp, r_pp, SP2, SF2, covariance="project")
+    assert used == pytest.approx(2 * r_fp**2 - 1)
+    assert c == 0.0 and all(math.isfinite(t) for t in (a, b))
+    for bad in (dict(r_fp=1.0, r_pp=0.5), dict(r_fp=0.5, r_pp=float("nan")), dict(r_fp=0.5, r_pp=1.2)):
+        with pytest.raises(CovarianceError):
+            partner_coefficients("csop", bad["r_fp"], bad["r_pp"], SP2, SF2)
+
+
+def test_tangent_frame_is_orthonormal_for_every_direction():
+    rng = np.random.default_rng(3)
+    dirs = list(rng.standard_normal((2000, 3))) + [np.array(d, float) for d in
+                                                    ([0, 0, 1], [0, 0, -1], [1, 0, 0], [0, 1, 0], [1, 1, 0],
+                                                     [1e-300, 0, -1], [0, 1e-17, 1])]
+    for d in dirs:
+        n = d / np.linalg.norm(d)
+        f = tangent_frame(*n)
+        t1, t2 = np.array(f[:3]), np.array(f[3:])
+        m = np.vstack([n, t1, t2])
+        np.testing.assert_allclose(m @ m.T, np.eye(3), atol=1e-14)
+        assert np.dot(np.cross(t1, t2), n) == pytest.approx(1.0)  # right-handed
+
+
+def test_impact_points_uniform_on_the_cross_section_on_the_approaching_side():
+    rng = np.random.default_rng(4)
+    m = 100_000
+    n = rng.standard_normal((m, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    beta, alpha = rng.random(m), 2 * np.pi * rng.random(m)
+    k = np.array([impact_normal(*n[i], beta[i], alpha[i]) for i in range(m)])
+    np.testing.assert_allclose(np.linalg.norm(k, axis=1), 1.0, atol=1e-14)  # partner at distance d_p
+    kn = np.sum(k * n, axis=1)
+    assert kn.min() >= 0  # approaching side: (x2 - x1).w > 0
+    b = np.sqrt(1 - kn**2)
+    # uniform on the disk: P(b < r) = r^2 -> b^2 uniform; polar angle in the local frame uniform
+    from scipy import stats
+
+    assert stats.kstest(b**2, "uniform").pvalue > 1e-3
+    t = np.array([tangent_frame(*n[i]) for i in range(m)])
+    phi = np.arctan2(np.sum(k * t[:, 3:], axis=1), np.sum(k * t[:, :3], axis=1)) % (2 * np.pi)
+    assert stats.kstest(phi / (2 * np.pi), "uniform").pvalue > 1e-3
