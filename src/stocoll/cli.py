@@ -15,7 +15,7 @@ from pathlib import Path
 
 import click
 
-DEFAULT_PRESET = "hit"
+DEFAULT_PRESET = "demo"
 
 
 def _setup_logging(run_dir: Path | None, verbose: bool) -> None:
@@ -60,7 +60,7 @@ def main():
 @click.option("--plot/--no-plot", default=True, help="Draw the summary figures at the end.")
 @click.option("-v", "--verbose", is_flag=True)
 def run(config, overrides, run_dir, resume_dir, progress, plot, verbose):
-    """Run CONFIG (a TOML file or a preset name; default: the 'hit' preset)."""
+    """Run CONFIG (a TOML file or a preset name; default: the 'demo' preset)."""
     from .fluid import SimulationDiverged
     from .simulation import Simulation
 

@@ -80,3 +80,28 @@ def test_every_parameter_documents_unit_and_description():
     assert len(lines) > 30
     for line in lines:
         assert "[" in line and ": " in line
+
+
+def test_stochastic_cloud_settings_and_their_errors():
+    cfg = load_config("smoke", ["particles.0.collisions=csop", "particles.0.stochastic.frequency=gfa",
+                                "particles.0.stochastic.zaichik_z=flow", "particles.0.stochastic.r_fp=0.8"])
+    s = cfg.particles[0].stochastic
+    assert (s.frequency, s.zaichik_z, s.r_fp, s.q_p2) == ("gfa", "flow", 0.8, "online")
+    with pytest.raises(ConfigError, match=r"stochastic\.r_fp = 1\.5: must be a number in \(-1, 1\) or 'online'"):
+        load_config("smoke", ["particles.0.collisions=csop", "particles.0.stochastic.r_fp=1.5"])
+    with pytest.raises(ConfigError, match="frequency"):
+        load_config("smoke", ["particles.0.stochastic.frequency=lfaa"])
+    with pytest.raises(ConfigError, match="tracers do not collide"):
+        load_config("smoke", ["particles.1.collisions=sop"])
+    with pytest.raises(ConfigError, match="lagrangian_time"):
+        load_config("smoke", ["particles.0.stochastic.lagrangian_time=-1"])
+
+
+def test_demo_is_the_default_run_with_a_dps_and_a_csop_cloud():
+    from stocoll.cli import DEFAULT_PRESET
+
+    cfg = load_config(DEFAULT_PRESET)
+    assert [c.collisions for c in cfg.particles] == ["dps", "csop"]
+    a, b = cfg.particles
+    assert (a.diameter, a.density, a.count) == (b.diameter, b.density, b.count)  # the same particles
+    assert b.stochastic.start_step == 100  # the paper's hold-off

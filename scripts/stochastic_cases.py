@@ -1,0 +1,179 @@
+"""The paper's four cases with DPS, SOP-LFA, SOP-GFA, CSOP-LFA and CSOP-GFA side by side on one flow.
+
+    python scripts/stochastic_cases.py run [--fraction 0.25] [--stop-time 0.5] [--cases I II III IV] [--output DIR]
+    python scripts/stochastic_cases.py analyse RUN_DIR [--out docs/validation]
+
+``run`` builds the configuration in Python from the ``cases-dps`` preset: for
+each case a DPS cloud and four stochastic clouds of the same particles, all
+at ``fraction`` times the paper's particle count (the same for every model,
+so the comparison is like for like; 1 is the paper's size), LFA with the
+local n_p for cases I and II and the global one for III and IV (as the
+paper), Sommerfeld's R_pp (Eq. 17), St_t from the run's T_E, R_fp on-line,
+stochastic collisions after 100 fluid steps (as the paper).
+
+``analyse`` writes ``stochastic_cases.csv`` (time averages after
+``averages_start_time``; running collision statistics at their final value)
+and ``stochastic_cases_*.png``: q_p^2 over time per model (Fig. 9), the
+normalised collision frequency (Fig. 13) and the PDFs of |w| and of the
+collision angle (Figs. 11, 12) per case.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
+MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")
+STYLE = {"dps": ("k", "-"), "sop-lfa": ("tab:blue", "--"), "sop-gfa": ("tab:blue", ":"),
+         "csop-lfa": ("tab:red", "--"), "csop-gfa": ("tab:red", ":")}
+
+
+def build_config(fraction: float, stop_time: float, cases, name: str = "cases-stochastic") -> dict:
+    from stocoll.config import load_config
+    from stocoll.config.loading import config_to_dict
+
+    base = config_to_dict(load_config("cases-dps"))
+    clouds = []
+    for cloud in base["particles"]:
+        if cloud.get("tracer"):
+            clouds.append(cloud)
+            continue
+        if cloud["name"] not in [CASES[c] for c in cases]:
+            continue
+        n = cloud.pop("volume_fraction") * base["box"]["length"] ** 3 / (np.pi * cloud["diameter"] ** 3 / 6)
+        cloud["count"] = max(1, int(round(fraction * n)))
+        dense = cloud["name"] in ("caseI", "caseII")
+        for model in MODELS:
+            c = {**cloud, "name": f"{cloud['name']}-{model}"}
+            if model != "dps":
+                kind, freq = model.split("-")
+                c["collisions"] = kind
+                c["stochastic"] = {"frequency": freq, "number_density": "local" if dense else "global",
+                                   "rpp_model": "sommerfeld", "start_step": 100}
+            clouds.append(c)
+    base["particles"] = clouds
+    base["name"] = name
+    base["description"] = (f"The four cases with DPS and SOP/CSOP x LFA/GFA on one flow, {fraction:g} x the "
+                           "paper's particle counts")
+    base["run"] = {**base["run"], "stop_time": stop_time}
+    base["run"].pop("stop_steps", None)
+    return base
+
+
+def run(args) -> None:
+    from stocoll.config import load_config
+    from stocoll.simulation import Simulation
+
+    cfg = load_config(build_config(args.fraction, args.stop_time, args.cases))
+    sim = Simulation(cfg, run_dir=args.output)
+    import logging
+
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    sim.run(progress=False)
+    print(f"output: {sim.run_dir}")
+
+
+def analyse(args) -> None:
+    from stocoll.config import load_config
+
+    cfg = load_config(args.run_dir / "config.toml")
+    start = cfg.output.averages_start_time
+    data, rows = {}, []
+    for cc in cfg.particles:
+        if cc.collisions == "none":
+            continue
+        case, model = cc.name.split("-", 1)
+        ds = xr.load_dataset(args.run_dir / f"particles_{cc.name}.nc")
+        data[(case, model)] = ds
+        s = ds.where(ds.time >= start, drop=True)
+        mean = lambda k: float(np.nanmean(s[k].values)) if k in s else np.nan  # noqa: E731
+        last = lambda k: float(ds[k].values[-1])  # noqa: E731
+        rows.append({
+            "case": case, "model": model, "particles": ds.attrs["particles"],
+            "q_p^2": mean("q_p2"), "q_f@p^2": mean("q_fatp2"), "q_fp": mean("q_fp"), "R_fp": mean("r_fp"),
+            "q_fp/(2 q_f@p^2)": mean("qfp_ratio"), "Eq. 49": mean("qfp_ratio_theory"),
+            "St_t": mean("st_t"), "f_c [1/s]": mean("collision_frequency"),
+            "Eq. 45 [1/s]": mean("collision_frequency_eq45"),
+            "f_c normalised": mean("collision_frequency_normalised"), "Eq. 55": mean("collision_frequency_eq55"),
+            "R_pp coll": last("r_pp"), "R_fp^coll": last("r_fp_coll"), "mean |w| [m/s]": last("mean_relative_velocity"),
+            "mean angle [rad]": last("mean_collision_angle"), "model R_pp": mean("model_r_pp"),
+            "collisions": int(last("collisions_total")),
+        })
+    args.out.mkdir(parents=True, exist_ok=True)
+    with open(args.out / "stochastic_cases.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()})
+    print(open(args.out / "stochastic_cases.csv").read())
+    plots(data, args.out, cfg)
+
+
+def plots(data: dict, out: Path, cfg) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cases = sorted({c for c, _ in data}, key=lambda c: list(CASES.values()).index(c))
+    start = cfg.numerics.time_step * 100
+    figs = {"qp2": ("q_p2", r"$q_p^2$ [m$^2$/s$^2$]", "particle kinetic energy (Fig. 9)"),
+            "fc": ("collision_frequency_normalised", r"$f_c / (4\sqrt{\pi} d_p^2 n_p \sigma_{f@p})$",
+                   "normalised collision frequency (Fig. 13)")}
+    for key, (var, ylabel, title) in figs.items():
+        fig, axes = plt.subplots(1, len(cases), figsize=(4.2 * len(cases), 3.6), constrained_layout=True,
+                                 squeeze=False)
+        for ax, case in zip(axes[0], cases):
+            for model in MODELS:
+                ds = data.get((case, model))
+                if ds is None:
+                    continue
+                col, ls = STYLE[model]
+                ax.plot(ds.time, ds[var], color=col, ls=ls, label=model.upper())
+            if key == "fc":
+                ds = data[(case, "dps")]
+                ax.plot(ds.time, ds["collision_frequency_eq55"], color="0.5", lw=1, label="Eq. 55")
+            ax.axvline(start, color="0.7", lw=0.8)
+            ax.set(xlabel="t [s]", ylabel=ylabel, title=f"{case}: {title}")
+        axes[0][0].legend(fontsize=8)
+        fig.savefig(out / f"stochastic_cases_{key}.png", dpi=110)
+        plt.close(fig)
+    fig, axes = plt.subplots(2, len(cases), figsize=(4.2 * len(cases), 7), constrained_layout=True, squeeze=False)
+    for j, case in enumerate(cases):
+        for model in MODELS:
+            ds = data.get((case, model))
+            if ds is None:
+                continue
+            col, ls = STYLE[model]
+            axes[0][j].plot(ds["w_bin"], ds["pdf_relative_velocity"], color=col, ls=ls, label=model.upper())
+            axes[1][j].plot(ds["angle_bin"], ds["pdf_collision_angle"], color=col, ls=ls, label=model.upper())
+        axes[0][j].set(xlabel=r"$|w|$ [m/s]", ylabel="PDF", title=f"{case}: relative velocity (Fig. 11)", xlim=(0, 2))
+        axes[1][j].set(xlabel="angle between $v_1$ and $v_2$ [rad]", ylabel="PDF",
+                       title=f"{case}: collision angle (Fig. 12)")
+    axes[0][0].legend(fontsize=8)
+    fig.savefig(out / "stochastic_cases_pdfs.png", dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("--fraction", type=float, default=0.25, help="fraction of the paper's particle counts")
+    r.add_argument("--stop-time", type=float, default=0.5)
+    r.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
+    r.add_argument("--output", type=Path, default=None)
+    a = sub.add_parser("analyse")
+    a.add_argument("run_dir", type=Path)
+    a.add_argument("--out", type=Path, default=Path("docs/validation"))
+    args = ap.parse_args(argv)
+    run(args) if args.command == "run" else analyse(args)
+
+
+if __name__ == "__main__":
+    main()
