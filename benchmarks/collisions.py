@@ -35,6 +35,9 @@ def main(argv=None):
                     help="particle counts (the paper's cases: 625 000 at 0.044, 200 000 at 0.014)")
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--no-dps", action="store_true", help="only the stochastic models")
+    ap.add_argument("--flatness", action="store_true",
+                    help="DPS cost per particle at the fixed volume fraction 0.044 for 50 000 to 2 000 000 particles "
+                         "(diameter scaled as N^(-1/3)); no stochastic models")
     args = ap.parse_args(argv)
     import numba
 
@@ -42,13 +45,18 @@ def main(argv=None):
 
     print(f"machine: {_cpu_name()}, numba {numba.__version__}, {numba.get_num_threads()} threads")
     u = field(64)
+    if args.flatness:
+        for count in (50_000, 200_000, 625_000, 2_000_000):
+            measure(u, count, args.steps, diameter=D * (625_000 / count) ** (1 / 3))
+        return
     for count in args.counts:
         if not args.no_dps:
             measure(u, count, args.steps)
         measure_stochastic(u, count, args.steps)
 
 
-def measure(u, count: int, steps: int) -> None:
+def measure(u, count: int, steps: int, diameter: float = D) -> None:
+    D = diameter  # noqa: N806  (the module's D unless scaled for --flatness)
     c = make_cloud(count, L, D, RHO_P, seed=2)
     c.set_fluid(RHO_F, MU)
     c.sort_by_cell(64, L)
@@ -80,6 +88,8 @@ def measure(u, count: int, steps: int) -> None:
     print(f"  DPS detection + resolution      {t_dps / n * 1e3:8.2f} ms")
     print(f"  DPS sub-step / push             {(t_push + t_dps) / t_push:8.2f}  (target: 3)")
     print(f"  collisions per sub-step         {collisions / n:8.1f}  ({collisions / t_dps:.3g} resolved per second)")
+    print(f"  DPS per particle                {t_dps / n / c.count * 1e9:8.1f} ns   push per particle "
+          f"{t_push / n / c.count * 1e9:6.1f} ns   (d_p = {D * 1e6:.0f} um)")
 
 
 def measure_stochastic(u, count: int, steps: int) -> None:

@@ -1,6 +1,7 @@
 """The paper's four cases with DPS, SOP-LFA, SOP-GFA, CSOP-LFA and CSOP-GFA side by side on one flow.
 
     python scripts/stochastic_cases.py run [--fraction 0.25] [--stop-time 0.5] [--cases I II III IV] [--output DIR]
+        [--models dps sop-lfa ...] [--r-fp-from RUN_DIR]
     python scripts/stochastic_cases.py analyse RUN_DIR [--out docs/validation]
 
 ``run`` builds the configuration in Python from the ``cases-dps`` preset: for
@@ -9,7 +10,12 @@ at ``fraction`` times the paper's particle count (the same for every model,
 so the comparison is like for like; 1 is the paper's size), LFA with the
 local n_p for cases I and II and the global one for III and IV (as the
 paper), Sommerfeld's R_pp (Eq. 17), St_t from the run's T_E, R_fp on-line,
-stochastic collisions after 100 fluid steps (as the paper).
+stochastic collisions after 100 fluid steps (as the paper). ``--r-fp-from``
+gives the stochastic clouds the constant ``R_fp`` that the DPS cloud of the
+same case measured in another run (averaged after ``averages_start_time``),
+as the paper did, instead of the on-line estimate; the flow and the initial
+particles are the same for the same seeds (one-way coupling), so the two runs
+compare directly.
 
 ``analyse`` writes ``stochastic_cases.csv`` (time averages after
 ``averages_start_time``; running collision statistics at their final value)
@@ -33,7 +39,22 @@ STYLE = {"dps": ("k", "-"), "sop-lfa": ("tab:blue", "--"), "sop-gfa": ("tab:blue
          "csop-lfa": ("tab:red", "--"), "csop-gfa": ("tab:red", ":")}
 
 
-def build_config(fraction: float, stop_time: float, cases, name: str = "cases-stochastic") -> dict:
+def dps_r_fp(run_dir: Path) -> dict[str, float]:
+    """Average R_fp after ``averages_start_time`` of each DPS cloud of a run, by case."""
+    from stocoll.config import load_config
+
+    cfg = load_config(run_dir / "config.toml")
+    out = {}
+    for cc in cfg.particles:
+        if cc.collisions == "dps":
+            ds = xr.load_dataset(run_dir / f"particles_{cc.name}.nc")
+            s = ds.where(ds.time >= cfg.output.averages_start_time, drop=True)
+            out[cc.name.split("-")[0]] = float(np.nanmean(s["r_fp"].values))
+    return out
+
+
+def build_config(fraction: float, stop_time: float, cases, name: str = "cases-stochastic", models=MODELS,
+                 r_fp: dict[str, float] | None = None) -> dict:
     from stocoll.config import load_config
     from stocoll.config.loading import config_to_dict
 
@@ -48,13 +69,15 @@ def build_config(fraction: float, stop_time: float, cases, name: str = "cases-st
         n = cloud.pop("volume_fraction") * base["box"]["length"] ** 3 / (np.pi * cloud["diameter"] ** 3 / 6)
         cloud["count"] = max(1, int(round(fraction * n)))
         dense = cloud["name"] in ("caseI", "caseII")
-        for model in MODELS:
+        for model in models:
             c = {**cloud, "name": f"{cloud['name']}-{model}"}
             if model != "dps":
                 kind, freq = model.split("-")
                 c["collisions"] = kind
                 c["stochastic"] = {"frequency": freq, "number_density": "local" if dense else "global",
                                    "rpp_model": "sommerfeld", "start_step": 100}
+                if r_fp:
+                    c["stochastic"]["r_fp"] = r_fp[cloud["name"]]
             clouds.append(c)
     base["particles"] = clouds
     base["name"] = name
@@ -69,7 +92,8 @@ def run(args) -> None:
     from stocoll.config import load_config
     from stocoll.simulation import Simulation
 
-    cfg = load_config(build_config(args.fraction, args.stop_time, args.cases))
+    r_fp = dps_r_fp(args.r_fp_from) if args.r_fp_from else None
+    cfg = load_config(build_config(args.fraction, args.stop_time, args.cases, models=args.models, r_fp=r_fp))
     sim = Simulation(cfg, run_dir=args.output)
     import logging
 
@@ -88,6 +112,8 @@ def analyse(args) -> None:
         if cc.collisions == "none":
             continue
         case, model = cc.name.split("-", 1)
+        if model not in MODELS:
+            continue
         ds = xr.load_dataset(args.run_dir / f"particles_{cc.name}.nc")
         data[(case, model)] = ds
         s = ds.where(ds.time >= start, drop=True)
@@ -168,6 +194,9 @@ def main(argv=None):
     r.add_argument("--stop-time", type=float, default=0.5)
     r.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     r.add_argument("--output", type=Path, default=None)
+    r.add_argument("--models", nargs="+", default=list(MODELS), choices=list(MODELS))
+    r.add_argument("--r-fp-from", type=Path, default=None, help="run directory whose DPS R_fp the stochastic "
+                   "clouds take as a constant")
     a = sub.add_parser("analyse")
     a.add_argument("run_dir", type=Path)
     a.add_argument("--out", type=Path, default=Path("docs/validation"))

@@ -155,3 +155,46 @@ def test_collision_statistics_of_a_maxwellian_gas():
     wgt = np.linalg.norm(a - b, axis=0)
     ang = np.arccos(np.sum(a * b, axis=0) / (np.linalg.norm(a, axis=0) * np.linalg.norm(b, axis=0)))
     assert s["mean_collision_angle"] == pytest.approx(np.sum(wgt * ang) / np.sum(wgt), abs=0.7 * err)
+
+
+@pytest.mark.parametrize("n,length,speed", [(2000, 1.0, 0.5), (60, 0.1, 2.0)])
+def test_contact_search_finds_every_pair_once_against_brute_force(n, length, speed):
+    """The cell-sorted half-shell search against all n^2 pairs (the second case has 3 cells per side)."""
+    from stocoll.collisions import dps
+
+    d = 0.02
+    rng = np.random.default_rng(7)
+    x0 = rng.random((3, n)) * length
+    dt = 0.01
+    x1 = (x0 + speed * rng.standard_normal((3, n)) * dt) % length
+    ws = dps.Workspace().ensure(n)
+    smax = dps.path_velocity(x0, x1, dt, length, ws.u)
+    nc = dps.cells_per_side(length, d, smax)
+    ws.start = np.empty(nc**3 + 1, dtype=np.int64)
+    dps.sort_cells(x0, ws.u, length, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su)
+    offsets = np.zeros(n, dtype=np.int64)
+    counts = np.zeros(n, dtype=np.int64)
+    big = 64
+    ev_t, ev_q = np.empty(n * big), np.empty(n * big, dtype=np.int64)
+    dps._scan_sorted(ws.sx, ws.su, ws.order, ws.start, length, d, dt, nc, counts, ev_t, ev_q, True,
+                     np.arange(n, dtype=np.int64) * big)
+    found = {}
+    for p in range(n):
+        for e in range(counts[p]):
+            pair = tuple(sorted((p, int(ev_q[p * big + e]))))
+            assert pair not in found  # each pair once
+            found[pair] = ev_t[p * big + e]
+    # brute force, vectorised: first root of |r + w t| = d in [0, dt] for approaching pairs
+    p, q = np.triu_indices(n, 1)
+    r = x0[:, q] - x0[:, p]
+    r -= length * np.rint(r / length)
+    w = ws.u[:, q] - ws.u[:, p]
+    b, c, a = np.sum(r * w, axis=0), np.sum(r * r, axis=0) - d * d, np.sum(w * w, axis=0)
+    disc = b * b - a * c
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(c <= 0, 0.0, c / (-b + np.sqrt(np.maximum(disc, 0))))
+    hit = (b < 0) & (disc >= 0) & (t <= dt)
+    expected = {(int(i), int(j)): float(tt) for i, j, tt in zip(p[hit], q[hit], t[hit])}
+    assert nc >= 3 and len(expected) > 5
+    assert found.keys() == expected.keys()
+    assert all(found[k] == pytest.approx(expected[k], abs=1e-15) for k in expected)

@@ -1,8 +1,7 @@
 """Deterministic hard-sphere collisions within a particle sub-step (LES–DPS, paper Sect. 2.3–2.4).
 
-Issue 4, in progress: the detection and time-ordered resolution engine, tested
-on hard-sphere gases; not yet wired into the simulation, its config or its
-statistics.
+Used per cloud with ``collisions = "dps"`` (:class:`stocoll.particles.phase.ParticlePhase`);
+validated on hard-sphere gases (``tests/validation/test_hard_sphere_gas.py``).
 
 Operator splitting, per sub-step of length ``dt``: the particle kernel first
 moves every particle from ``x0`` to ``x1`` (drag and push); here that motion is
@@ -12,9 +11,12 @@ overlapping at its end), collisions are resolved in time order, and the
 partners of a particle that collided are checked again along its new path,
 so chains of collisions inside one sub-step are handled.
 
-1. A linked cell list on ``x0`` with cells of side at least ``d + 2 s``, ``s``
+1. A cell list on ``x0`` with cells of side at least ``d + 2 s``, ``s``
    the largest displacement in the sub-step (times a margin for paths changed
-   by collisions), so every pair that can touch lies in neighbouring cells.
+   by collisions), so every pair that can touch lies in neighbouring cells;
+   the particles are counting-sorted by cell into contiguous copies of their
+   positions and path velocities, so the scan streams through memory (three
+   neighbouring cells along the last index are one range).
 2. Candidate contacts of all pairs, each pair once, in one parallel pass into
    per-particle slots (a second, exact pass only if a particle has more than
    ``EVENTS_PER_PARTICLE``); the result does not depend on the thread count.
@@ -60,6 +62,83 @@ def build_cells(x, length, nc, head, nxt):
         head[c] = p
 
 
+@njit(cache=True, nogil=True, parallel=True)
+def sort_cells(x0, u, length, nc, cell, start, order, sx, su):
+    """Cell-sorted copies of the particles: ``order[b]`` the particle in sorted slot ``b``, the particles of
+    cell ``c`` in slots ``start[c] .. start[c+1]`` (stable counting sort: deterministic), and their
+    positions ``sx`` and path velocities ``su`` (3, n) in that order, so a scan reads neighbours from
+    contiguous memory (three cells along the last index are one range)."""
+    side = length / nc
+    n = x0.shape[1]
+    for p in prange(n):
+        cell[p] = _cell_of(x0[0, p], x0[1, p], x0[2, p], side, nc)
+    start[:] = 0
+    for p in range(n):
+        start[cell[p] + 1] += 1
+    for c in range(nc * nc * nc):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    for p in range(n):
+        c = cell[p]
+        order[fill[c]] = p
+        fill[c] += 1
+    for b in prange(n):
+        p = order[b]
+        for a in range(3):
+            sx[a, b] = x0[a, p]
+            su[a, b] = u[a, p]
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _scan_sorted(sx, su, order, start, length, dist, dt, nc, counts, ev_t, ev_q, fill_all, offsets):
+    """Contacts of every pair within the sub-step, each pair tested once (half-shell stencil), on the
+    cell-sorted particles of :func:`sort_cells`; slots and overflow as :func:`_scan`, by particle index."""
+    side = length / nc
+    n = sx.shape[1]
+    for a in prange(n):
+        p = order[a]
+        x = (sx[0, a], sx[1, a], sx[2, a])
+        w = (su[0, a], su[1, a], su[2, a])
+        i = min(int(x[0] / side), nc - 1)
+        j = min(int(x[1] / side), nc - 1)
+        k = min(int(x[2] / side), nc - 1)
+        found = 0
+        base = offsets[p] if fill_all else p * EVENTS_PER_PARTICLE
+        for row in range(5):
+            # rows of the half shell: own cell (later slots only) with (0,0,+1), then (0,1), (1,-1), (1,0),
+            # (1,1) with the last index k-1..k+1
+            if row == 0:
+                di, dj, k_lo, k_hi = 0, 0, 0, 1
+            else:
+                di, dj, k_lo, k_hi = (0, 1, -1, 1) if row == 1 else (1, row - 3, -1, 1)
+            rowbase = (((i + di) % nc) * nc + (j + dj) % nc) * nc
+            first = k + k_lo
+            last = k + k_hi
+            # the cells first..last of the row as at most two runs that do not wrap: each one range of slots
+            if first < 0:
+                runs = ((first + nc, nc - 1), (0, last))
+            elif last >= nc:
+                runs = ((first, nc - 1), (0, last - nc))
+            else:
+                runs = ((first, last), (0, -1))
+            for run in runs:
+                if run[1] < run[0]:
+                    continue
+                lo = a + 1 if (row == 0 and run[0] == k) else start[rowbase + run[0]]
+                hi = start[rowbase + run[1] + 1]
+                for b in range(lo, hi):
+                    r0 = _min_image(sx[0, b] - x[0], length)
+                    r1 = _min_image(sx[1, b] - x[1], length)
+                    r2 = _min_image(sx[2, b] - x[2], length)
+                    t = contact_time((r0, r1, r2), (su[0, b] - w[0], su[1, b] - w[1], su[2, b] - w[2]), dist, dt)
+                    if t >= 0.0:
+                        if fill_all or found < EVENTS_PER_PARTICLE:
+                            ev_t[base + found] = t
+                            ev_q[base + found] = order[b]
+                        found += 1
+        counts[p] = found
+
+
 @njit(cache=True, inline="always")
 def _cell_of(a, b, c, side, nc):
     i = min(int(a / side), nc - 1)
@@ -83,47 +162,6 @@ HALF_SHELL = np.array([(0, 0, 0)] + [(a, b, c) for a in (-1, 0, 1) for b in (-1,
 
 #: contacts stored per particle in the single-pass scan; more (dense chains) trigger a second, exact pass
 EVENTS_PER_PARTICLE = 8
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _scan(x0, u, length, dist, dt, nc, head, nxt, counts, ev_t, ev_q, fill_all, offsets):
-    """Contacts of every pair within the sub-step, each pair tested once (half-shell cell stencil).
-
-    ``fill_all`` False: at most ``EVENTS_PER_PARTICLE`` per particle into slots
-    ``p * EVENTS_PER_PARTICLE + i`` (``counts[p]`` is the true count, so the
-    caller sees an overflow). True: all of them at ``offsets[p] + i``. Either
-    way the result does not depend on the thread count.
-    """
-    side = length / nc
-    n = x0.shape[1]
-    for p in prange(n):
-        i = min(int(x0[0, p] / side), nc - 1)
-        j = min(int(x0[1, p] / side), nc - 1)
-        k = min(int(x0[2, p] / side), nc - 1)
-        found = 0
-        base = offsets[p] if fill_all else p * EVENTS_PER_PARTICLE
-        for s in range(14):  # own cell (pairs q > p) and the 13 cells of the half shell (every q)
-            q = head[(((i + HALF_SHELL[s, 0]) % nc) * nc + (j + HALF_SHELL[s, 1]) % nc) * nc
-                     + (k + HALF_SHELL[s, 2]) % nc]
-            while q >= 0:
-                if s > 0 or q > p:
-                    t = _pair_time_static(p, q, x0, u, length, dist, dt)
-                    if t >= 0.0:
-                        if fill_all or found < EVENTS_PER_PARTICLE:
-                            ev_t[base + found] = t
-                            ev_q[base + found] = q
-                        found += 1
-                q = nxt[q]
-        counts[p] = found
-
-
-@njit(cache=True, inline="always")
-def _pair_time_static(p, q, x0, u, length, dist, dt):
-    r0 = _min_image(x0[0, q] - x0[0, p], length)
-    r1 = _min_image(x0[1, q] - x0[1, p], length)
-    r2 = _min_image(x0[2, q] - x0[2, p], length)
-    w = (u[0, q] - u[0, p], u[1, q] - u[1, p], u[2, q] - u[2, p])
-    return contact_time((r0, r1, r2), w, dist, dt)
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -162,7 +200,7 @@ def _pair_time_paths(p, q, t_from, x0, u, xs, us, ts, version, length, dist, dt)
 
 
 @njit(cache=True, nogil=True)
-def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, dist, dt, mass, restitution, nc, head, nxt,
+def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, dist, dt, mass, restitution, nc, start, order,
              xs, us, ts, version, rec_t, rec_p, rec_q, rec_v1, rec_v2, rec_k):
     """Time-ordered resolution; returns the number of collisions (records beyond capacity are dropped).
 
@@ -233,14 +271,14 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, dist, dt, mass, restitution
                 for b in range(-1, 2):
                     jb = (c1 + b) % nc
                     for c in range(-1, 2):
-                        o = head[(ia * nc + jb) * nc + (c2 + c) % nc]
-                        while o >= 0:
+                        cc = (ia * nc + jb) * nc + (c2 + c) % nc
+                        for b in range(start[cc], start[cc + 1]):
+                            o = order[b]
                             if o != m:
                                 t2 = _pair_time_paths(m, o, t, x0, u, xs, us, ts, version, length, dist, dt)
                                 if t2 >= 0.0:
                                     lo, hi = (m, o) if m < o else (o, m)
                                     heapq.heappush(heap, (t2, lo, hi, version[lo], version[hi]))
-                            o = nxt[o]
     # the particles that collided continue along their new paths to the end of the sub-step
     for m in touched:
         for a in range(3):
@@ -265,11 +303,14 @@ class Workspace:
             self.us = np.empty((3, n))
             self.ts = np.empty(n)
             self.version = np.zeros(n, dtype=np.int64)
-            self.nxt = np.empty(n, dtype=np.int64)
+            self.cell = np.empty(n, dtype=np.int64)
+            self.order = np.empty(n, dtype=np.int64)
+            self.sx = np.empty((3, n))
+            self.su = np.empty((3, n))
             self.counts = np.empty(n, dtype=np.int64)
             self.ev_t = np.empty(n * EVENTS_PER_PARTICLE)
             self.ev_q = np.empty(n * EVENTS_PER_PARTICLE, dtype=np.int64)
-            self.head = np.empty(0, dtype=np.int64)
+            self.start = np.empty(0, dtype=np.int64)
         return self
 
 
@@ -288,11 +329,12 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
     ws = (workspace or _default_workspace).ensure(n)
     smax = path_velocity(x0, x1, dt, length, ws.u)
     nc = cells_per_side(length, diameter, smax)
-    if ws.head.size != nc**3:
-        ws.head = np.empty(nc**3, dtype=np.int64)
-    build_cells(x0, length, nc, ws.head, ws.nxt)
+    if ws.start.size != nc**3 + 1:
+        ws.start = np.empty(nc**3 + 1, dtype=np.int64)
+    sort_cells(x0, ws.u, length, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su)
     no_offsets = ws.counts  # unused when fill_all is False
-    _scan(x0, ws.u, length, diameter, dt, nc, ws.head, ws.nxt, ws.counts, ws.ev_t, ws.ev_q, False, no_offsets)
+    _scan_sorted(ws.sx, ws.su, ws.order, ws.start, length, diameter, dt, nc, ws.counts, ws.ev_t, ws.ev_q, False,
+                 no_offsets)
     counts = ws.counts
     total = int(counts.sum())
     if counts.max(initial=0) > EVENTS_PER_PARTICLE:  # rare: an exact second pass into exact slots
@@ -300,7 +342,8 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
         offsets[1:] = np.cumsum(counts)[:-1]
         ev_t = np.empty(total)
         ev_q = np.empty(total, dtype=np.int64)
-        _scan(x0, ws.u, length, diameter, dt, nc, ws.head, ws.nxt, counts.copy(), ev_t, ev_q, True, offsets)
+        _scan_sorted(ws.sx, ws.su, ws.order, ws.start, length, diameter, dt, nc, counts.copy(), ev_t, ev_q, True,
+                     offsets)
         ev_p = np.repeat(np.arange(n, dtype=np.int64), counts)
     else:
         has = np.flatnonzero(counts)
@@ -312,8 +355,8 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
     cap = max_records if max_records is not None else max(16, 4 * total)
     rec = {"t": np.empty(cap), "p": np.empty(cap, dtype=np.int64), "q": np.empty(cap, dtype=np.int64),
            "v1": np.empty((3, cap)), "v2": np.empty((3, cap)), "k": np.empty((3, cap))}
-    ncoll = _resolve(x0, x1, v, ws.u, ev_t, ev_p, ev_q, length, diameter, dt, 1.0, restitution, nc, ws.head,
-                     ws.nxt, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"], rec["v2"],
+    ncoll = _resolve(x0, x1, v, ws.u, ev_t, ev_p, ev_q, length, diameter, dt, 1.0, restitution, nc, ws.start,
+                     ws.order, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"], rec["v2"],
                      rec["k"])
     kept = min(ncoll, cap)
     out = {key: (a[..., :kept] if a.ndim > 1 else a[:kept]) for key, a in rec.items()}

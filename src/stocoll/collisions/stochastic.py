@@ -342,7 +342,7 @@ class StochasticCollisions:
                            self.records, self.record_count, self.capacity, self.sums)
         total = int(self.record_count.sum())
         if active:
-            self._collect(total)
+            self._collect(total, time)
             self._last_probability = total / (cloud.count * self.substeps)
             self._check_time_step(inp["f_gfa"] if self.algorithm == GFA else total / (cloud.count * self.dt))
         self.estimates.update(self.sums.sum(axis=0) / cloud.count, self.dt)
@@ -352,14 +352,14 @@ class StochasticCollisions:
                        "model_q_p2": inp["q_p2"], "model_frequency_gfa": inp["f_gfa"],
                        "collisions_unrecorded": float(self.unrecorded)}
 
-    def _collect(self, total: int) -> None:
+    def _collect(self, total: int, time: float) -> None:
         """Hand this step's records to the statistics; grow the buffer if a chunk overflowed."""
         cap = self.capacity
         kept = np.minimum(self.record_count, cap)
         mask = (np.arange(cap)[None, :] < kept[:, None]).ravel()
         rec = self.records[:, mask]
         f = rec[9:12]
-        self.stats.add_records(rec[0:3], rec[3:6], rec[6:9], f, f, total)
+        self.stats.add_records(rec[0:3], rec[3:6], rec[6:9], f, f, total, time)
         dropped = total - int(kept.sum())
         if dropped:
             self.unrecorded += dropped

@@ -295,7 +295,8 @@ class OutputConfig(Section):
                                                     allow_inf_nan=False)
     particle_autocorrelation_samples: int = _field(2048, "-", "particles per cloud followed for the Lagrangian "
                                                    "autocorrelation", ge=1, le=10_000_000)
-    pdf_start_time: float = _field(0.25, "s", "particle PDFs are accumulated after this time", ge=0,
+    pdf_start_time: float = _field(0.25, "s", "particle PDFs, collision PDFs and running collision means are "
+                                   "accumulated after this time", ge=0,
                                    allow_inf_nan=False)
     averages_start_time: float = _field(0.25, "s", "time after which the run summary averages statistics "
                                         "(spin-up excluded; paper: 10 T_E = 0.25 s)", ge=0,

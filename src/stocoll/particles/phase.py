@@ -72,7 +72,8 @@ class ParticlePhase:
             self.statistics.append(ParticleStatistics(count, out.particle_autocorrelation_samples, interval, lags,
                                                       self.dt))
             colliding = cc.collisions != "none"
-            self.collisions.append(CollisionStatistics(1 if cc.is_stochastic else 2) if colliding else None)
+            self.collisions.append(CollisionStatistics(1 if cc.is_stochastic else 2, out.pdf_start_time)
+                                   if colliding else None)
             if cc.is_stochastic:
                 self.stochastic[cc.name] = StochasticCollisions(cc, cloud, self.length, self.n, self.dt,
                                                                 self.substeps, self.settings[-1][1],
@@ -118,13 +119,13 @@ class ParticlePhase:
                 kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
                                 cloud.re_coef, dtp, self.substeps, scheme, law, integ)
             else:
-                self._advance_colliding(cloud, cc, cs, velocity, dtp, scheme, law, integ)
+                self._advance_colliding(cloud, cc, cs, velocity, dtp, scheme, law, integ, step * self.dt)
             if cc.tracer:  # a tracer's velocity is the fluid's where it is now, not one sub-step ago
                 cloud.v[...] = cloud.uf
             if sort and (step + 1) % sort == 0:
                 cloud.sort_by_cell(self.n, self.length)
 
-    def _advance_colliding(self, cloud, cc, cs, velocity, dtp, scheme, law, integ) -> None:
+    def _advance_colliding(self, cloud, cc, cs, velocity, dtp, scheme, law, integ, time) -> None:
         """Sub-steps with deterministic collisions (DPS): push, then find and resolve every contact."""
         inv_dx = self.n / self.length
         for _ in range(self.substeps):
@@ -136,7 +137,7 @@ class ParticlePhase:
             rec = collide_substep(x0, cloud.x, cloud.v, cloud.diameter, self.length, dtp, cc.restitution,
                                   workspace=ws)
             if rec["collisions"]:
-                cs.add(rec, cloud.uf)  # the fluid seen at the end of the push, before the collided move
+                cs.add(rec, cloud.uf, time)  # the fluid seen at the end of the push, before the collided move
                 moved = np.unique(np.concatenate([rec["p"], rec["q"]]))
                 kernels.interpolate_subset(velocity, cloud.x, moved, inv_dx, scheme, cloud.uf)
 

@@ -71,6 +71,9 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         plt.close(fig)
         paths.append(p)
     paths += plot_particles(run_dir, out)
+    from .collisions import plot_collisions
+
+    paths += plot_collisions(run_dir, out)
     return paths
 
 

@@ -56,10 +56,13 @@ class CollisionStatistics:
     """Running collision statistics of one cloud; see the module docstring.
 
     ``participants``: real particles per recorded collision (2 for DPS, 1 for stochastic models).
+    ``start_time`` [s]: the PDFs and running means take collisions from this time on (spin-up
+    excluded); the collision counts behind the frequency are always kept.
     """
 
-    def __init__(self, participants: int = 2):
+    def __init__(self, participants: int = 2, start_time: float = 0.0):
         self.participants = int(participants)
+        self.start_time = float(start_time)
         self.total = 0
         self.interval_count = 0
         self.sums = np.zeros(9)  # |w|, angle, v1.v2, v1^2, v2^2, v.uf, v^2, uf^2 (both partners), pairs
@@ -70,17 +73,18 @@ class CollisionStatistics:
         self.h_slip2 = np.zeros(SLIP_EDGES.size - 1, dtype=np.int64)
         self.h_impact = np.zeros((IMPACT_EDGES.size - 1,) * 2, dtype=np.int64)
 
-    def add(self, rec: dict, uf: np.ndarray) -> None:
+    def add(self, rec: dict, uf: np.ndarray, time: float = np.inf) -> None:
         """Add the DPS records of one sub-step; ``uf`` (3, n) the fluid velocity seen at the end of the push."""
-        self.add_records(rec["v1"], rec["v2"], rec["k"], uf[:, rec["p"]], uf[:, rec["q"]], rec["collisions"])
+        self.add_records(rec["v1"], rec["v2"], rec["k"], uf[:, rec["p"]], uf[:, rec["q"]], rec["collisions"], time)
 
-    def add_records(self, v1, v2, k, f1, f2, collisions: int) -> None:
+    def add_records(self, v1, v2, k, f1, f2, collisions: int, time: float = np.inf) -> None:
         """Add recorded collisions: pre-collision velocities ``v1, v2``, normals ``k`` (1 to 2), fluid seen
-        ``f1, f2``, all (3, m); ``collisions`` the number that happened (>= m if some were not recorded)."""
+        ``f1, f2``, all (3, m); ``collisions`` the number that happened (>= m if some were not recorded);
+        ``time`` [s] of the records (before ``start_time`` only the count is kept)."""
         m = v1.shape[1]
         self.total += int(collisions)
         self.interval_count += int(collisions)
-        if m == 0:
+        if m == 0 or time < self.start_time:
             return
         w = v1 - v2
         wn = np.sqrt(np.sum(w * w, axis=0))
