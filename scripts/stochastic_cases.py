@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
-MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")
+from stocoll.reproduction import CASES, MODELS
+
 STYLE = {"dps": ("k", "-"), "sop-lfa": ("tab:blue", "--"), "sop-gfa": ("tab:blue", ":"),
          "csop-lfa": ("tab:red", "--"), "csop-gfa": ("tab:red", ":")}
 
@@ -53,39 +53,12 @@ def dps_r_fp(run_dir: Path) -> dict[str, float]:
     return out
 
 
-def build_config(fraction: float, stop_time: float, cases, name: str = "cases-stochastic", models=MODELS,
-                 r_fp: dict[str, float] | None = None) -> dict:
-    from stocoll.config import load_config
-    from stocoll.config.loading import config_to_dict
+def build_config(fraction: float, stop_time: float, cases, models=MODELS, r_fp=None) -> dict:
+    """:func:`stocoll.reproduction.build_config` at the 'reduced' scale with another fraction and length."""
+    from stocoll.reproduction import SCALES, Scale, build_config as build
 
-    base = config_to_dict(load_config("cases-dps"))
-    clouds = []
-    for cloud in base["particles"]:
-        if cloud.get("tracer"):
-            clouds.append(cloud)
-            continue
-        if cloud["name"] not in [CASES[c] for c in cases]:
-            continue
-        n = cloud.pop("volume_fraction") * base["box"]["length"] ** 3 / (np.pi * cloud["diameter"] ** 3 / 6)
-        cloud["count"] = max(1, int(round(fraction * n)))
-        dense = cloud["name"] in ("caseI", "caseII")
-        for model in models:
-            c = {**cloud, "name": f"{cloud['name']}-{model}"}
-            if model != "dps":
-                kind, freq = model.split("-")
-                c["collisions"] = kind
-                c["stochastic"] = {"frequency": freq, "number_density": "local" if dense else "global",
-                                   "rpp_model": "sommerfeld", "start_step": 100}
-                if r_fp:
-                    c["stochastic"]["r_fp"] = r_fp[cloud["name"]]
-            clouds.append(c)
-    base["particles"] = clouds
-    base["name"] = name
-    base["description"] = (f"The four cases with DPS and SOP/CSOP x LFA/GFA on one flow, {fraction:g} x the "
-                           "paper's particle counts")
-    base["run"] = {**base["run"], "stop_time": stop_time}
-    base["run"].pop("stop_steps", None)
-    return base
+    SCALES["custom"] = Scale(fraction, stop_time, None)
+    return build("custom", cases, models, r_fp, name="cases-stochastic")
 
 
 def run(args) -> None:

@@ -5,6 +5,8 @@
     stocoll check CONFIG
     stocoll presets
     stocoll plot RUN_DIR
+    stocoll reproduce [--scale full|reduced|smoke] [--cases I,II,III,IV] [--output DIR]
+    stocoll report RUN_DIR
 """
 
 from __future__ import annotations
@@ -124,6 +126,55 @@ def plot(run_dir):
 
     for f in plot_run(run_dir):
         click.echo(f"figure: {f}")
+
+
+@main.command()
+@click.option("--scale", type=click.Choice(["full", "reduced", "smoke"]), default="reduced", show_default=True,
+              help="full: the paper's particle counts; reduced: a fifth of them; smoke: a tiny end-to-end check.")
+@click.option("--cases", default="I,II,III,IV", show_default=True, help="Comma-separated subset of I, II, III, IV.")
+@click.option("--output", "run_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Run directory (default: <output_dir>/reproduce-<scale>-<UTC time>). If it holds a checkpoint "
+                   "of the same reproduction, the run resumes from it.")
+@click.option("--progress/--no-progress", default=None)
+@click.option("-v", "--verbose", is_flag=True)
+def reproduce(scale, cases, run_dir, progress, verbose):
+    """Run the paper's four cases with DPS, SOP and CSOP (LFA, GFA) on one flow, then write the report."""
+    from .config import load_config
+    from .reproduction import build_config
+    from .simulation import Simulation
+
+    chosen = tuple(c.strip() for c in cases.split(",") if c.strip())
+    try:
+        cfg = load_config(build_config(scale, chosen))
+    except ValueError as err:
+        raise click.ClickException(str(err)) from None
+    if run_dir is not None and (run_dir / "checkpoint.npz").exists():
+        sim = Simulation.resume(run_dir)
+        if sim.config.name != cfg.name or len(sim.config.particles) != len(cfg.particles):
+            raise click.ClickException(f"{run_dir} holds another run ({sim.config.name!r}); choose a new --output")
+        _setup_logging(run_dir, verbose)
+        logging.getLogger("stocoll").info("resuming %s at step %d", run_dir, sim.fluid.step_index)
+    else:
+        sim = Simulation(cfg, run_dir=run_dir)
+        _setup_logging(sim.run_dir, verbose)
+    sim.run(progress=progress)
+    from .plotting import plot_run
+    from .report import write_report
+
+    plot_run(sim.run_dir)
+    click.echo(f"report: {write_report(sim.run_dir).resolve()}")
+
+
+@main.command()
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+def report(run_dir):
+    """Write RUN_DIR/report/report.md (the paper's figures and Table 3) from the saved output of a reproduction."""
+    from .report import write_report
+
+    try:
+        click.echo(f"report: {write_report(run_dir).resolve()}")
+    except (ValueError, FileNotFoundError) as err:
+        raise click.ClickException(str(err)) from None
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -436,6 +436,7 @@ class Simulation:
                 if series.time:
                     clouds[cc.name]["tau_fatp_t"] = float(series.column("tau_fatp_t")[-1])
                 clouds[cc.name]["model"] = collision_label(cc)
+                clouds[cc.name]["wall_seconds"] = float(self.particles.seconds[cc.name])
         return {
             "particles": clouds,
             "steps": int(steps),

@@ -14,6 +14,7 @@ every ``particle_sort_every`` steps.
 from __future__ import annotations
 
 import logging
+import time as _time
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +56,8 @@ class ParticlePhase:
         self._last_sample_step = 0
         self._workspaces = {cc.name: Workspace() for cc in config.particles if cc.collisions == "dps"}
         self.stochastic: dict[str, StochasticCollisions] = {}
+        #: wall seconds spent advancing each cloud (push and collisions), for the cost of each model
+        self.seconds: dict[str, float] = {cc.name: 0.0 for cc in config.particles}
         for cc in config.particles:
             count = cc.particle_count(self.length)
             try:
@@ -113,6 +116,7 @@ class ParticlePhase:
         sort = self.config.numerics.particle_sort_every
         for cloud, cc, cs, (scheme, law, integ) in zip(self.clouds, self.config.particles, self.collisions,
                                                        self.settings):
+            t0 = _time.perf_counter()
             if cc.name in self.stochastic:
                 self.stochastic[cc.name].advance(cloud, velocity, inv_dx, scheme, integ, step, step * self.dt)
             elif cs is None:
@@ -124,6 +128,7 @@ class ParticlePhase:
                 cloud.v[...] = cloud.uf
             if sort and (step + 1) % sort == 0:
                 cloud.sort_by_cell(self.n, self.length)
+            self.seconds[cc.name] += _time.perf_counter() - t0
 
     def _advance_colliding(self, cloud, cc, cs, velocity, dtp, scheme, law, integ, time) -> None:
         """Sub-steps with deterministic collisions (DPS): push, then find and resolve every contact."""
@@ -190,7 +195,7 @@ class ParticlePhase:
             series.write(run_dir / f"particles_{cc.name}.nc", None, a, extra)
 
     def state(self) -> dict:
-        d = {"last_sample_step": self._last_sample_step}
+        d = {"last_sample_step": self._last_sample_step, "seconds": dict(self.seconds)}
         for cloud, st, series, cs in zip(self.clouds, self.statistics, self.series, self.collisions):
             d[cloud.name] = {"x": cloud.x, "v": cloud.v, "uf": cloud.uf, "ids": cloud.ids,
                              "inv_tau_stokes": cloud.inv_tau_stokes, "re_coef": cloud.re_coef,
@@ -203,6 +208,7 @@ class ParticlePhase:
 
     def load_state(self, d: dict) -> None:
         self._last_sample_step = int(d["last_sample_step"])
+        self.seconds.update({k: float(v) for k, v in d.get("seconds", {}).items()})
         for cloud, st, series, cs in zip(self.clouds, self.statistics, self.series, self.collisions):
             c = d[cloud.name]
             if cs is not None:

@@ -51,8 +51,9 @@ def plot_collisions(run_dir: Path, out: Path) -> list[Path]:
               xlim=(0, 1))
     ax[4].set(xlabel="$(b/d_p)^2$", ylabel="PDF", title="squared impact parameter", ylim=(0, 1.6))
     ax[5].set(xlabel="$b_1/d_p$", ylabel="$b_2/d_p$", title=f"impact points, {name} (Fig. 4)")
-    for a in ax[:5]:
-        a.legend(fontsize=7)
+    many = len(sets) > 6  # a reproduction has 20 clouds: one legend, beside the plots
+    for a in ax[:5] if not many else ax[:1]:
+        a.legend(fontsize=7 if not many else 5, ncol=1 if not many else 2)
     p = Path(out) / "collisions.png"
     fig.savefig(p, dpi=110)
     plt.close(fig)

@@ -101,8 +101,9 @@ def plot_particles(run_dir: Path, out: Path) -> list[Path]:
     axes[0].set(xlabel="t [s]", ylabel="[m$^2$/s$^2$]", title="particle kinetic energy")
     axes[1].set(xlabel="t [s]", ylabel="$R_{fp}$", title="fluid-particle correlation (Eq. 21)")
     axes[2].set(xlabel=r"$v_i/\sigma$", ylabel="PDF", title="particle velocity components", ylim=(1e-5, 1))
-    for ax in axes:
-        ax.legend(fontsize=7)
+    many = len(files) > 6  # a reproduction has 21 clouds: one compact legend
+    for ax in axes if not many else axes[1:2]:
+        ax.legend(fontsize=7 if not many else 5, ncol=1 if not many else 2)
     p = out / "particles.png"
     fig.savefig(p, dpi=110)
     plt.close(fig)

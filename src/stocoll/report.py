@@ -1,0 +1,392 @@
+"""``stocoll report RUN_DIR``: the paper's figures and Table 3 rebuilt from a reproduction's saved output.
+
+Reads only the run directory (``config.toml``, ``run.json``, ``summary.json``,
+``statistics.nc``, ``particles_<cloud>.nc`` and, if present, the cost sweep
+``cost_sweep.json`` of ``benchmarks/cost_sweep.py``) and writes
+``RUN_DIR/report/report.md`` with its PNG figures beside it. Clouds are
+recognised by the names of :mod:`stocoll.reproduction` (``caseI-dps``,
+``caseII-csop-lfa``, ...); other clouds are ignored.
+
+Figures (analogues of the paper's): 2 velocity PDFs against the Gaussian;
+4 impact points on the collision plane; 6 cost per iteration against the
+particle count (from the sweep); 7 ``q_fp / (2 q_f@p^2)`` against ``eta_r`` with
+Eq. 49; 8 slip PDFs of colliding particles, real and fictitious; 9 ``q_p^2``
+over time per model; 10 ``R_pp`` against ``St_t`` with Eqs. 17, 51, 53; 11 and
+12 PDFs of ``|w|`` and of the collision angle; 13 the normalised collision
+frequency against ``eta_r`` with Eq. 55 (and the frequency beside Eq. 45).
+Each has the paper's stated values and the theory drawn on it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .collisions import correlation
+from .reproduction import CASES, MODELS, split_name
+
+#: the paper's Table 3 (LES-DPS): R_fp and R_fp of colliding particles
+TABLE3 = {"caseI": (0.82, 0.77), "caseII": (0.74, 0.69), "caseIII": (0.61, 0.56), "caseIV": (0.46, 0.42)}
+#: St_t of the paper's cases (caseI stated, the others from shared/paper/cases.md)
+PAPER_ST = {"caseI": 0.79, "caseII": 1.5, "caseIII": 2.9, "caseIV": 5.8}
+LABEL = {"dps": "LES-DPS", "sop-lfa": "SOP-LFA", "sop-gfa": "SOP-GFA", "csop-lfa": "CSOP-LFA", "csop-gfa": "CSOP-GFA"}
+STYLE = {"dps": ("k", "-", "o"), "sop-lfa": ("tab:blue", "--", "s"), "sop-gfa": ("tab:blue", ":", "D"),
+         "csop-lfa": ("tab:red", "--", "^"), "csop-gfa": ("tab:red", ":", "v")}
+CASE_MARK = {"caseI": "o", "caseII": "s", "caseIII": "^", "caseIV": "D"}
+FIGURES = ("fig02_velocity_pdfs", "fig04_impact_points", "fig06_cost", "fig07_qfp", "fig08_slip", "fig09_qp2",
+           "fig10_rpp", "fig11_relative_velocity", "fig12_collision_angle", "fig13_frequency")
+
+
+def load_run(run_dir: Path) -> dict:
+    """Everything the report needs from a run directory."""
+    import xarray as xr
+
+    from .config import load_config
+
+    run_dir = Path(run_dir)
+    cfg = load_config(run_dir / "config.toml")
+    clouds = {}
+    for cc in cfg.particles:
+        key = split_name(cc.name)
+        f = run_dir / f"particles_{cc.name}.nc"
+        if key is not None and f.exists():
+            clouds[key] = xr.load_dataset(f, engine="h5netcdf")
+    if not clouds:
+        raise ValueError(f"{run_dir}: no clouds of a reproduction (names like 'caseI-dps'); run "
+                         "'stocoll reproduce' first")
+    summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
+    machine = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}
+    sweep = None
+    for p in (run_dir / "cost_sweep.json", Path("docs/validation/cost_sweep.json")):
+        if p.exists():
+            sweep = json.loads(p.read_text())
+            break
+    return {"dir": run_dir, "config": cfg, "clouds": clouds, "summary": summary, "machine": machine,
+            "sweep": sweep, "cases": sorted({c for c, _ in clouds}, key=list(CASES.values()).index)}
+
+
+def averages(ds, start: float) -> dict[str, float]:
+    """Time averages after ``start`` of the cloud's scalars; running collision means at their last value."""
+    sel = ds.where(ds.time >= start, drop=True) if float(ds.time.max()) >= start else ds
+    out = {}
+    for k in ds.data_vars:
+        if ds[k].dims != ("time",):
+            continue
+        v = (ds[k].values[-1:] if k in ("r_pp", "r_fp_coll", "mean_relative_velocity", "mean_collision_angle",
+                                        "collisions_total", "tau_fatp_t")
+             else sel[k].values)
+        v = v[np.isfinite(v)]
+        out[k] = float(np.mean(v)) if v.size else math.nan
+    return out
+
+
+def table_rows(run: dict) -> list[dict]:
+    start = run["config"].output.averages_start_time
+    wall = {name: a.get("wall_seconds") for name, a in run["summary"].get("particles", {}).items()}
+    rows = []
+    for (case, model), ds in run["clouds"].items():
+        a = averages(ds, start)
+        dps_wall = wall.get(f"{case}-dps")
+        own = wall.get(f"{case}-{model}")
+        rows.append({
+            "case": case, "model": model, "particles": int(ds.attrs.get("particles", 0)), "St_t": a.get("st_t"),
+            "R_fp": a.get("r_fp"), "R_fp Table 3": TABLE3[case][0] if model == "dps" else math.nan,
+            "R_fp^coll": a.get("r_fp_coll"), "R_fp^coll Table 3": TABLE3[case][1] if model == "dps" else math.nan,
+            "q_fp/(2 q_f@p^2)": a.get("qfp_ratio"), "Eq. 49": a.get("qfp_ratio_theory"),
+            "q_p^2 [m^2/s^2]": a.get("q_p2"), "q_fp/2 (Eq. 50)": a.get("qp2_theory"),
+            "f_c [1/s]": a.get("collision_frequency"), "Eq. 45 [1/s]": a.get("collision_frequency_eq45"),
+            "f_c normalised": a.get("collision_frequency_normalised"), "Eq. 55": a.get("collision_frequency_eq55"),
+            "R_pp coll": a.get("r_pp"), "mean angle [rad]": a.get("mean_collision_angle"),
+            "mean |w| [m/s]": a.get("mean_relative_velocity"),
+            "cost / DPS": (own / dps_wall) if own and dps_wall else math.nan,
+        })
+    order = {m: i for i, m in enumerate(MODELS)}
+    rows.sort(key=lambda r: (list(CASES.values()).index(r["case"]), order[r["model"]]))
+    return rows
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "–" if not math.isfinite(v) else f"{v:.4g}"
+    return str(v)
+
+
+def markdown_table(rows: list[dict], keys: list[str]) -> str:
+    esc = lambda t: t.replace("|", "\\|")  # noqa: E731  (|w| inside a table cell)
+    lines = ["| " + " | ".join(esc(k) for k in keys) + " |", "|" + "---|" * len(keys)]
+    for r in rows:
+        lines.append("| " + " | ".join(esc(_fmt(r.get(k))) for k in keys) + " |")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------ figures
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _per_case_axes(plt, cases, rows=1, height=3.6):
+    fig, axes = plt.subplots(rows, len(cases), figsize=(4.2 * len(cases), height * rows), constrained_layout=True,
+                             squeeze=False)
+    return fig, axes
+
+
+def fig02(run, out):
+    plt = _plt()
+    fig, axes = _per_case_axes(plt, run["cases"])
+    z = np.linspace(-5, 5, 200)
+    for ax, case in zip(axes[0], run["cases"]):
+        ds = run["clouds"].get((case, "dps")) or next(d for (c, _), d in run["clouds"].items() if c == case)
+        ax.semilogy(ds.component_bin, ds.pdf_v, "k-", label="particle $v_i/\\sigma_p$")
+        ax.semilogy(ds.component_bin, ds.pdf_uf, "b--", label="fluid seen $u_{f@p,i}/\\sigma_f$")
+        ax.semilogy(z, np.exp(-z**2 / 2) / np.sqrt(2 * np.pi), "r:", label="Gaussian N(0, 1)")
+        ax.set(xlabel="velocity / standard deviation", ylabel="PDF", title=f"{case} (Fig. 2)", ylim=(1e-5, 1))
+    axes[0][0].legend(fontsize=8)
+    return _save(fig, out, "fig02_velocity_pdfs")
+
+
+def fig04(run, out):
+    plt = _plt()
+    case = run["cases"][0]
+    models = [m for m in ("dps", "csop-lfa", "csop-gfa") if (case, m) in run["clouds"]]
+    fig, axes = plt.subplots(1, len(models) + 1, figsize=(4.2 * (len(models) + 1), 3.8), constrained_layout=True,
+                             squeeze=False)
+    th = np.linspace(0, 2 * np.pi, 200)
+    for ax, model in zip(axes[0], models):
+        ds = run["clouds"][(case, model)]
+        h = ds.impact_points.values
+        if h.sum():
+            ax.pcolormesh(ds.impact_bin, ds.impact_bin_2, h.T / h.sum(), shading="nearest", cmap="viridis")
+        ax.plot(np.cos(th), np.sin(th), "w-", lw=1)
+        ax.set(xlabel="$b_1/d_p$ (along $t_1$)", ylabel="$b_2/d_p$ (along $t_2$)", aspect="equal",
+               title=f"{case} {LABEL[model]}: impact points (Fig. 4)")
+    ax = axes[0][-1]
+    for model in models:
+        ds = run["clouds"][(case, model)]
+        col, ls, _ = STYLE[model]
+        ax.step(ds.b2_bin, ds.pdf_impact_b2, where="mid", color=col, ls=ls, label=LABEL[model])
+    ax.axhline(1, color="0.5", lw=1, label="uniform on the cross-section")
+    ax.set(xlabel="$(b/d_p)^2$", ylabel="PDF", ylim=(0, 1.6), title="squared impact parameter")
+    ax.legend(fontsize=8)
+    return _save(fig, out, "fig04_impact_points")
+
+
+def fig06(run, out):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.5, 4.2), constrained_layout=True)
+    sweep = run["sweep"]
+    if sweep:
+        for model, pts in sweep["seconds_per_iteration"].items():
+            n = np.array(sweep["counts"])
+            col, ls, mk = STYLE.get(model, ("0.3", "-", "x"))
+            ax.loglog(n, pts, color=col, ls=ls, marker=mk, label=LABEL.get(model, model))
+        ax.set_title(f"cost per fluid iteration (Fig. 6)\n{sweep.get('machine', '')}", fontsize=9)
+    else:
+        ax.text(0.5, 0.5, "no cost sweep: run benchmarks/cost_sweep.py", ha="center", transform=ax.transAxes)
+        ax.set_title("cost per fluid iteration (Fig. 6)")
+    ax.set(xlabel="particles", ylabel="wall seconds per fluid step (10 sub-steps)")
+    if sweep:
+        ax.legend(fontsize=8)
+    return _save(fig, out, "fig06_cost")
+
+
+def fig07(run, out):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.5, 4.2), constrained_layout=True)
+    eta = np.linspace(0.05, 4, 200)
+    ax.plot(eta, eta / (1 + eta), "k-", label=r"Eq. 49: $\eta_r/(1+\eta_r)$")
+    start = run["config"].output.averages_start_time
+    for (case, model), ds in run["clouds"].items():
+        a = averages(ds, start)
+        col, _, _ = STYLE[model]
+        ax.plot(a["eta_r"], a["qfp_ratio"], marker=CASE_MARK[case], color=col, ls="none",
+                mfc=col if model == "dps" else "none")
+    for case, (rfp, _) in TABLE3.items():  # the paper's LES-DPS via R_fp^2 = eta_r/(1+eta_r)
+        e = rfp**2 / (1 - rfp**2)
+        ax.plot(e, e / (1 + e), marker=CASE_MARK[case], color="0.6", ls="none", ms=9, mfc="none")
+    _legend_models(ax, run, extra=[("0.6", "paper LES-DPS (Table 3)")])
+    ax.set(xlabel=r"$\eta_r = \tau^t_{f@p} / \tau^F_{fp}$", ylabel=r"$q_{fp} / (2 q^2_{f@p})$",
+           title="fluid-particle covariance (Fig. 7)")
+    return _save(fig, out, "fig07_qfp")
+
+
+def fig08(run, out):
+    plt = _plt()
+    fig, axes = _per_case_axes(plt, run["cases"])
+    for ax, case in zip(axes[0], run["cases"]):
+        for model in ("dps", "sop-lfa", "csop-lfa"):
+            ds = run["clouds"].get((case, model))
+            if ds is None:
+                continue
+            col = STYLE[model][0]
+            ax.plot(ds.coll_slip_bin, ds.pdf_collision_slip_1, color=col, ls="-", label=f"{LABEL[model]}: real")
+            ax.plot(ds.coll_slip_bin, ds.pdf_collision_slip_2, color=col, ls="--",
+                    label=f"{LABEL[model]}: {'partner' if model == 'dps' else 'fictitious'}")
+        ax.set(xlabel=r"$|v - u_{f@p}|$ [m/s]", ylabel="PDF [s/m]", title=f"{case}: slip of colliding (Fig. 8)",
+               xlim=(0, 1.2))
+    axes[0][0].legend(fontsize=7)
+    return _save(fig, out, "fig08_slip")
+
+
+def fig09(run, out):
+    plt = _plt()
+    fig, axes = _per_case_axes(plt, run["cases"])
+    hold = run["config"].numerics.time_step * max(
+        (cc.stochastic.start_step for cc in run["config"].particles if cc.is_stochastic), default=0)
+    for ax, case in zip(axes[0], run["cases"]):
+        for model in MODELS:
+            ds = run["clouds"].get((case, model))
+            if ds is None:
+                continue
+            col, ls, _ = STYLE[model]
+            ax.plot(ds.time, ds.q_p2, color=col, ls=ls, label=LABEL[model])
+        ds = run["clouds"].get((case, "dps"))
+        if ds is not None:
+            ax.plot(ds.time, ds.qp2_theory, color="0.6", lw=1, label="DPS $q_{fp}/2$ (Eq. 50)")
+        ax.axvline(hold, color="0.8", lw=1)
+        ax.set(xlabel="t [s]", ylabel=r"$q_p^2$ [m$^2$/s$^2$]", title=f"{case}: particle kinetic energy (Fig. 9)")
+    axes[0][0].legend(fontsize=7)
+    return _save(fig, out, "fig09_qp2")
+
+
+def fig10(run, out):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.5, 4.2), constrained_layout=True)
+    st = np.linspace(0.3, 7, 200)
+    ax.plot(st, [correlation.sommerfeld(s) for s in st], "k-", label="Sommerfeld, Eq. 17")
+    ax.plot(st, [correlation.zaichik(s, 0.4) for s in st], "k--", label="Zaichik et al., Eq. 53 (z = 0.4)")
+    start = run["config"].output.averages_start_time
+    for (case, model), ds in run["clouds"].items():
+        a = averages(ds, start)
+        col, _, _ = STYLE[model]
+        ax.plot(a["st_t"], a["r_pp"], marker=CASE_MARK[case], color=col, ls="none",
+                mfc=col if model == "dps" else "none")
+        if model == "dps":
+            ax.plot(a["st_t"], a["r_fp"] ** 2, marker="*", color="tab:green", ls="none", ms=9)
+    for case, (rfp, _) in TABLE3.items():
+        ax.plot(PAPER_ST[case], rfp**2, marker="*", color="0.6", ls="none", ms=9, mfc="none")
+    _legend_models(ax, run, extra=[("tab:green", r"$R_{fp}^2$ of DPS (Eq. 51)"),
+                                   ("0.6", r"$R_{fp}^2$ from Table 3 (Eq. 51)")])
+    ax.set(xlabel=r"$St_t$", ylabel=r"$R_{pp}$ of colliding pairs", title="particle-particle correlation (Fig. 10)")
+    return _save(fig, out, "fig10_rpp")
+
+
+def _pdf_figure(run, out, var, binvar, xlabel, title, name, xlim=None):
+    plt = _plt()
+    fig, axes = _per_case_axes(plt, run["cases"])
+    for ax, case in zip(axes[0], run["cases"]):
+        for model in MODELS:
+            ds = run["clouds"].get((case, model))
+            if ds is None:
+                continue
+            col, ls, _ = STYLE[model]
+            ax.plot(ds[binvar], ds[var], color=col, ls=ls, label=LABEL[model])
+        ax.set(xlabel=xlabel, ylabel="PDF", title=f"{case}: {title}", xlim=xlim)
+    axes[0][0].legend(fontsize=7)
+    return _save(fig, out, name)
+
+
+def fig13(run, out):
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    eta = np.linspace(0.05, 4, 200)
+    axes[0].plot(eta, np.sqrt(eta) / (1 + eta), "k-", label=r"Eq. 55: $\sqrt{\eta_r}/(1+\eta_r)$")
+    axes[0].plot(eta, np.sqrt(eta / (1 + eta)), "k--", label=r"uncorrelated ($R_{fp} = 0$): $\sqrt{\eta_r/(1+\eta_r)}$")
+    start = run["config"].output.averages_start_time
+    for (case, model), ds in run["clouds"].items():
+        a = averages(ds, start)
+        col, _, _ = STYLE[model]
+        mfc = col if model == "dps" else "none"
+        axes[0].plot(a["eta_r"], a["collision_frequency_normalised"], marker=CASE_MARK[case], color=col, ls="none",
+                     mfc=mfc)
+        axes[1].plot(a["collision_frequency_eq45"], a["collision_frequency"], marker=CASE_MARK[case], color=col,
+                     ls="none", mfc=mfc)
+    lim = max(1.0, *(float(np.nanmax(ds.collision_frequency.values)) for ds in run["clouds"].values()))
+    axes[1].plot([0, lim], [0, lim], "k-", lw=1, label="= Eq. 45 (g0 = 1)")
+    _legend_models(axes[0], run)
+    axes[0].set(xlabel=r"$\eta_r$", ylabel=r"$f_c / (4\sqrt{\pi} d_p^2 n_p \sigma_{f@p})$",
+                title="normalised collision frequency (Fig. 13)")
+    axes[1].set(xlabel="Eq. 45 with the cloud's R_fp [1/s]", ylabel="measured $f_c$ [1/s]",
+                title="collision frequency against Eq. 45")
+    axes[1].legend(fontsize=8)
+    return _save(fig, out, "fig13_frequency")
+
+
+def _legend_models(ax, run, extra=()):
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=STYLE[m][0], marker="o", ls="none", mfc=STYLE[m][0] if m == "dps" else "none",
+                      label=LABEL[m]) for m in MODELS if any(k[1] == m for k in run["clouds"])]
+    handles += [Line2D([], [], color="0.3", marker=CASE_MARK[c], ls="none", label=c) for c in run["cases"]]
+    handles += [Line2D([], [], color=col, marker="*", ls="none", mfc="none", label=lab) for col, lab in extra]
+    ax.legend(handles=handles + ax.get_legend_handles_labels()[0], fontsize=7)
+
+
+def _save(fig, out: Path, name: str) -> Path:
+    p = out / f"{name}.png"
+    fig.savefig(p, dpi=110)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return p
+
+
+# ------------------------------------------------------------------ the report
+def write_report(run_dir: str | Path) -> Path:
+    """Write ``RUN_DIR/report/report.md`` and its figures; returns the report's path."""
+    from .config import config_to_toml
+    from .io import atomic_write
+
+    run = load_run(Path(run_dir))
+    out = run["dir"] / "report"
+    out.mkdir(exist_ok=True)
+    figs = [fig02(run, out), fig04(run, out), fig06(run, out), fig07(run, out), fig08(run, out), fig09(run, out),
+            fig10(run, out),
+            _pdf_figure(run, out, "pdf_relative_velocity", "w_bin", "$|w| = |v_1 - v_2|$ [m/s]",
+                        "relative velocity (Fig. 11)", "fig11_relative_velocity", (0, 2)),
+            _pdf_figure(run, out, "pdf_collision_angle", "angle_bin", "angle between $v_1$ and $v_2$ [rad]",
+                        "collision angle (Fig. 12)", "fig12_collision_angle"),
+            fig13(run, out)]
+    rows = table_rows(run)
+    cfg, s, m = run["config"], run["summary"], run["machine"]
+    t = s.get("timers", {})
+    walls = {name: a.get("wall_seconds") for name, a in s.get("particles", {}).items()}
+    coll_wall = sum(v for k, v in walls.items() if v and split_name(k))
+    md = [f"# Reproduction report: {cfg.name}", "",
+          f"{cfg.description}", "",
+          f"Built by `stocoll report` from `{run['dir']}` alone. Averages over t >= "
+          f"{cfg.output.averages_start_time:g} s; collision PDFs and running means from "
+          f"t = {cfg.output.pdf_start_time:g} s.", "",
+          "## Table 3 and the theory, per case and model", "",
+          markdown_table([r for r in rows if r["model"] == "dps"],
+                         ["case", "particles", "St_t", "R_fp", "R_fp Table 3", "R_fp^coll", "R_fp^coll Table 3"]),
+          "", markdown_table(rows, ["case", "model", "R_fp", "R_fp^coll", "q_fp/(2 q_f@p^2)", "Eq. 49",
+                                    "q_p^2 [m^2/s^2]", "q_fp/2 (Eq. 50)", "f_c [1/s]", "Eq. 45 [1/s]",
+                                    "f_c normalised", "Eq. 55", "R_pp coll", "mean angle [rad]", "mean |w| [m/s]",
+                                    "cost / DPS"]), "",
+          "`cost / DPS`: wall time spent advancing the cloud (push and collisions) over the DPS cloud of the "
+          "same case, in this run.", "",
+          "## Figures", ""]
+    for f in figs:
+        md += [f"![{f.stem}]({f.name})", ""]
+    md += ["## Wall time", "",
+           f"{s.get('steps', '?')} fluid steps in {s.get('wall_seconds', math.nan):.0f} s "
+           f"({s.get('ms_per_step') or math.nan:.0f} ms per step); parts: "
+           + ", ".join(f"{k} {v:.0f} s" for k, v in t.items())
+           + f"; of the particles, clouds of the reproduction {coll_wall:.0f} s:", "",
+           "| cloud | wall [s] |", "|---|---|"] + [f"| {k} | {v:.1f} |" for k, v in walls.items() if v is not None]
+    md += ["", "## Machine and versions", "", "```json", json.dumps(m, indent=2), "```", "",
+           "## Configuration", "", "```toml", config_to_toml(cfg), "```", ""]
+    path = out / "report.md"
+    with atomic_write(path) as tmp:
+        tmp.write_text("\n".join(md))
+    with atomic_write(out / "table.json") as tmp:
+        tmp.write_text(json.dumps(rows, indent=1, default=float))
+    return path

@@ -1,0 +1,117 @@
+"""The paper's four cases with every collision model on one flow: the configuration of a reproduction.
+
+One-way coupling lets all clouds share one turbulent flow, so a reproduction
+is one run: for each case (``shared/paper/cases.md``; densities of cases II–IV
+and volume fractions of II and III are estimates, marked so in the presets)
+a DPS cloud and the stochastic clouds SOP-LFA, SOP-GFA, CSOP-LFA, CSOP-GFA of
+the same particles, plus tracers; the paper's timing (statistics after
+10 ``T_E`` = 0.25 s, stochastic collisions after 100 fluid steps), LFA with
+the local ``n_p`` for cases I and II and the global one for III and IV,
+Sommerfeld's ``R_pp`` (Eq. 17), ``R_fp`` and the variances on-line.
+
+Scales (:data:`SCALES`):
+
+- ``full``: the paper's particle counts (625 000 / 200 000 per cloud) and flow, 0.75 s;
+- ``reduced``: a fifth of the counts (the same for every model, so the
+  comparison is like for like; collision frequencies are a fifth), 0.45 s;
+- ``smoke``: a 16^3 flow, a few hundred particles, 40 steps: checks the whole
+  chain (CI), not the physics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
+MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")
+
+
+@dataclass(frozen=True)
+class Scale:
+    fraction: float          # of the paper's particle counts
+    stop_time: float | None  # s
+    stop_steps: int | None
+    overrides: tuple[str, ...] = ()
+
+
+SCALES = {
+    "full": Scale(1.0, 0.75, None),
+    "reduced": Scale(0.2, 0.45, None),
+    "smoke": Scale(0.0, None, 40, (
+        "numerics.grid_points=16", "output.statistics=4", "output.spectra=8", "output.checkpoint=20",
+        "output.progress=10", "output.particle_statistics=4", "output.autocorrelation_window=0.005",
+        "output.autocorrelation_points=512", "output.particle_autocorrelation_window=0.005",
+        "output.pdf_start_time=0.0", "output.averages_start_time=0.005")),
+}
+SMOKE_COUNT = 400
+SMOKE_START_STEP = 5
+
+
+def build_config(scale: str = "reduced", cases=tuple(CASES), models=MODELS, r_fp: dict | None = None,
+                 name: str | None = None) -> dict:
+    """The configuration (a dict for :func:`stocoll.config.load_config`) of a reproduction.
+
+    ``cases``: subset of 'I'..'IV'; ``models``: subset of :data:`MODELS`; ``r_fp``: optional
+    constant R_fp per case name ('caseI', ...) for the stochastic clouds instead of the on-line estimate.
+    """
+    from .config import load_config
+    from .config.loading import config_to_dict
+
+    if scale not in SCALES:
+        raise ValueError(f"scale {scale!r}: must be one of {', '.join(SCALES)}")
+    bad = [c for c in cases if c not in CASES]
+    if bad:
+        raise ValueError(f"cases {bad}: must be among {', '.join(CASES)}")
+    bad = [m for m in models if m not in MODELS]
+    if bad:
+        raise ValueError(f"models {bad}: must be among {', '.join(MODELS)}")
+    sc = SCALES[scale]
+    base = config_to_dict(load_config("cases-dps", list(sc.overrides)))
+    clouds = []
+    for cloud in base["particles"]:
+        if cloud.get("tracer"):
+            if scale == "smoke":
+                cloud["count"] = SMOKE_COUNT
+            clouds.append(cloud)
+            continue
+        if cloud["name"] not in [CASES[c] for c in cases]:
+            continue
+        n = cloud.pop("volume_fraction") * base["box"]["length"] ** 3 / (np.pi * cloud["diameter"] ** 3 / 6)
+        cloud["count"] = SMOKE_COUNT if scale == "smoke" else max(1, int(round(sc.fraction * n)))
+        dense = cloud["name"] in ("caseI", "caseII")
+        for model in models:
+            c = {**cloud, "name": f"{cloud['name']}-{model}"}
+            if model != "dps":
+                kind, freq = model.split("-")
+                c["collisions"] = kind
+                c["stochastic"] = {"frequency": freq, "number_density": "local" if dense else "global",
+                                   "rpp_model": "sommerfeld",
+                                   "start_step": SMOKE_START_STEP if scale == "smoke" else 100}
+                if scale == "smoke":  # after 5 steps the particles still move with the fluid
+                    c["stochastic"]["covariance"] = "project"
+                    # 400 particles in 4096 cells: the local n_p would be noise
+                    c["stochastic"]["number_density"] = "global"
+                if r_fp:
+                    c["stochastic"]["r_fp"] = r_fp[cloud["name"]]
+            clouds.append(c)
+    base["particles"] = clouds
+    base["name"] = name or f"reproduce-{scale}"
+    base["description"] = (f"The paper's cases {', '.join(cases)} with {', '.join(models)} on one flow, "
+                           f"scale '{scale}'")
+    run = {k: v for k, v in base["run"].items() if k not in ("stop_time", "stop_steps")}
+    if sc.stop_time is not None:
+        run["stop_time"] = sc.stop_time
+    if sc.stop_steps is not None:
+        run["stop_steps"] = sc.stop_steps
+    base["run"] = run
+    return base
+
+
+def split_name(cloud_name: str) -> tuple[str, str] | None:
+    """``('caseI', 'csop-lfa')`` from a reproduction cloud name, or None for other clouds."""
+    if "-" not in cloud_name:
+        return None
+    case, model = cloud_name.split("-", 1)
+    return (case, model) if case in CASES.values() and model in MODELS else None
