@@ -185,8 +185,8 @@ def fig06(run, out):
     if sweep:
         for model, pts in sweep["seconds_per_iteration"].items():
             n = np.array(sweep["counts"])
-            col, ls, mk = STYLE.get(model, ("0.3", "-", "x"))
-            ax.loglog(n, pts, color=col, ls=ls, marker=mk, label=LABEL.get(model, model))
+            col, ls, mk = STYLE.get(model, ("0.5", "-", "x"))
+            ax.loglog(n, pts, color=col, ls=ls, marker=mk, label=LABEL.get(model, "no collisions"))
         ax.set_title(f"cost per fluid iteration (Fig. 6)\n{sweep.get('machine', '')}", fontsize=9)
     else:
         ax.text(0.5, 0.5, "no cost sweep: run benchmarks/cost_sweep.py", ha="center", transform=ax.transAxes)
