@@ -151,7 +151,7 @@ def plots(data: dict, out: Path, cfg) -> None:
             col, ls = STYLE[model]
             axes[0][j].plot(ds["w_bin"], ds["pdf_relative_velocity"], color=col, ls=ls, label=model.upper())
             axes[1][j].plot(ds["angle_bin"], ds["pdf_collision_angle"], color=col, ls=ls, label=model.upper())
-        axes[0][j].set(xlabel=r"$|w|$ [m/s]", ylabel="PDF", title=f"{case}: relative velocity (Fig. 11)", xlim=(0, 2))
+        axes[0][j].set(xlabel=r"$|w|$ [m/s]", ylabel="PDF", title=f"{case}: relative velocity (Fig. 11)", xlim=(0, 1.2))
         axes[1][j].set(xlabel="angle between $v_1$ and $v_2$ [rad]", ylabel="PDF",
                        title=f"{case}: collision angle (Fig. 12)")
     axes[0][0].legend(fontsize=8)

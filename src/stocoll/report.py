@@ -350,7 +350,7 @@ def write_report(run_dir: str | Path) -> Path:
     figs = [fig02(run, out), fig04(run, out), fig06(run, out), fig07(run, out), fig08(run, out), fig09(run, out),
             fig10(run, out),
             _pdf_figure(run, out, "pdf_relative_velocity", "w_bin", "$|w| = |v_1 - v_2|$ [m/s]",
-                        "relative velocity (Fig. 11)", "fig11_relative_velocity", (0, 2)),
+                        "relative velocity (Fig. 11)", "fig11_relative_velocity", (0, 1.2)),
             _pdf_figure(run, out, "pdf_collision_angle", "angle_bin", "angle between $v_1$ and $v_2$ [rad]",
                         "collision angle (Fig. 12)", "fig12_collision_angle"),
             fig13(run, out)]
