@@ -11,7 +11,7 @@ Sommerfeld's ``R_pp`` (Eq. 17), ``R_fp`` and the variances on-line.
 
 Scales (:data:`SCALES`):
 
-- ``full``: the paper's particle counts (625 000 / 200 000 per cloud) and flow, 0.75 s;
+- ``full``: the paper's particle counts (625 000 / 200 000 per cloud) and flow, 0.6 s;
 - ``reduced``: a fifth of the counts (the same for every model, so the
   comparison is like for like; collision frequencies are a fifth), 0.45 s;
 - ``smoke``: a 16^3 flow, a few hundred particles, 40 steps: checks the whole
@@ -37,7 +37,7 @@ class Scale:
 
 
 SCALES = {
-    "full": Scale(1.0, 0.75, None),
+    "full": Scale(1.0, 0.6, None),
     "reduced": Scale(0.2, 0.45, None),
     "smoke": Scale(0.0, None, 40, (
         "numerics.grid_points=16", "output.statistics=4", "output.spectra=8", "output.checkpoint=20",

@@ -27,6 +27,9 @@ def test_smoke_reproduction_writes_every_figure_and_table(tmp_path):
     (out / "report" / "report.md").unlink()
     r = CliRunner().invoke(main, ["report", str(out)])
     assert r.exit_code == 0 and report.exists(), r.output
+    # reproduce on the same directory resumes from its checkpoint (here: already finished) and reports again
+    r = CliRunner().invoke(main, ["reproduce", "--scale", "smoke", "--output", str(out), "--no-progress"])
+    assert r.exit_code == 0 and "report:" in r.output, r.output
 
 
 def test_report_of_a_run_that_is_not_a_reproduction_is_a_clear_error(tmp_path):

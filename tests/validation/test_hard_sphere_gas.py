@@ -172,7 +172,6 @@ def test_contact_search_finds_every_pair_once_against_brute_force(n, length, spe
     nc = dps.cells_per_side(length, d, smax)
     ws.start = np.empty(nc**3 + 1, dtype=np.int64)
     dps.sort_cells(x0, ws.u, length, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su)
-    offsets = np.zeros(n, dtype=np.int64)
     counts = np.zeros(n, dtype=np.int64)
     big = 64
     ev_t, ev_q = np.empty(n * big), np.empty(n * big, dtype=np.int64)
