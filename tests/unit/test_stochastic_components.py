@@ -59,3 +59,27 @@ def test_online_estimates_running_average_and_given_values():
         0.02 / 0.026)
     with pytest.raises(ValueError, match="window"):
         ModelStatistics(0.0)
+
+
+def test_cell_estimates_are_the_moments_of_each_cell():
+    from stocoll.collisions.estimates import CellStatistics
+
+    rng = np.random.default_rng(4)
+    n, length = 20000, 2.0
+    x = rng.random((3, n)) * length
+    v, uf = rng.standard_normal((2, 3, n))
+    v *= 1 + (x[0] > 1.0)  # hotter in the upper half along x
+    cs = CellStatistics(2, length, window=0.01)
+    cs.update(x, v, uf, 0.001)
+    cell = cs.cell_of(x)
+    for e in range(8):
+        m = cell == e
+        np.testing.assert_allclose(cs.moments[e], [np.mean(np.sum(v[:, m] ** 2, 0)), np.mean(np.sum(uf[:, m] ** 2, 0)),
+                                                   np.mean(np.sum(v[:, m] * uf[:, m], 0))], rtol=1e-12)
+    fallback = ModelStatistics(0.01)
+    fallback.update((3.0, 3.0, 0.0, 1.0), 0.001)
+    sp2, sf2, r = cs.inputs(fallback)
+    assert sp2[7] / sp2[0] == pytest.approx(4.0, rel=0.05)  # cell 7: x > 1; cell 0: x < 1
+    cs2 = CellStatistics(4, length, window=0.01, min_particles=10**6)  # every cell too thin: the cloud's values
+    cs2.update(x, v, uf, 0.001)
+    assert np.allclose(cs2.inputs(fallback)[0], 1.0)

@@ -178,3 +178,35 @@ def test_results_do_not_depend_on_the_thread_count():
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     assert np.array_equal(out[0][0], out[1][0]) and out[0][1] == out[1][1]
     assert np.array_equal(out[0][2], out[1][2])
+
+
+def test_per_cell_estimates_draw_partners_from_the_local_statistics():
+    """Cold gas (sigma = 1) in x < L/2, hot (sigma = 2) beside it; SOP-GFA, R_pp = 0, e_c = 1.
+
+    With one global sigma_p the partners of the cold half are too hot and heat it (and cool the hot half);
+    with per-cell estimates (2 cells per side) each half keeps its energy within the statistical error."""
+    result = {}
+    for mode in ("global", "cells"):
+        cc = ParticleCloudConfig(name="gas", count=N, diameter=D, density=1000.0, collisions="sop",
+                                 stochastic=dict(frequency="gfa", rpp_model="constant", rpp=0.0, lagrangian_time=1.0,
+                                                 estimates=mode, estimate_cells=2, seed=3))
+        cloud = make_cloud(N, L, D, 1000.0, 3, name="gas")
+        cloud.inv_tau_stokes[:] = 0.0
+        cloud.re_coef[:] = 0.0
+        cold = cloud.x[0] < L / 2
+        cloud.v[...] = np.random.default_rng(3).standard_normal((3, N)) * np.where(cold, 1.0, 2.0)
+        st = CollisionStatistics(participants=1)
+        sc = StochasticCollisions(cc, cloud, L, GRID, DT, SUBSTEPS, 0, st)
+        sc.initialize(cloud)
+        e0 = np.sum(cloud.v[:, cold] ** 2)
+        u = np.zeros((3, GRID, GRID, GRID))
+        for step in range(5):
+            sc.advance(cloud, u, GRID / L, 0, 0, step, step * DT)
+        # the same particles (not re-sorted here); free flight moves them 1 % of the box
+        result[mode] = (np.sum(cloud.v[:, cold] ** 2) - e0) / e0, st.total, e0
+    rel_global, _, _ = result["global"]
+    rel_cells, total, e0 = result["cells"]
+    # noise: a collision changes |v1|^2 by a zero-mean amount of spread < 3 sigma^2 (sigma = 1 here),
+    # over fewer than `total` collisions in the cold half; 4 sigma
+    assert abs(rel_cells) < 4 * 3 * math.sqrt(total) / e0, result
+    assert rel_global > 0.2  # heated by the hot partners of the global estimate (measured +43 %)

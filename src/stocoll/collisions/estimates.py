@@ -79,3 +79,62 @@ class ModelStatistics:
     def load_state(self, d: dict) -> None:
         self.moments[...] = d["moments"]
         self.samples = int(d["samples"])
+
+
+class CellStatistics:
+    """Per-cell running moments ``<v.v>, <u_f.u_f>, <v.u_f>`` on ``side^3`` cubic cells of the box.
+
+    For flows that are not homogeneous: each particle's partner is drawn with
+    the ``sigma_p^2``, ``sigma_f^2`` and ``R_fp`` of the cell it is in. A cell with
+    fewer than ``min_particles`` particles in the current sample keeps its
+    previous estimate (or, before it has one, uses the cloud's). ``given``
+    constants override as in :class:`ModelStatistics`.
+    """
+
+    def __init__(self, side: int, length: float, window: float, given: dict | None = None, min_particles: int = 20):
+        self.side = int(side)
+        self.length = float(length)
+        self.window = float(window)
+        self.given = {k: v for k, v in (given or {}).items() if v is not None}
+        self.min_particles = int(min_particles)
+        self.moments = np.full((self.side**3, 3), np.nan)
+
+    def cell_of(self, x: np.ndarray) -> np.ndarray:
+        """Cell index ``(i side + j) side + k`` of positions ``x`` (3, n) in [0, L)."""
+        ijk = np.minimum((x * (self.side / self.length)).astype(np.int64), self.side - 1)
+        return (ijk[0] * self.side + ijk[1]) * self.side + ijk[2]
+
+    def update(self, x: np.ndarray, v: np.ndarray, uf: np.ndarray, dt: float) -> None:
+        """Blend in the moments of the particles at ``x`` with velocities ``v`` seeing ``uf`` (all (3, n))."""
+        cell = self.cell_of(x)
+        m = self.side**3
+        count = np.bincount(cell, minlength=m)
+        ok = count >= self.min_particles
+        sample = np.stack([np.bincount(cell, weights=np.sum(a * b, axis=0), minlength=m)
+                           for a, b in ((v, v), (uf, uf), (v, uf))], axis=1)
+        sample[ok] /= count[ok, None]
+        fresh = ok & ~np.isfinite(self.moments[:, 0])
+        self.moments[fresh] = sample[fresh]
+        blend = ok & ~fresh
+        self.moments[blend] += -math.expm1(-dt / self.window) * (sample[blend] - self.moments[blend])
+
+    def inputs(self, fallback: "ModelStatistics") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-cell ``(sigma_p^2, sigma_f^2, R_fp)``; cells without an estimate take the cloud's."""
+        vv, ff, vf = (self.moments[:, i].copy() for i in range(3))
+        missing = ~np.isfinite(vv)
+        vv[missing] = 3.0 * fallback.sigma_p2
+        ff[missing] = 3.0 * fallback.sigma_f2
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r = np.where((vv > 0) & (ff > 0), vf / np.sqrt(vv * ff), 0.0)
+        r[missing] = fallback.r_fp
+        sp2 = np.full(vv.shape, 2.0 * self.given["q_p2"] / 3.0) if "q_p2" in self.given else vv / 3.0
+        sf2 = np.full(ff.shape, 2.0 * self.given["q_fatp2"] / 3.0) if "q_fatp2" in self.given else ff / 3.0
+        if "r_fp" in self.given:
+            r[:] = self.given["r_fp"]
+        return sp2, sf2, r
+
+    def state(self) -> dict:
+        return {"moments": self.moments.copy()}
+
+    def load_state(self, d: dict) -> None:
+        self.moments[...] = d["moments"]

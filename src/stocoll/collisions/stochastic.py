@@ -42,7 +42,7 @@ from ..particles.kernels import CHUNK, drag_factor, push_one
 from ..philox import ZIG_F, ZIG_K, ZIG_W, counter, normal, philox4x32, uniform
 from ..statistics.particles import cloud_moments
 from . import correlation
-from .estimates import ModelStatistics
+from .estimates import CellStatistics, ModelStatistics
 from .frequency import (
     FREQUENCY_ALGORITHMS,
     GFA,
@@ -92,16 +92,17 @@ def partner_velocities(v, uf, ids, a, b, c, k0, k1, step, kn, wn, fn):
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids, dt, substeps, scheme, law,
-                       integrator, active, algorithm, probability, lfa_rate, number_density, counts,
-                       inv_block_volume, coef_a, coef_b, coef_c, restitution, k0, k1, step, kn, wn, fn,
-                       records, record_count, capacity, sums):
+                       integrator, active, algorithm, lfa_rate, number_density, counts, inv_block_volume,
+                       coefs, est_side, restitution, k0, k1, step, kn, wn, fn, records, record_count, capacity,
+                       sums):
     """Push every particle ``substeps`` times and, if ``active``, try a stochastic collision after each push.
 
     Push as :func:`stocoll.particles.kernels.advance`. Collision inputs: ``algorithm``
-    (0 LFA, 1 GFA); ``probability`` the GFA's ``P``; ``lfa_rate = g0 pi d^2 dt``
-    [m^3]; ``number_density`` the global ``n_p`` [1/m^3], or, if ``counts``
-    is (N, N, N), the local ``n_p = (counts[cell] - 1) inv_block_volume``;
-    partner coefficients ``(a, b', c')``; ``restitution`` ``e_c``; key
+    (0 LFA, 1 GFA); ``lfa_rate = g0 pi d^2 dt`` [m^3]; ``number_density`` the
+    global ``n_p`` [1/m^3], or, if ``counts`` is (N, N, N), the local
+    ``n_p = (counts[cell] - 1) inv_block_volume``; ``coefs`` (est_side^3, 4): per
+    estimate cell (one cell for global estimates) the partner coefficients
+    ``(a, b', c')`` and the GFA's ``P``; ``restitution`` ``e_c``; key
     ``(k0, k1)``, fluid ``step``; ziggurat tables ``kn, wn, fn``.
     Outputs: ``records`` (12, nchunks * capacity) and ``record_count`` (nchunks,)
     (collisions per chunk, may exceed ``capacity``: only the first are recorded);
@@ -123,6 +124,15 @@ def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids
                     x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
                     u, inv_dx, n, length, inv_tau_stokes[p], re_coef[p], dt, scheme, law, integrator)
                 if active:
+                    e = 0
+                    if est_side > 1:
+                        inv_e = est_side / length
+                        e = ((min(int(x0 * inv_e), est_side - 1) * est_side + min(int(x1 * inv_e), est_side - 1))
+                             * est_side + min(int(x2 * inv_e), est_side - 1))
+                    coef_a = coefs[e, 0]
+                    coef_b = coefs[e, 1]
+                    coef_c = coefs[e, 2]
+                    probability = coefs[e, 3]
                     c0, c1, c2, c3 = counter(ids[p], step, s, 0)
                     r = philox4x32(c0, c1, c2, c3, k0, k1)
                     hit = False
@@ -254,6 +264,9 @@ class StochasticCollisions:
         given = {k: (None if getattr(s, k) == "online" else float(getattr(s, k)))
                  for k in ("q_p2", "q_fatp2", "r_fp", "st_t")}
         self.estimates = ModelStatistics(s.estimates_window, given)
+        self.cells = (CellStatistics(s.estimate_cells, length, s.estimates_window, given)
+                      if s.estimates == "cells" else None)
+        self.coefs = np.zeros((1 if self.cells is None else s.estimate_cells**3, 4))
         self.key = stream_key(s.seed if s.seed is not None else cc.seed, cc.name)
         nchunks = (cloud.count + CHUNK - 1) // CHUNK
         self.nchunks = nchunks
@@ -276,6 +289,8 @@ class StochasticCollisions:
         """Start the on-line estimates from the initial state of the cloud."""
         vv, ff, vf, inv_tau, _, _ = cloud_moments(cloud, self.law)
         self.estimates.update((vv, ff, vf, inv_tau), self.dt)
+        if self.cells is not None:
+            self.cells.update(cloud.x, cloud.v, cloud.uf, self.dt)
 
     def set_flow(self, lagrangian_time: float, taylor_time: float) -> None:
         """Latest fluid time scales [s]: ``T_L`` for ``St_t`` and the Taylor time for Zaichik's ``z``."""
@@ -308,8 +323,26 @@ class StochasticCollisions:
                     "[particles.stochastic] start_step; the paper waits 100 steps)" if abs(r_fp) > 0.999 else "")
             raise CovarianceError(f"cloud {self.cc.name!r}: {err}{hint}") from None
         f_gfa = gfa_frequency(self.g0, self.cc.diameter, self.number_density, sp2, r_fp)
+        self.coefs[:] = (a, b, c, collision_probability(f_gfa, self.dtp))
+        if self.cells is not None:
+            self._cell_coefficients(r_pp)
         return {"a": a, "b": b, "c": c, "r_fp": r_fp, "r_pp": r_pp_used, "st_t": st_t, "q_p2": 1.5 * sp2,
                 "f_gfa": f_gfa}
+
+    def _cell_coefficients(self, r_pp_cloud: float) -> None:
+        """``self.coefs`` per estimate cell from the cell's sigma_p^2, sigma_f^2 and R_fp (R_pp from the cloud's
+        St_t, or the cell's R_fp^2 for the 'rfp2' model)."""
+        s = self.settings
+        sp2, sf2, r_fp = self.cells.inputs(self.estimates)
+        for e in range(sp2.size):
+            r_pp = r_fp[e] ** 2 if s.rpp_model == "rfp2" else r_pp_cloud
+            try:
+                a, b, c, _ = partner_coefficients(self.model, float(r_fp[e]), r_pp, float(sp2[e]), float(sf2[e]),
+                                                  s.covariance)
+            except CovarianceError as err:
+                raise CovarianceError(f"cloud {self.cc.name!r}, estimate cell {e} of {sp2.size}: {err}") from None
+            f = gfa_frequency(self.g0, self.cc.diameter, self.number_density, float(sp2[e]), float(r_fp[e]))
+            self.coefs[e] = (a, b, c, collision_probability(f, self.dtp))
 
     # -- stepping -----------------------------------------------------------------------------------
     def _ensure_capacity(self, probability: float) -> None:
@@ -326,6 +359,8 @@ class StochasticCollisions:
         inp = self.model_inputs() if active else dict.fromkeys(("a", "b", "c", "r_fp", "r_pp", "st_t", "q_p2",
                                                                  "f_gfa"), 0.0)
         prob = collision_probability(inp["f_gfa"], self.dtp)
+        if not active:
+            self.coefs[:] = 0.0
         lfa_rate = self.g0 * math.pi * self.cc.diameter**2 * self.dtp
         if active:
             guess = prob if self.algorithm == GFA else max(self._last_probability, prob)
@@ -337,15 +372,17 @@ class StochasticCollisions:
         k0, k1 = self.key
         advance_stochastic(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
                            cloud.re_coef, cloud.ids, self.dtp, self.substeps, scheme, self.law, integrator, active,
-                           self.algorithm, prob, lfa_rate, self.number_density, self.counts, self.inv_block_volume,
-                           inp["a"], inp["b"], inp["c"], self.cc.restitution, k0, k1, step, ZIG_K, ZIG_W, ZIG_F,
-                           self.records, self.record_count, self.capacity, self.sums)
+                           self.algorithm, lfa_rate, self.number_density, self.counts, self.inv_block_volume,
+                           self.coefs, 1 if self.cells is None else self.cells.side, self.cc.restitution, k0, k1,
+                           step, ZIG_K, ZIG_W, ZIG_F, self.records, self.record_count, self.capacity, self.sums)
         total = int(self.record_count.sum())
         if active:
             self._collect(total, time)
             self._last_probability = total / (cloud.count * self.substeps)
             self._check_time_step(inp["f_gfa"] if self.algorithm == GFA else total / (cloud.count * self.dt))
         self.estimates.update(self.sums.sum(axis=0) / cloud.count, self.dt)
+        if self.cells is not None:
+            self.cells.update(cloud.x, cloud.v, cloud.uf, self.dt)
         if not active:
             inp = dict.fromkeys(inp, math.nan)
         self.inputs = {"model_r_fp": inp["r_fp"], "model_r_pp": inp["r_pp"], "model_st_t": inp["st_t"],
@@ -377,11 +414,14 @@ class StochasticCollisions:
 
     def state(self) -> dict:
         return {"estimates": self.estimates.state(), "unrecorded": self.unrecorded,
+                "cells": self.cells.state() if self.cells is not None else {},
                 "last_probability": self._last_probability, "warned_dt": int(self._warned_dt),
                 "lagrangian_time": self.lagrangian_time, "taylor_time": self.taylor_time}
 
     def load_state(self, d: dict) -> None:
         self.estimates.load_state(d["estimates"])
+        if self.cells is not None:
+            self.cells.load_state(d["cells"])
         self.unrecorded = int(d["unrecorded"])
         self._last_probability = float(d["last_probability"])
         self._warned_dt = bool(int(d["warned_dt"]))

@@ -158,6 +158,10 @@ class StochasticConfig(Section):
                            "scales n_p of the partners", gt=0, le=1e9, allow_inf_nan=False)
     estimates_window: float = _field(0.01, "s", "time constant of the running averages of the on-line "
                                      "estimates", gt=0, allow_inf_nan=False)
+    estimates: Literal["global", "cells"] = _field(
+        "global", "-", "on-line sigma_p, sigma_f, R_fp of the whole cloud (homogeneous flows), or per cell of "
+        "estimate_cells^3 cubic cells (each partner drawn with its cell's)")
+    estimate_cells: int = _field(4, "-", "cells per side for estimates = 'cells'", ge=1, le=16)
     q_p2: float | Literal["online"] = _field("online", "m^2/s^2", "particle kinetic energy q_p^2 the model "
                                              "uses: 'online' or a number")
     q_fatp2: float | Literal["online"] = _field("online", "m^2/s^2", "kinetic energy of the fluid seen q_f@p^2 "
