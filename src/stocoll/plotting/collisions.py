@@ -26,7 +26,9 @@ def plot_collisions(run_dir: Path, out: Path) -> list[Path]:
     ax = axes.ravel()
     for i, (name, ds) in enumerate(sets):
         col = f"C{i}"
-        label = f"{name} ({ds.attrs.get('collisions', '')}{'-' + ds.attrs['stochastic_frequency'] if 'stochastic_frequency' in ds.attrs else ''})"
+        model = ds.attrs.get("collisions", "") + ("-" + ds.attrs["stochastic_frequency"]
+                                                  if "stochastic_frequency" in ds.attrs else "")
+        label = name if model in name else f"{name} ({model})"
         ax[0].plot(ds.time, ds.collision_frequency, color=col, label=label)
         ax[0].plot(ds.time, ds.collision_frequency_eq45, color=col, ls=":", lw=1)
         ax[1].plot(ds.w_bin, ds.pdf_relative_velocity, color=col, label=label)
