@@ -167,12 +167,14 @@ def reproduce(scale, cases, run_dir, progress, verbose):
 
 @main.command()
 @click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
-def report(run_dir):
+@click.option("--sweep", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="cost_sweep.json of benchmarks/cost_sweep.py for Fig. 6 (default: RUN_DIR/cost_sweep.json).")
+def report(run_dir, sweep):
     """Write RUN_DIR/report/report.md (the paper's figures and Table 3) from the saved output of a reproduction."""
     from .report import write_report
 
     try:
-        click.echo(f"report: {write_report(run_dir).resolve()}")
+        click.echo(f"report: {write_report(run_dir, sweep).resolve()}")
     except (ValueError, FileNotFoundError) as err:
         raise click.ClickException(str(err)) from None
 

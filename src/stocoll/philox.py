@@ -16,7 +16,9 @@ Counter layout used by the collision kernels (:func:`counter`):
 Normals come from Marsaglia & Tsang's ziggurat (J. Stat. Softw. 5(8), 2000;
 128 layers) on one 32-bit word each; the rare wedge and tail cases (1.2 %)
 draw further words from counters ``draw = 64 + 16 j + t`` of the same
-sub-step, so they too are reproducible.
+sub-step, so they too are reproducible. Each normal has 16 such counters
+before it would reuse its neighbour's (a normal needing more than 16 extra
+words has probability below 1e-30).
 """
 
 from __future__ import annotations

@@ -2,7 +2,8 @@
 
 Reads only the run directory (``config.toml``, ``run.json``, ``summary.json``,
 ``statistics.nc``, ``particles_<cloud>.nc`` and, if present, the cost sweep
-``cost_sweep.json`` of ``benchmarks/cost_sweep.py``) and writes
+``cost_sweep.json`` of ``benchmarks/cost_sweep.py``; another sweep file can be
+named with ``sweep``) and writes
 ``RUN_DIR/report/report.md`` with its PNG figures beside it. Clouds are
 recognised by the names of :mod:`stocoll.reproduction` (``caseI-dps``,
 ``caseII-csop-lfa``, ...); other clouds are ignored.
@@ -40,7 +41,7 @@ FIGURES = ("fig02_velocity_pdfs", "fig04_impact_points", "fig06_cost", "fig07_qf
            "fig10_rpp", "fig11_relative_velocity", "fig12_collision_angle", "fig13_frequency")
 
 
-def load_run(run_dir: Path) -> dict:
+def load_run(run_dir: Path, sweep: Path | None = None) -> dict:
     """Everything the report needs from a run directory."""
     import xarray as xr
 
@@ -59,11 +60,8 @@ def load_run(run_dir: Path) -> dict:
                          "'stocoll reproduce' first")
     summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
     machine = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}
-    sweep = None
-    for p in (run_dir / "cost_sweep.json", Path("docs/validation/cost_sweep.json")):
-        if p.exists():
-            sweep = json.loads(p.read_text())
-            break
+    sweep_file = Path(sweep) if sweep is not None else run_dir / "cost_sweep.json"
+    sweep = json.loads(sweep_file.read_text()) if sweep_file.exists() else None
     return {"dir": run_dir, "config": cfg, "clouds": clouds, "summary": summary, "machine": machine,
             "sweep": sweep, "cases": sorted({c for c, _ in clouds}, key=list(CASES.values()).index)}
 
@@ -339,12 +337,14 @@ def _save(fig, out: Path, name: str) -> Path:
 
 
 # ------------------------------------------------------------------ the report
-def write_report(run_dir: str | Path) -> Path:
-    """Write ``RUN_DIR/report/report.md`` and its figures; returns the report's path."""
+def write_report(run_dir: str | Path, sweep: str | Path | None = None) -> Path:
+    """Write ``RUN_DIR/report/report.md`` and its figures; returns the report's path.
+
+    ``sweep``: a ``cost_sweep.json`` for Fig. 6 (default: the run directory's, if any)."""
     from .config import config_to_toml
     from .io import atomic_write
 
-    run = load_run(Path(run_dir))
+    run = load_run(Path(run_dir), sweep)
     out = run["dir"] / "report"
     out.mkdir(exist_ok=True)
     figs = [fig02(run, out), fig04(run, out), fig06(run, out), fig07(run, out), fig08(run, out), fig09(run, out),
@@ -377,9 +377,9 @@ def write_report(run_dir: str | Path) -> Path:
     for f in figs:
         md += [f"![{f.stem}]({f.name})", ""]
     md += ["## Wall time", "",
-           f"{s.get('steps', '?')} fluid steps in {s.get('wall_seconds', math.nan):.0f} s "
+           f"{s.get('steps', '?')} fluid steps in {s.get('wall_seconds') or math.nan:.0f} s "
            f"({s.get('ms_per_step') or math.nan:.0f} ms per step); parts: "
-           + ", ".join(f"{k} {v:.0f} s" for k, v in t.items())
+           + ", ".join(f"{k} {v or 0.0:.0f} s" for k, v in t.items())
            + f"; of the particles, clouds of the reproduction {coll_wall:.0f} s:", "",
            "| cloud | wall [s] |", "|---|---|"] + [f"| {k} | {v:.1f} |" for k, v in walls.items() if v is not None]
     md += ["", "## Machine and versions", "", "```json", json.dumps(m, indent=2), "```", "",
@@ -387,6 +387,7 @@ def write_report(run_dir: str | Path) -> Path:
     path = out / "report.md"
     with atomic_write(path) as tmp:
         tmp.write_text("\n".join(md))
-    with atomic_write(out / "table.json") as tmp:
-        tmp.write_text(json.dumps(rows, indent=1, default=float))
+    clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()} for r in rows]
+    with atomic_write(out / "table.json") as tmp:  # strict JSON: missing values are null
+        tmp.write_text(json.dumps(clean, indent=1, default=float, allow_nan=False))
     return path

@@ -32,12 +32,12 @@ DT, SUBSTEPS, GRID = 1e-3, 10, 32
 
 
 def run_gas(model="sop", frequency="gfa", r_pp=0.0, steps=20, restitution=1.0, number_density="global", seed=1,
-            window=0.01, per_step=None, dt=DT, substeps=SUBSTEPS):
+            window=0.01, per_step=None, dt=DT, substeps=SUBSTEPS, weight=1.0):
     cc = ParticleCloudConfig(name="gas", count=N, diameter=D, density=1000.0, collisions=model,
                              restitution=restitution,
                              stochastic=dict(frequency=frequency, number_density=number_density,
                                              rpp_model="constant", rpp=r_pp, lagrangian_time=1.0, seed=seed,
-                                             estimates_window=window))
+                                             estimates_window=window, weight=weight))
     cloud = make_cloud(N, L, D, 1000.0, seed, name="gas")
     cloud.inv_tau_stokes[:] = 0.0  # no fluid: free flight between collisions
     cloud.re_coef[:] = 0.0
@@ -210,3 +210,17 @@ def test_per_cell_estimates_draw_partners_from_the_local_statistics():
     # over fewer than `total` collisions in the cold half; 4 sigma
     assert abs(rel_cells) < 4 * 3 * math.sqrt(total) / e0, result
     assert rel_global > 0.2  # heated by the hot partners of the global estimate (measured +43 %)
+
+
+@pytest.mark.parametrize("frequency,number_density", [("gfa", "global"), ("lfa", "local")])
+def test_parcels_scale_the_partner_number_density(frequency, number_density):
+    """weight = 3: each computational particle stands for three, so n_p (and f_c) triple."""
+    w, steps = 3.0, 10
+    cloud, sc, st, e0, q = run_gas("sop", frequency, 0.0, steps, number_density=number_density, weight=w)
+    sigma = math.sqrt(2 * np.mean(q) / 3)
+    n = (w * N - 1) / L**3
+    f45 = 4 * math.sqrt(math.pi) * D**2 * n * sigma  # = pi d^2 n <|w|> for R_pp = 0
+    dtp = DT / SUBSTEPS
+    f = measured_frequency(st, steps)
+    tol = 4 / math.sqrt(st.total) * (1.5 if number_density == "local" else 1.0)
+    assert f == pytest.approx(f45, rel=tol + f45 * dtp)

@@ -277,8 +277,8 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, dist, dt, mass, restitution
                     jb = (c1 + b) % nc
                     for c in range(-1, 2):
                         cc = (ia * nc + jb) * nc + (c2 + c) % nc
-                        for b in range(start[cc], start[cc + 1]):
-                            o = order[b]
+                        for slot in range(start[cc], start[cc + 1]):
+                            o = order[slot]
                             if o != m:
                                 t2 = _pair_time_paths(m, o, t, x0, u, xs, us, ts, version, length, dist, dt)
                                 if t2 >= 0.0:

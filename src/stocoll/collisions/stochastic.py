@@ -82,6 +82,8 @@ def _partner(v0, v1, v2, f0, f1, f2, a, b, c, r, c0, c1, c2, c3, k0, k1, kn, wn,
 def partner_velocities(v, uf, ids, a, b, c, k0, k1, step, kn, wn, fn):
     """Partner velocities (3, n) for real particles ``v`` seeing ``uf`` (3, n), drawn as the LFA draws them."""
     out = np.empty_like(v)
+    k0 = np.uint64(k0)
+    k1 = np.uint64(k1)
     for p in prange(v.shape[1]):
         c0, c1, c2, c3 = counter(ids[p], step, 0, 0)
         r = philox4x32(c0, c1, c2, c3, k0, k1)
@@ -92,7 +94,7 @@ def partner_velocities(v, uf, ids, a, b, c, k0, k1, step, kn, wn, fn):
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids, dt, substeps, scheme, law,
-                       integrator, active, algorithm, lfa_rate, number_density, counts, inv_block_volume,
+                       integrator, active, algorithm, lfa_rate, number_density, counts, weight, inv_block_volume,
                        coefs, est_side, restitution, k0, k1, step, kn, wn, fn, records, record_count, capacity,
                        sums):
     """Push every particle ``substeps`` times and, if ``active``, try a stochastic collision after each push.
@@ -100,7 +102,8 @@ def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids
     Push as :func:`stocoll.particles.kernels.advance`. Collision inputs: ``algorithm``
     (0 LFA, 1 GFA); ``lfa_rate = g0 pi d^2 dt`` [m^3]; ``number_density`` the
     global ``n_p`` [1/m^3], or, if ``counts`` is (N, N, N), the local
-    ``n_p = (counts[cell] - 1) inv_block_volume``; ``coefs`` (est_side^3, 4): per
+    ``n_p = (weight counts[cell] - 1) inv_block_volume`` (``weight`` real particles per computational
+    one; ``inv_block_volume = 1 / (27 dx^3)``); ``coefs`` (est_side^3, 4): per
     estimate cell (one cell for global estimates) the partner coefficients
     ``(a, b', c')`` and the GFA's ``P``; ``restitution`` ``e_c``; key
     ``(k0, k1)``, fluid ``step``; ziggurat tables ``kn, wn, fn``.
@@ -112,6 +115,8 @@ def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
     half = 0.5 * (1.0 + restitution)
+    k0 = np.uint64(k0)  # keys must stay unsigned: int64 + uint64 would become float64
+    k1 = np.uint64(k1)
     local = counts.shape[0] == n
     for ch in prange(nchunks):
         lo = ch * CHUNK
@@ -163,7 +168,7 @@ def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids
                                 i = min(int(x0 * inv_dx), n - 1)
                                 j = min(int(x1 * inv_dx), n - 1)
                                 k = min(int(x2 * inv_dx), n - 1)
-                                npl = max(counts[i, j, k] - 1, 0) * inv_block_volume
+                                npl = max(weight * counts[i, j, k] - 1.0, 0.0) * inv_block_volume
                             if uniform(r[3]) < -math.expm1(-lfa_rate * npl * wabs):
                                 hit = True
                                 q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
@@ -227,8 +232,10 @@ def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids
 
 
 def stream_key(seed: int, name: str) -> tuple[np.uint64, np.uint64]:
-    """Philox key of a cloud's collision stream: its seed and a hash of its name."""
-    return np.uint64(seed & 0xFFFFFFFF), np.uint64(zlib.crc32(f"collisions:{name}".encode()) & 0xFFFFFFFF)
+    """Philox key of a cloud's collision stream: its seed (low 32 bits; the high ones folded into the second
+    word) and a hash of its name."""
+    name_hash = zlib.crc32(f"collisions:{name}".encode())
+    return np.uint64(seed & 0xFFFFFFFF), np.uint64((name_hash ^ (seed >> 32)) & 0xFFFFFFFF)
 
 
 class StochasticCollisions:
@@ -260,7 +267,7 @@ class StochasticCollisions:
         self.number_density = max(represented - 1.0, 0.0) / volume  # partners: the others
         self.volume_fraction = represented * math.pi * cloud.diameter**3 / 6.0 / volume
         self.g0 = radial_distribution(s.g0, self.volume_fraction)
-        self.inv_block_volume = s.weight / (27.0 * (length / grid_points) ** 3)
+        self.inv_block_volume = 1.0 / (27.0 * (length / grid_points) ** 3)
         given = {k: (None if getattr(s, k) == "online" else float(getattr(s, k)))
                  for k in ("q_p2", "q_fatp2", "r_fp", "st_t")}
         self.estimates = ModelStatistics(s.estimates_window, given)
@@ -363,7 +370,9 @@ class StochasticCollisions:
             self.coefs[:] = 0.0
         lfa_rate = self.g0 * math.pi * self.cc.diameter**2 * self.dtp
         if active:
-            guess = prob if self.algorithm == GFA else max(self._last_probability, prob)
+            guess = max(prob, float(self.coefs[:, 3].max()))
+            if self.algorithm != GFA:
+                guess = max(self._last_probability, guess)
             self._ensure_capacity(1.5 * guess)
             if self.local:
                 block_counts(cloud.x, self.length, self.n, self._work, self.counts)
@@ -372,7 +381,8 @@ class StochasticCollisions:
         k0, k1 = self.key
         advance_stochastic(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
                            cloud.re_coef, cloud.ids, self.dtp, self.substeps, scheme, self.law, integrator, active,
-                           self.algorithm, lfa_rate, self.number_density, self.counts, self.inv_block_volume,
+                           self.algorithm, lfa_rate, self.number_density, self.counts, self.settings.weight,
+                           self.inv_block_volume,
                            self.coefs, 1 if self.cells is None else self.cells.side, self.cc.restitution, k0, k1,
                            step, ZIG_K, ZIG_W, ZIG_F, self.records, self.record_count, self.capacity, self.sums)
         total = int(self.record_count.sum())
@@ -416,6 +426,7 @@ class StochasticCollisions:
         return {"estimates": self.estimates.state(), "unrecorded": self.unrecorded,
                 "cells": self.cells.state() if self.cells is not None else {},
                 "last_probability": self._last_probability, "warned_dt": int(self._warned_dt),
+                "capacity": self.capacity,
                 "lagrangian_time": self.lagrangian_time, "taylor_time": self.taylor_time}
 
     def load_state(self, d: dict) -> None:
@@ -424,6 +435,8 @@ class StochasticCollisions:
             self.cells.load_state(d["cells"])
         self.unrecorded = int(d["unrecorded"])
         self._last_probability = float(d["last_probability"])
+        self.capacity = int(d.get("capacity", 0))  # the record buffer as it was: the same records are kept
+        self.records = np.empty((RECORD_FIELDS, self.nchunks * self.capacity))
         self._warned_dt = bool(int(d["warned_dt"]))
         self.lagrangian_time = float(d["lagrangian_time"])
         self.taylor_time = float(d["taylor_time"])
