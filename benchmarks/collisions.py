@@ -24,9 +24,8 @@ import numpy as np
 
 from stocoll.collisions.dps import collide_substep
 from stocoll.particles import kernels as K
-from stocoll.particles import make_cloud
 
-from particles import DT, MU, RHO_F, RHO_P, D, L, field  # noqa: E402  (same directory)
+from particles import DT, RHO_P, D, L, case_cloud, field  # noqa: E402  (same directory)
 
 
 def main(argv=None):
@@ -57,11 +56,7 @@ def main(argv=None):
 
 def measure(u, count: int, steps: int, diameter: float = D) -> None:
     D = diameter  # noqa: N806  (the module's D unless scaled for --flatness)
-    c = make_cloud(count, L, D, RHO_P, seed=2)
-    c.set_fluid(RHO_F, MU)
-    c.sort_by_cell(64, L)
-    K.interpolate(u, c.x, 64 / L, K.TRICUBIC, c.uf)
-    c.v[...] = c.uf
+    c = case_cloud(u, count, D)
     alpha = count * np.pi * D**3 / 6 / L**3
     print(f"{c.count} particles, volume fraction {alpha:.4f}, sub-step {DT:g} s")
 
@@ -100,11 +95,7 @@ def measure_stochastic(u, count: int, steps: int) -> None:
 
     substeps = 10
     density = "local" if count >= 400_000 else "global"
-    c = make_cloud(count, L, D, RHO_P, seed=2)
-    c.set_fluid(RHO_F, MU)
-    c.sort_by_cell(64, L)
-    K.interpolate(u, c.x, 64 / L, K.TRICUBIC, c.uf)
-    c.v[...] = c.uf
+    c = case_cloud(u, count, D)
     state = (c.x.copy(), c.v.copy(), c.uf.copy())
     models = {}
     for model in ("sop", "csop"):

@@ -24,21 +24,16 @@ from stocoll.collisions.dps import Workspace, collide_substep
 from stocoll.collisions.stochastic import StochasticCollisions
 from stocoll.config.schema import ParticleCloudConfig
 from stocoll.particles import kernels as K
-from stocoll.particles import make_cloud
 from stocoll.statistics.collisions import CollisionStatistics
 
-from particles import DT, MU, RHO_F, RHO_P, D, L, field  # noqa: E402  (same directory)
+from particles import DT, RHO_P, D, L, case_cloud, field  # noqa: E402  (same directory)
 
 SUBSTEPS = 10
 MODELS = ("none", "dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")
 
 
 def sweep(u, count: int, steps: int) -> dict[str, float]:
-    c = make_cloud(count, L, D, RHO_P, seed=2)
-    c.set_fluid(RHO_F, MU)
-    c.sort_by_cell(64, L)
-    K.interpolate(u, c.x, 64 / L, K.TRICUBIC, c.uf)
-    c.v[...] = c.uf
+    c = case_cloud(u, count, D)
     state = (c.x.copy(), c.v.copy(), c.uf.copy())
     ws = Workspace()
 

@@ -29,6 +29,20 @@ L, D, RHO_P, RHO_F, MU = 0.128, 6.56e-4, 25.0, 1.17, 1.72e-5
 DT = 6.75e-4 / 10
 
 
+def case_cloud(u: np.ndarray, count: int, diameter: float = D):
+    """Case-I particles (density RHO_P) at random non-overlapping positions, sorted by grid cell, moving
+    with the fluid of ``u`` (the 64^3 field of :func:`field`)."""
+    from stocoll.particles import kernels as K
+    from stocoll.particles import make_cloud
+
+    c = make_cloud(count, L, diameter, RHO_P, seed=2)
+    c.set_fluid(RHO_F, MU)
+    c.sort_by_cell(64, L)
+    K.interpolate(u, c.x, 64 / L, K.TRICUBIC, c.uf)
+    c.v[...] = c.uf
+    return c
+
+
 def field(n: int) -> np.ndarray:
     grid = SpectralGrid(PeriodicBox(L, n))
     b = make_backend(grid, threads=1)

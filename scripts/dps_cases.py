@@ -21,6 +21,17 @@ import xarray as xr
 TABLE3 = {"caseI": (0.82, 0.77), "caseII": (0.74, 0.69), "caseIII": (0.61, 0.56), "caseIV": (0.46, 0.42)}
 
 
+def write_csv(rows: list[dict], path: Path) -> None:
+    """Rows as CSV (floats to 4 significant digits), printed too."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()})
+    print(path.read_text())
+
+
 def main(argv=None):
     from stocoll.config import load_config
 
@@ -53,13 +64,7 @@ def main(argv=None):
             "max overlap [d_p]": float(np.nanmax(ds["max_overlap"].values)),
             "q_p^2": mean("q_p2"), "q_fp/2": mean("qp2_theory"),
         })
-    args.out.mkdir(parents=True, exist_ok=True)
-    with open(args.out / "dps_cases.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()})
-    print(open(args.out / "dps_cases.csv").read())
+    write_csv(rows, args.out / "dps_cases.csv")
 
     import matplotlib
 

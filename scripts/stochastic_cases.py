@@ -27,7 +27,6 @@ collision angle (Figs. 11, 12) per case.
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -103,13 +102,9 @@ def analyse(args) -> None:
             "mean angle [rad]": last("mean_collision_angle"), "model R_pp": mean("model_r_pp"),
             "collisions": int(last("collisions_total")),
         })
-    args.out.mkdir(parents=True, exist_ok=True)
-    with open(args.out / "stochastic_cases.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()})
-    print(open(args.out / "stochastic_cases.csv").read())
+    from dps_cases import write_csv  # noqa: E402  (same directory)
+
+    write_csv(rows, args.out / "stochastic_cases.csv")
     plots(data, args.out, cfg)
 
 
