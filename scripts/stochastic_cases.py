@@ -54,10 +54,9 @@ def dps_r_fp(run_dir: Path) -> dict[str, float]:
 
 def build_config(fraction: float, stop_time: float, cases, models=MODELS, r_fp=None) -> dict:
     """:func:`stocoll.reproduction.build_config` at the 'reduced' scale with another fraction and length."""
-    from stocoll.reproduction import SCALES, Scale, build_config as build
+    from stocoll.reproduction import Scale, build_config as build
 
-    SCALES["custom"] = Scale(fraction, stop_time, None)
-    return build("custom", cases, models, r_fp, name="cases-stochastic")
+    return build(Scale(fraction, stop_time, None), cases, models, r_fp, name="cases-stochastic")
 
 
 def run(args) -> None:

@@ -62,8 +62,10 @@ def load_run(run_dir: Path, sweep: Path | None = None) -> dict:
     machine = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}
     sweep_file = Path(sweep) if sweep is not None else run_dir / "cost_sweep.json"
     sweep = json.loads(sweep_file.read_text()) if sweep_file.exists() else None
+    start = cfg.output.averages_start_time
     return {"dir": run_dir, "config": cfg, "clouds": clouds, "summary": summary, "machine": machine,
-            "sweep": sweep, "cases": sorted({c for c, _ in clouds}, key=list(CASES.values()).index)}
+            "sweep": sweep, "cases": sorted({c for c, _ in clouds}, key=list(CASES.values()).index),
+            "averages": {key: averages(ds, start) for key, ds in clouds.items()}}
 
 
 def averages(ds, start: float) -> dict[str, float]:
@@ -82,11 +84,10 @@ def averages(ds, start: float) -> dict[str, float]:
 
 
 def table_rows(run: dict) -> list[dict]:
-    start = run["config"].output.averages_start_time
     wall = {name: a.get("wall_seconds") for name, a in run["summary"].get("particles", {}).items()}
     rows = []
     for (case, model), ds in run["clouds"].items():
-        a = averages(ds, start)
+        a = run["averages"][(case, model)]
         dps_wall = wall.get(f"{case}-dps")
         own = wall.get(f"{case}-{model}")
         rows.append({
@@ -195,17 +196,19 @@ def fig06(run, out):
     return _save(fig, out, "fig06_cost")
 
 
+def _scatter(ax, run, x: str, y: str) -> None:
+    """One marker per cloud at its averages ``(x, y)``: colour by model, shape by case, filled for DPS."""
+    for (case, model), a in run["averages"].items():
+        col = STYLE[model][0]
+        ax.plot(a[x], a[y], marker=CASE_MARK[case], color=col, ls="none", mfc=col if model == "dps" else "none")
+
+
 def fig07(run, out):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.5, 4.2), constrained_layout=True)
     eta = np.linspace(0.05, 4, 200)
     ax.plot(eta, eta / (1 + eta), "k-", label=r"Eq. 49: $\eta_r/(1+\eta_r)$")
-    start = run["config"].output.averages_start_time
-    for (case, model), ds in run["clouds"].items():
-        a = averages(ds, start)
-        col, _, _ = STYLE[model]
-        ax.plot(a["eta_r"], a["qfp_ratio"], marker=CASE_MARK[case], color=col, ls="none",
-                mfc=col if model == "dps" else "none")
+    _scatter(ax, run, "eta_r", "qfp_ratio")
     for case, (rfp, _) in TABLE3.items():  # the paper's LES-DPS via R_fp^2 = eta_r/(1+eta_r)
         e = rfp**2 / (1 - rfp**2)
         ax.plot(e, e / (1 + e), marker=CASE_MARK[case], color="0.6", ls="none", ms=9, mfc="none")
@@ -260,12 +263,8 @@ def fig10(run, out):
     st = np.linspace(0.3, 7, 200)
     ax.plot(st, [correlation.sommerfeld(s) for s in st], "k-", label="Sommerfeld, Eq. 17")
     ax.plot(st, [correlation.zaichik(s, 0.4) for s in st], "k--", label="Zaichik et al., Eq. 53 (z = 0.4)")
-    start = run["config"].output.averages_start_time
-    for (case, model), ds in run["clouds"].items():
-        a = averages(ds, start)
-        col, _, _ = STYLE[model]
-        ax.plot(a["st_t"], a["r_pp"], marker=CASE_MARK[case], color=col, ls="none",
-                mfc=col if model == "dps" else "none")
+    _scatter(ax, run, "st_t", "r_pp")
+    for (case, model), a in run["averages"].items():
         if model == "dps":
             ax.plot(a["st_t"], a["r_fp"] ** 2, marker="*", color="tab:green", ls="none", ms=9)
     for case, (rfp, _) in TABLE3.items():
@@ -297,15 +296,8 @@ def fig13(run, out):
     eta = np.linspace(0.05, 4, 200)
     axes[0].plot(eta, np.sqrt(eta) / (1 + eta), "k-", label=r"Eq. 55: $\sqrt{\eta_r}/(1+\eta_r)$")
     axes[0].plot(eta, np.sqrt(eta / (1 + eta)), "k--", label=r"uncorrelated ($R_{fp} = 0$): $\sqrt{\eta_r/(1+\eta_r)}$")
-    start = run["config"].output.averages_start_time
-    for (case, model), ds in run["clouds"].items():
-        a = averages(ds, start)
-        col, _, _ = STYLE[model]
-        mfc = col if model == "dps" else "none"
-        axes[0].plot(a["eta_r"], a["collision_frequency_normalised"], marker=CASE_MARK[case], color=col, ls="none",
-                     mfc=mfc)
-        axes[1].plot(a["collision_frequency_eq45"], a["collision_frequency"], marker=CASE_MARK[case], color=col,
-                     ls="none", mfc=mfc)
+    _scatter(axes[0], run, "eta_r", "collision_frequency_normalised")
+    _scatter(axes[1], run, "collision_frequency_eq45", "collision_frequency")
     lim = max(1.0, *(float(np.nanmax(ds.collision_frequency.values)) for ds in run["clouds"].values()))
     axes[1].plot([0, lim], [0, lim], "k-", lw=1, label="= Eq. 45 (g0 = 1)")
     _legend_models(axes[0], run)

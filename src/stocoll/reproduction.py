@@ -49,17 +49,22 @@ SMOKE_COUNT = 400
 SMOKE_START_STEP = 5
 
 
-def build_config(scale: str = "reduced", cases=tuple(CASES), models=MODELS, r_fp: dict | None = None,
+def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODELS, r_fp: dict | None = None,
                  name: str | None = None) -> dict:
     """The configuration (a dict for :func:`stocoll.config.load_config`) of a reproduction.
 
-    ``cases``: subset of 'I'..'IV'; ``models``: subset of :data:`MODELS`; ``r_fp``: optional
+    ``scale``: a name of :data:`SCALES` or a :class:`Scale` of one's own; ``cases``: subset of
+    'I'..'IV'; ``models``: subset of :data:`MODELS`; ``r_fp``: optional
     constant R_fp per case name ('caseI', ...) for the stochastic clouds instead of the on-line estimate.
     """
     from .config import load_config
     from .config.loading import config_to_dict
 
-    if scale not in SCALES:
+    if isinstance(scale, Scale):
+        sc, scale = scale, "custom"
+    elif scale in SCALES:
+        sc = SCALES[scale]
+    else:
         raise ValueError(f"scale {scale!r}: must be one of {', '.join(SCALES)}")
     bad = [c for c in cases if c not in CASES]
     if bad:
@@ -67,7 +72,6 @@ def build_config(scale: str = "reduced", cases=tuple(CASES), models=MODELS, r_fp
     bad = [m for m in models if m not in MODELS]
     if bad:
         raise ValueError(f"models {bad}: must be among {', '.join(MODELS)}")
-    sc = SCALES[scale]
     base = config_to_dict(load_config("cases-dps", list(sc.overrides)))
     clouds = []
     for cloud in base["particles"]:
