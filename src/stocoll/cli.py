@@ -6,7 +6,7 @@
     stocoll presets
     stocoll plot RUN_DIR
     stocoll reproduce [--scale full|reduced|smoke] [--cases I,II,III,IV] [--output DIR]
-    stocoll report RUN_DIR
+    stocoll report RUN_DIR [RUN_DIR ...] [--sweep FILE] [--output DIR]
 """
 
 from __future__ import annotations
@@ -166,15 +166,21 @@ def reproduce(scale, cases, run_dir, progress, verbose):
 
 
 @main.command()
-@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.argument("run_dirs", nargs=-1, required=True, metavar="RUN_DIR...",
+                type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.option("--sweep", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="cost_sweep.json of benchmarks/cost_sweep.py for Fig. 6 (default: RUN_DIR/cost_sweep.json).")
-def report(run_dir, sweep):
-    """Write RUN_DIR/report/report.md (the paper's figures and Table 3) from the saved output of a reproduction."""
+@click.option("--output", type=click.Path(file_okay=False, path_type=Path),
+              help="Folder to write the report to (default: the first RUN_DIR's report/).")
+def report(run_dirs, sweep, output):
+    """Write report.md (the paper's figures and Table 3) from the saved output of a reproduction.
+
+    Several RUN_DIRs of the same flow (a reproduction run in parts, e.g. --cases I,II and --cases III,IV)
+    join one report; runs of different flows are refused."""
     from .report import write_report
 
     try:
-        click.echo(f"report: {write_report(run_dir, sweep).resolve()}")
+        click.echo(f"report: {write_report(list(run_dirs), sweep, output).resolve()}")
     except (ValueError, FileNotFoundError) as err:
         raise click.ClickException(str(err)) from None
 

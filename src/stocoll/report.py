@@ -1,10 +1,13 @@
-"""``stocoll report RUN_DIR``: the paper's figures and Table 3 rebuilt from a reproduction's saved output.
+"""``stocoll report RUN_DIR...``: the paper's figures and Table 3 rebuilt from a reproduction's saved output.
 
 Reads only the run directory (``config.toml``, ``run.json``, ``summary.json``,
 ``statistics.nc``, ``particles_<cloud>.nc`` and, if present, the cost sweep
 ``cost_sweep.json`` of ``benchmarks/cost_sweep.py``; another sweep file can be
 named with ``sweep``) and writes
-``RUN_DIR/report/report.md`` with its PNG figures beside it. Clouds are
+``RUN_DIR/report/report.md`` with its PNG figures beside it, the same as one
+self-contained ``report.html`` (figures embedded) and the tables as ``table.json``. Several run
+directories of one flow (a reproduction run in parts) join one report
+(:func:`load_runs` checks that they computed the same flow). Clouds are
 recognised by the names of :mod:`stocoll.reproduction` (``caseI-dps``,
 ``caseII-csop-lfa``, ...); other clouds are ignored.
 
@@ -42,12 +45,21 @@ FIGURES = ("fig02_velocity_pdfs", "fig04_impact_points", "fig06_cost", "fig07_qf
 
 
 def load_run(run_dir: Path, sweep: Path | None = None) -> dict:
-    """Everything the report needs from a run directory."""
+    """Everything the report needs from one run directory."""
+    return load_runs([run_dir], sweep)
+
+
+#: config sections that must agree for clouds of different runs to have seen the same flow
+FLOW_SECTIONS = ("box", "fluid", "sgs", "forcing", "initial", "numerics")
+
+
+def _load_part(run_dir: Path) -> dict:
     import xarray as xr
 
     from .config import load_config
 
-    run_dir = Path(run_dir)
+    if not (run_dir / "config.toml").exists():
+        raise FileNotFoundError(f"{run_dir}: no config.toml; not a run directory")
     cfg = load_config(run_dir / "config.toml")
     clouds = {}
     for cc in cfg.particles:
@@ -58,13 +70,85 @@ def load_run(run_dir: Path, sweep: Path | None = None) -> dict:
     if not clouds:
         raise ValueError(f"{run_dir}: no clouds of a reproduction (names like 'caseI-dps'); run "
                          "'stocoll reproduce' first")
-    summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
-    machine = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}
-    sweep_file = Path(sweep) if sweep is not None else run_dir / "cost_sweep.json"
-    sweep = json.loads(sweep_file.read_text()) if sweep_file.exists() else None
+    stats = run_dir / "statistics.nc"
+    q_f2 = None
+    if stats.exists():
+        with xr.open_dataset(stats, engine="h5netcdf") as ds:
+            if "q_f2" in ds:
+                q_f2 = (ds.time.values.copy(), ds.q_f2.values.copy())
+    read = lambda name: json.loads((run_dir / name).read_text()) if (run_dir / name).exists() else {}  # noqa: E731
+    return {"dir": run_dir, "config": cfg, "clouds": clouds, "summary": read("summary.json"),
+            "machine": read("run.json"), "q_f2": q_f2}
+
+
+def _check_same_flow(a: dict, b: dict) -> None:
+    """Clouds of two runs may share a report only if both runs computed the same flow over the same times."""
+    ca, cb = a["config"], b["config"]
+    for sec in FLOW_SECTIONS:
+        da, db = getattr(ca, sec).model_dump(), getattr(cb, sec).model_dump()
+        diff = sorted(k for k in da if da[k] != db.get(k))
+        if diff:
+            raise ValueError(f"{a['dir']} and {b['dir']} ran different flows: [{sec}] {diff[0]} = "
+                             f"{da[diff[0]]!r} vs {db[diff[0]]!r}; a report joins only runs of one flow")
+    for key in ("averages_start_time", "pdf_start_time"):
+        va, vb = getattr(ca.output, key), getattr(cb.output, key)
+        if va != vb:
+            raise ValueError(f"{a['dir']} and {b['dir']}: output.{key} = {va} vs {vb}; their averages "
+                             "would cover different times")
+    if ca.run.stop_time != cb.run.stop_time or ca.run.stop_steps != cb.run.stop_steps:
+        raise ValueError(f"{a['dir']} and {b['dir']} stop at different times (run.stop_time "
+                         f"{ca.run.stop_time} vs {cb.run.stop_time}, run.stop_steps {ca.run.stop_steps} vs "
+                         f"{cb.run.stop_steps})")
+    both = sorted(set(a["clouds"]) & set(b["clouds"]))
+    if both:
+        raise ValueError(f"{a['dir']} and {b['dir']} both hold {'-'.join(both[0])}; a report takes each "
+                         "cloud from one run")
+
+
+def _flow_difference(parts: list[dict]) -> float | None:
+    """Largest relative difference of the resolved energy q_f^2(t) between the runs (0: the same flow)."""
+    series = [p["q_f2"] for p in parts if p["q_f2"] is not None]
+    if len(series) < 2:
+        return None
+    t0, q0 = series[0]
+    worst = 0.0
+    for t, q in series[1:]:
+        n = min(len(t0), len(t))
+        if n == 0 or not np.allclose(t0[:n], t[:n]):
+            return math.inf
+        worst = max(worst, float(np.max(np.abs(q[:n] - q0[:n]) / np.abs(q0[:n]))))
+    return worst
+
+
+def load_runs(run_dirs, sweep: Path | None = None) -> dict:
+    """Everything the report needs from one run directory or several runs of the same flow.
+
+    A reproduction may be run in parts (``--cases I,II`` then ``--cases III,IV``):
+    one-way coupling and a seeded flow make each part compute the same flow, so
+    their clouds share one report. The runs must agree on every flow setting
+    (:data:`FLOW_SECTIONS`), the stop time and the averaging times, and hold
+    disjoint clouds; the report states how much their ``q_f^2(t)`` differ."""
+    dirs = [Path(d) for d in run_dirs]
+    if not dirs:
+        raise ValueError("no run directory given")
+    parts = [_load_part(d) for d in dirs]
+    for other in parts[1:]:
+        _check_same_flow(parts[0], other)
+    clouds = {k: v for p in parts for k, v in p["clouds"].items()}
+    if sweep is not None:
+        sweep_file = Path(sweep)
+    else:
+        sweep_file = next((d / "cost_sweep.json" for d in dirs if (d / "cost_sweep.json").exists()),
+                          dirs[0] / "cost_sweep.json")
+    cfg = parts[0]["config"]
     start = cfg.output.averages_start_time
-    return {"dir": run_dir, "config": cfg, "clouds": clouds, "summary": summary, "machine": machine,
-            "sweep": sweep, "cases": sorted({c for c, _ in clouds}, key=list(CASES.values()).index),
+    return {"dir": dirs[0], "dirs": dirs, "parts": parts, "config": cfg, "clouds": clouds,
+            "summary": parts[0]["summary"], "machine": parts[0]["machine"],
+            "walls": {name: a.get("wall_seconds") for p in parts
+                      for name, a in p["summary"].get("particles", {}).items()},
+            "flow_difference": _flow_difference(parts),
+            "sweep": json.loads(sweep_file.read_text()) if sweep_file.exists() else None,
+            "cases": sorted({c for c, _ in clouds}, key=list(CASES.values()).index),
             "averages": {key: averages(ds, start) for key, ds in clouds.items()}}
 
 
@@ -84,7 +168,7 @@ def averages(ds, start: float) -> dict[str, float]:
 
 
 def table_rows(run: dict) -> list[dict]:
-    wall = {name: a.get("wall_seconds") for name, a in run["summary"].get("particles", {}).items()}
+    wall = run["walls"]
     rows = []
     for (case, model), ds in run["clouds"].items():
         a = run["averages"][(case, model)]
@@ -329,16 +413,95 @@ def _save(fig, out: Path, name: str) -> Path:
 
 
 # ------------------------------------------------------------------ the report
-def write_report(run_dir: str | Path, sweep: str | Path | None = None) -> Path:
-    """Write ``RUN_DIR/report/report.md`` and its figures; returns the report's path.
+_CSS = """body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;line-height:1.4}
+table{border-collapse:collapse;font-size:0.85em;margin:1em 0}th,td{border:1px solid #bbb;padding:2px 6px;
+text-align:right}th{background:#eee}img{max-width:100%}pre{background:#f6f6f6;padding:0.5em;overflow-x:auto;
+font-size:0.8em}"""
 
-    ``sweep``: a ``cost_sweep.json`` for Fig. 6 (default: the run directory's, if any)."""
+
+def html_page(markdown_text: str, folder: Path, title: str) -> str:
+    """The report as one self-contained HTML page: the Markdown rendered, each PNG of ``folder`` embedded."""
+    import base64
+    import html
+    import re
+
+    from markdown_it import MarkdownIt
+
+    body = MarkdownIt("js-default").render(markdown_text)
+
+    def embed(m: re.Match) -> str:
+        f = folder / m.group(1)
+        if not f.is_file():
+            return m.group(0)
+        return 'src="data:image/png;base64,' + base64.b64encode(f.read_bytes()).decode("ascii") + '"'
+
+    body = re.sub(r'src="([A-Za-z0-9_.-]+\.png)"', embed, body)
+    return (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(title)}"
+            f"</title><style>{_CSS}</style></head><body>\n{body}</body></html>\n")
+
+
+def _wall_section(run: dict) -> list[str]:
+    """Wall time of each run (steps, parts: fluid, particles, statistics, ...) and of each cloud."""
+    md = ["## Wall time", ""]
+    parts = run["parts"]
+    for p in parts:
+        s = p["summary"]
+        t = s.get("timers", {})
+        walls = {name: a.get("wall_seconds") for name, a in s.get("particles", {}).items()}
+        coll_wall = sum(v for k, v in walls.items() if v and split_name(k))
+        head = f"`{p['dir']}`: " if len(parts) > 1 else ""
+        md += [f"{head}{s.get('steps', '?')} fluid steps in {s.get('wall_seconds') or math.nan:.0f} s "
+               f"({s.get('ms_per_step') or math.nan:.0f} ms per step); parts: "
+               + ", ".join(f"{k} {v or 0.0:.0f} s" for k, v in t.items())
+               + f"; of the particles, clouds of the reproduction {coll_wall:.0f} s.", ""]
+    if len(parts) > 1:
+        total = sum(p["summary"].get("wall_seconds") or 0.0 for p in parts)
+        sums = {}
+        for p in parts:
+            for k, v in p["summary"].get("timers", {}).items():
+                sums[k] = sums.get(k, 0.0) + (v or 0.0)
+        md += [f"All {len(parts)} runs together: {total:.0f} s ({total / 3600:.2f} h); parts: "
+               + ", ".join(f"{k} {v:.0f} s" for k, v in sums.items()) + ".", ""]
+    md += ["| cloud | wall [s] |", "|---|---|"]
+    md += [f"| {k} | {v:.1f} |" for k, v in run["walls"].items() if v is not None]
+    return md + [""]
+
+
+def _provenance(run: dict) -> list[str]:
     from .config import config_to_toml
+
+    parts = run["parts"]
+    md = []
+    if len(parts) > 1:
+        d = run["flow_difference"]
+        same = ("the same flow: q_f^2(t) identical to the last bit" if d == 0.0 else
+                "q_f^2(t) not comparable (different output times)" if d is None or not math.isfinite(d) else
+                f"q_f^2(t) differs between the runs by at most {d:.2e} (relative)")
+        md += [f"The clouds come from {len(parts)} runs of one flow (same settings of "
+               f"{', '.join(FLOW_SECTIONS)}; {same}).", ""]
+    for p in parts:
+        head = f" of `{p['dir']}`" if len(parts) > 1 else ""
+        md += [f"## Machine and versions{head}", "", "```json", json.dumps(p["machine"], indent=2), "```", ""]
+    for p in parts:
+        head = f" of `{p['dir']}`" if len(parts) > 1 else ""
+        md += [f"## Configuration{head}", "", "```toml", config_to_toml(p["config"]), "```", ""]
+    return md
+
+
+def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path | None = None) -> Path:
+    """Write ``report.md``, its figures and ``table.json``; returns the report's path.
+
+    ``run_dirs``: a run directory, or several runs of the same flow whose clouds
+    join one report (see :func:`load_runs`); ``sweep``: a ``cost_sweep.json``
+    for Fig. 6 (default: a run directory's, if any); ``output``: the folder to
+    write (default: ``report/`` in the first run directory)."""
     from .io import atomic_write
 
-    run = load_run(Path(run_dir), sweep)
-    out = run["dir"] / "report"
-    out.mkdir(exist_ok=True)
+    if isinstance(run_dirs, (str, Path)):
+        run_dirs = [run_dirs]
+    run = load_runs(run_dirs, sweep)
+    out = Path(output) if output is not None else run["dir"] / "report"
+    out.mkdir(parents=True, exist_ok=True)
     figs = [fig02(run, out), fig04(run, out), fig06(run, out), fig07(run, out), fig08(run, out), fig09(run, out),
             fig10(run, out),
             _pdf_figure(run, out, "pdf_relative_velocity", "w_bin", "$|w| = |v_1 - v_2|$ [m/s]",
@@ -347,13 +510,11 @@ def write_report(run_dir: str | Path, sweep: str | Path | None = None) -> Path:
                         "collision angle (Fig. 12)", "fig12_collision_angle"),
             fig13(run, out)]
     rows = table_rows(run)
-    cfg, s, m = run["config"], run["summary"], run["machine"]
-    t = s.get("timers", {})
-    walls = {name: a.get("wall_seconds") for name, a in s.get("particles", {}).items()}
-    coll_wall = sum(v for k, v in walls.items() if v and split_name(k))
+    cfg = run["config"]
+    sources = ", ".join(f"`{d}`" for d in run["dirs"])
     md = [f"# Reproduction report: {cfg.name}", "",
-          f"{cfg.description}", "",
-          f"Built by `stocoll report` from `{run['dir']}` alone. Averages over t >= "
+          "; ".join(p["config"].description for p in run["parts"]), "",
+          f"Built by `stocoll report` from {sources} alone. Averages over t >= "
           f"{cfg.output.averages_start_time:g} s; collision PDFs and running means from "
           f"t = {cfg.output.pdf_start_time:g} s.", "",
           "## Table 3 and the theory, per case and model", "",
@@ -364,21 +525,16 @@ def write_report(run_dir: str | Path, sweep: str | Path | None = None) -> Path:
                                     "f_c normalised", "Eq. 55", "R_pp coll", "mean angle [rad]", "mean |w| [m/s]",
                                     "cost / DPS"]), "",
           "`cost / DPS`: wall time spent advancing the cloud (push and collisions) over the DPS cloud of the "
-          "same case, in this run.", "",
+          "same case, in the same run.", "",
           "## Figures", ""]
     for f in figs:
         md += [f"![{f.stem}]({f.name})", ""]
-    md += ["## Wall time", "",
-           f"{s.get('steps', '?')} fluid steps in {s.get('wall_seconds') or math.nan:.0f} s "
-           f"({s.get('ms_per_step') or math.nan:.0f} ms per step); parts: "
-           + ", ".join(f"{k} {v or 0.0:.0f} s" for k, v in t.items())
-           + f"; of the particles, clouds of the reproduction {coll_wall:.0f} s:", "",
-           "| cloud | wall [s] |", "|---|---|"] + [f"| {k} | {v:.1f} |" for k, v in walls.items() if v is not None]
-    md += ["", "## Machine and versions", "", "```json", json.dumps(m, indent=2), "```", "",
-           "## Configuration", "", "```toml", config_to_toml(cfg), "```", ""]
+    md += _wall_section(run) + _provenance(run)
     path = out / "report.md"
     with atomic_write(path) as tmp:
         tmp.write_text("\n".join(md))
+    with atomic_write(out / "report.html") as tmp:
+        tmp.write_text(html_page("\n".join(md), out, title=f"stocoll reproduction report: {cfg.name}"))
     clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()} for r in rows]
     with atomic_write(out / "table.json") as tmp:  # strict JSON: missing values are null
         tmp.write_text(json.dumps(clean, indent=1, default=float, allow_nan=False))

@@ -23,6 +23,10 @@ def test_smoke_reproduction_writes_every_figure_and_table(tmp_path):
         (c, m) for c in ("caseI", "caseII", "caseIII", "caseIV")
         for m in ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")}
     assert "R_fp Table 3" in text and "## Wall time" in text and "## Configuration" in text
+    # the same report as one self-contained page: every figure embedded, no file it links to
+    page = (out / "report" / "report.html").read_text()
+    assert page.count('src="data:image/png;base64,') == len(FIGURES) and ".png\"" not in page
+    assert "<table>" in page and "R_fp Table 3" in page
     # the report is rebuilt from the saved output alone
     (out / "report" / "report.md").unlink()
     r = CliRunner().invoke(main, ["report", str(out)])
@@ -41,3 +45,31 @@ def test_report_of_a_run_that_is_not_a_reproduction_is_a_clear_error(tmp_path):
 def test_unknown_case_is_a_clear_error(tmp_path):
     r = CliRunner().invoke(main, ["reproduce", "--scale", "smoke", "--cases", "I,V", "--output", str(tmp_path / "x")])
     assert r.exit_code != 0 and "must be among I, II, III, IV" in r.output
+
+
+def test_a_reproduction_run_in_parts_joins_one_report(tmp_path):
+    """Cases run separately compute the same flow (one-way coupling, seeded forcing): one report takes both."""
+    parts = []
+    for case in ("I", "III"):
+        out = tmp_path / f"case{case}"
+        r = CliRunner().invoke(main, ["reproduce", "--scale", "smoke", "--cases", case, "--output", str(out),
+                                      "--no-progress"])
+        assert r.exit_code == 0, r.output
+        parts.append(out)
+    joined = tmp_path / "joined"
+    r = CliRunner().invoke(main, ["report", *map(str, parts), "--output", str(joined)])
+    assert r.exit_code == 0, r.output
+    rows = json.loads((joined / "table.json").read_text())
+    assert {r["case"] for r in rows} == {"caseI", "caseIII"} and len(rows) == 10
+    text = (joined / "report.md").read_text()
+    assert "identical to the last bit" in text  # the two runs' q_f^2(t) agree bitwise
+    assert "All 2 runs together" in text and text.count("## Configuration of") == 2
+    for name in FIGURES:
+        assert (joined / f"{name}.png").exists(), name
+    # the same cloud twice, or runs of different flows, are refused with the reason
+    r = CliRunner().invoke(main, ["report", str(parts[0]), str(parts[0]), "--output", str(joined)])
+    assert r.exit_code != 0 and "both hold caseI-" in r.output
+    cfg = parts[1] / "config.toml"
+    cfg.write_text(cfg.read_text().replace("seed = 1\n", "seed = 2\n", 1))
+    r = CliRunner().invoke(main, ["report", *map(str, parts), "--output", str(joined)])
+    assert r.exit_code != 0 and "ran different flows: [forcing] seed = 1 vs 2" in r.output
