@@ -37,8 +37,9 @@ TABLE3 = {"caseI": (0.82, 0.77), "caseII": (0.74, 0.69), "caseIII": (0.61, 0.56)
 #: St_t of the paper's cases (caseI stated, the others from shared/paper/cases.md)
 PAPER_ST = {"caseI": 0.79, "caseII": 1.5, "caseIII": 2.9, "caseIV": 5.8}
 LABEL = {"dps": "LES-DPS", "sop-lfa": "SOP-LFA", "sop-gfa": "SOP-GFA", "csop-lfa": "CSOP-LFA", "csop-gfa": "CSOP-GFA"}
-STYLE = {"dps": ("k", "-", "o"), "sop-lfa": ("tab:blue", "--", "s"), "sop-gfa": ("tab:blue", ":", "D"),
-         "csop-lfa": ("tab:red", "--", "^"), "csop-gfa": ("tab:red", ":", "v")}
+#: model -> (colour, line style, marker); LFA and GFA of one model in two shades, so markers tell them apart
+STYLE = {"dps": ("k", "-", "o"), "sop-lfa": ("tab:blue", "--", "s"), "sop-gfa": ("tab:cyan", ":", "D"),
+         "csop-lfa": ("tab:red", "--", "^"), "csop-gfa": ("tab:orange", ":", "v")}
 CASE_MARK = {"caseI": "o", "caseII": "s", "caseIII": "^", "caseIV": "D"}
 FIGURES = ("fig02_velocity_pdfs", "fig04_impact_points", "fig06_cost", "fig07_qfp", "fig08_slip", "fig09_qp2",
            "fig10_rpp", "fig11_relative_velocity", "fig12_collision_angle", "fig13_frequency")
@@ -146,6 +147,8 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
             "summary": parts[0]["summary"], "machine": parts[0]["machine"],
             "walls": {name: a.get("wall_seconds") for p in parts
                       for name, a in p["summary"].get("particles", {}).items()},
+            "contacts": {name: a["contact_seconds"] for p in parts
+                         for name, a in p["summary"].get("particles", {}).items() if "contact_seconds" in a},
             "flow_difference": _flow_difference(parts),
             "sweep": json.loads(sweep_file.read_text()) if sweep_file.exists() else None,
             "cases": sorted({c for c, _ in clouds}, key=list(CASES.values()).index),
@@ -447,13 +450,15 @@ def _wall_section(run: dict) -> list[str]:
     for p in parts:
         s = p["summary"]
         t = s.get("timers", {})
-        walls = {name: a.get("wall_seconds") for name, a in s.get("particles", {}).items()}
-        coll_wall = sum(v for k, v in walls.items() if v and split_name(k))
+        clouds = s.get("particles", {})
+        coll_wall = sum(a.get("wall_seconds") or 0.0 for k, a in clouds.items() if split_name(k))
+        contacts = sum(a.get("contact_seconds") or 0.0 for a in clouds.values())
         head = f"`{p['dir']}`: " if len(parts) > 1 else ""
         md += [f"{head}{s.get('steps', '?')} fluid steps in {s.get('wall_seconds') or math.nan:.0f} s "
                f"({s.get('ms_per_step') or math.nan:.0f} ms per step); parts: "
                + ", ".join(f"{k} {v or 0.0:.0f} s" for k, v in t.items())
-               + f"; of the particles, clouds of the reproduction {coll_wall:.0f} s.", ""]
+               + f"; of the particles, clouds of the reproduction {coll_wall:.0f} s, of which DPS collisions "
+               f"(contact search and resolution, push excluded) {contacts:.0f} s.", ""]
     if len(parts) > 1:
         total = sum(p["summary"].get("wall_seconds") or 0.0 for p in parts)
         sums = {}
@@ -462,9 +467,12 @@ def _wall_section(run: dict) -> list[str]:
                 sums[k] = sums.get(k, 0.0) + (v or 0.0)
         md += [f"All {len(parts)} runs together: {total:.0f} s ({total / 3600:.2f} h); parts: "
                + ", ".join(f"{k} {v:.0f} s" for k, v in sums.items()) + ".", ""]
-    md += ["| cloud | wall [s] |", "|---|---|"]
-    md += [f"| {k} | {v:.1f} |" for k, v in run["walls"].items() if v is not None]
-    return md + [""]
+    md += ["| cloud | wall [s] | of which DPS collisions [s] |", "|---|---|---|"]
+    md += [f"| {k} | {v:.1f} | {_fmt(run['contacts'].get(k, math.nan))} |" for k, v in run["walls"].items()
+           if v is not None]
+    return md + ["", "A stochastic cloud's collisions run inside its push (one fused kernel), so its wall time "
+                 "is push and collisions together; a DPS cloud's push alone is its wall time less its "
+                 "collisions.", ""]
 
 
 def _provenance(run: dict) -> list[str]:

@@ -437,6 +437,8 @@ class Simulation:
                     clouds[cc.name]["tau_fatp_t"] = float(series.column("tau_fatp_t")[-1])
                 clouds[cc.name]["model"] = collision_label(cc)
                 clouds[cc.name]["wall_seconds"] = float(self.particles.seconds[cc.name])
+                if cc.name in self.particles.contact_seconds:
+                    clouds[cc.name]["contact_seconds"] = float(self.particles.contact_seconds[cc.name])
         return {
             "particles": clouds,
             "steps": int(steps),

@@ -23,6 +23,13 @@ def test_smoke_reproduction_writes_every_figure_and_table(tmp_path):
         (c, m) for c in ("caseI", "caseII", "caseIII", "caseIV")
         for m in ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")}
     assert "R_fp Table 3" in text and "## Wall time" in text and "## Configuration" in text
+    # the collision part of the wall time: DPS contact search and resolution, a part of the cloud's time
+    clouds = json.loads((out / "summary.json").read_text())["particles"]
+    for name, a in clouds.items():
+        assert ("contact_seconds" in a) == name.endswith("-dps"), name
+        if name.endswith("-dps"):
+            assert 0 < a["contact_seconds"] < a["wall_seconds"], name
+    assert "of which DPS collisions" in text
     # the same report as one self-contained page: every figure embedded, no file it links to
     page = (out / "report" / "report.html").read_text()
     assert page.count('src="data:image/png;base64,') == len(FIGURES) and ".png\"" not in page

@@ -58,6 +58,8 @@ class ParticlePhase:
         self.stochastic: dict[str, StochasticCollisions] = {}
         #: wall seconds spent advancing each cloud (push and collisions), for the cost of each model
         self.seconds: dict[str, float] = {cc.name: 0.0 for cc in config.particles}
+        #: of ``seconds``, the time DPS clouds spend finding and resolving contacts (the push excluded)
+        self.contact_seconds: dict[str, float] = {}
         for cc in config.particles:
             count = cc.particle_count(self.length)
             try:
@@ -139,12 +141,14 @@ class ParticlePhase:
             np.copyto(x0, cloud.x)  # no allocation per sub-step
             kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
                             cloud.re_coef, dtp, 1, scheme, law, integ)
+            t0 = _time.perf_counter()
             rec = collide_substep(x0, cloud.x, cloud.v, cloud.diameter, self.length, dtp, cc.restitution,
                                   workspace=ws)
             if rec["collisions"]:
                 cs.add(rec, cloud.uf, time)  # the fluid seen at the end of the push, before the collided move
                 moved = np.unique(np.concatenate([rec["p"], rec["q"]]))
                 kernels.interpolate_subset(velocity, cloud.x, moved, inv_dx, scheme, cloud.uf)
+            self.contact_seconds[cloud.name] = self.contact_seconds.get(cloud.name, 0.0) + _time.perf_counter() - t0
 
     def record(self, step: int, time: float) -> None:
         """Statistics, autocorrelation samples and PDFs due at ``step``."""
@@ -195,7 +199,8 @@ class ParticlePhase:
             series.write(run_dir / f"particles_{cc.name}.nc", None, a, extra)
 
     def state(self) -> dict:
-        d = {"last_sample_step": self._last_sample_step, "seconds": dict(self.seconds)}
+        d = {"last_sample_step": self._last_sample_step, "seconds": dict(self.seconds),
+             "contact_seconds": dict(self.contact_seconds)}
         for cloud, st, series, cs in zip(self.clouds, self.statistics, self.series, self.collisions):
             d[cloud.name] = {"x": cloud.x, "v": cloud.v, "uf": cloud.uf, "ids": cloud.ids,
                              "inv_tau_stokes": cloud.inv_tau_stokes, "re_coef": cloud.re_coef,
@@ -209,6 +214,7 @@ class ParticlePhase:
     def load_state(self, d: dict) -> None:
         self._last_sample_step = int(d["last_sample_step"])
         self.seconds.update({k: float(v) for k, v in d.get("seconds", {}).items()})
+        self.contact_seconds.update({k: float(v) for k, v in d.get("contact_seconds", {}).items()})
         for cloud, st, series, cs in zip(self.clouds, self.statistics, self.series, self.collisions):
             c = d[cloud.name]
             if cs is not None:
