@@ -194,6 +194,29 @@ def table_rows(run: dict) -> list[dict]:
     return rows
 
 
+#: quantities of the table compared with the DPS cloud of the same case
+VERSUS_DPS = ("q_p^2 [m^2/s^2]", "q_fp/(2 q_f@p^2)", "R_fp", "R_fp^coll", "f_c [1/s]", "R_pp coll",
+              "mean angle [rad]", "mean |w| [m/s]")
+
+
+def versus_dps_rows(rows: list[dict]) -> list[dict]:
+    """Each stochastic cloud's numbers as relative differences from the DPS cloud of its case [%]."""
+    dps = {r["case"]: r for r in rows if r["model"] == "dps"}
+    out = []
+    for r in rows:
+        ref = dps.get(r["case"])
+        if r["model"] == "dps" or ref is None:
+            continue
+        d = {"case": r["case"], "model": r["model"]}
+        for k in VERSUS_DPS:
+            a, b = r.get(k), ref.get(k)
+            ok = all(isinstance(v, float) and math.isfinite(v) for v in (a, b)) and b != 0
+            d[k] = f"{100 * (a - b) / abs(b):+.1f} %" if ok else "–"
+        d["cost / DPS"] = r.get("cost / DPS")
+        out.append(d)
+    return out
+
+
 def _fmt(v) -> str:
     if isinstance(v, float):
         return "–" if not math.isfinite(v) else f"{v:.4g}"
@@ -534,6 +557,9 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
                                     "cost / DPS"]), "",
           "`cost / DPS`: wall time spent advancing the cloud (push and collisions) over the DPS cloud of the "
           "same case, in the same run.", "",
+          "## The stochastic models against DPS", "",
+          "Difference from the DPS cloud of the same case (the same particles on the same flow):", "",
+          markdown_table(versus_dps_rows(rows), ["case", "model", *VERSUS_DPS, "cost / DPS"]), "",
           "## Figures", ""]
     for f in figs:
         md += [f"![{f.stem}]({f.name})", ""]
