@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +53,8 @@ def load_run(run_dir: Path, sweep: Path | None = None) -> dict:
 
 #: config sections that must agree for clouds of different runs to have seen the same flow
 FLOW_SECTIONS = ("box", "fluid", "sgs", "forcing", "initial", "numerics")
+#: settings of those sections that change how fast a run goes, not what it computes
+EXECUTION_ONLY = {"numerics": ("threads", "fft_parallelism", "particle_sort_every", "cfl_warn", "cfl_abort")}
 
 
 def _load_part(run_dir: Path) -> dict:
@@ -86,8 +89,9 @@ def _check_same_flow(a: dict, b: dict) -> None:
     """Clouds of two runs may share a report only if both runs computed the same flow over the same times."""
     ca, cb = a["config"], b["config"]
     for sec in FLOW_SECTIONS:
+        skip = EXECUTION_ONLY.get(sec, ())
         da, db = getattr(ca, sec).model_dump(), getattr(cb, sec).model_dump()
-        diff = sorted(k for k in da if da[k] != db.get(k))
+        diff = sorted(k for k in da if k not in skip and da[k] != db.get(k))
         if diff:
             raise ValueError(f"{a['dir']} and {b['dir']} ran different flows: [{sec}] {diff[0]} = "
                              f"{da[diff[0]]!r} vs {db[diff[0]]!r}; a report joins only runs of one flow")
@@ -96,29 +100,31 @@ def _check_same_flow(a: dict, b: dict) -> None:
         if va != vb:
             raise ValueError(f"{a['dir']} and {b['dir']}: output.{key} = {va} vs {vb}; their averages "
                              "would cover different times")
-    if ca.run.stop_time != cb.run.stop_time or ca.run.stop_steps != cb.run.stop_steps:
-        raise ValueError(f"{a['dir']} and {b['dir']} stop at different times (run.stop_time "
-                         f"{ca.run.stop_time} vs {cb.run.stop_time}, run.stop_steps {ca.run.stop_steps} vs "
-                         f"{cb.run.stop_steps})")
-    both = sorted(set(a["clouds"]) & set(b["clouds"]))
-    if both:
-        raise ValueError(f"{a['dir']} and {b['dir']} both hold {'-'.join(both[0])}; a report takes each "
-                         "cloud from one run")
+    ea, eb = a["summary"].get("final_step"), b["summary"].get("final_step")
+    if ea != eb:
+        raise ValueError(f"{a['dir']} ended at step {ea} and {b['dir']} at step {eb}; a report joins runs "
+                         "that ran to the same time (resume the shorter with 'stocoll reproduce --output DIR')")
 
 
-def _flow_difference(parts: list[dict]) -> float | None:
-    """Largest relative difference of the resolved energy q_f^2(t) between the runs (0: the same flow)."""
-    series = [p["q_f2"] for p in parts if p["q_f2"] is not None]
-    if len(series) < 2:
-        return None
-    t0, q0 = series[0]
-    worst = 0.0
-    for t, q in series[1:]:
-        n = min(len(t0), len(t))
-        if n == 0 or not np.allclose(t0[:n], t[:n]):
-            return math.inf
-        worst = max(worst, float(np.max(np.abs(q[:n] - q0[:n]) / np.abs(q0[:n]))))
-    return worst
+def _flow_difference(parts: list[dict]) -> tuple[str, float | None]:
+    """How the resolved energy q_f^2(t) of the runs compares: ('identical' | 'differs' | why not compared, the
+    largest relative difference)."""
+    missing = [str(p["dir"]) for p in parts if p["q_f2"] is None]
+    if missing:
+        return f"not compared: no q_f^2 in {', '.join(missing)}/statistics.nc", None
+    t0, q0 = parts[0]["q_f2"]
+    worst, same = 0.0, True
+    for p in parts[1:]:
+        t, q = p["q_f2"]
+        if t.shape != t0.shape or not np.array_equal(t, t0):
+            return f"not compared: {p['dir']} wrote q_f^2 at other times than {parts[0]['dir']}", None
+        same = same and np.array_equal(q, q0, equal_nan=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.abs(q - q0) / np.abs(q0)
+        if np.isnan(rel).any() and not np.array_equal(np.isnan(q), np.isnan(q0)):
+            return f"differs: q_f^2 is NaN in one run and not in the other ({p['dir']})", math.inf
+        worst = max(worst, float(np.nanmax(rel)) if np.isfinite(rel).any() else 0.0)
+    return ("identical", 0.0) if same else ("differs", worst)
 
 
 def load_runs(run_dirs, sweep: Path | None = None) -> dict:
@@ -127,14 +133,32 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
     A reproduction may be run in parts (``--cases I,II`` then ``--cases III,IV``):
     one-way coupling and a seeded flow make each part compute the same flow, so
     their clouds share one report. The runs must agree on every flow setting
-    (:data:`FLOW_SECTIONS`), the stop time and the averaging times, and hold
-    disjoint clouds; the report states how much their ``q_f^2(t)`` differ."""
+    (:data:`FLOW_SECTIONS`, less :data:`EXECUTION_ONLY`), the averaging times
+    and the last step, hold disjoint clouds, and each case's clouds must come
+    from one run (its cost ratios are then measured in one run); the report
+    states how the runs' ``q_f^2(t)`` compare."""
     dirs = [Path(d) for d in run_dirs]
     if not dirs:
         raise ValueError("no run directory given")
+    seen = [d.resolve() for d in dirs]
+    twice = next((d for i, d in enumerate(dirs) if seen[i] in seen[:i]), None)
+    if twice is not None:
+        raise ValueError(f"{twice} is given twice")
     parts = [_load_part(d) for d in dirs]
-    for other in parts[1:]:
-        _check_same_flow(parts[0], other)
+    if len(parts) > 1:
+        for p in parts:
+            if not p["summary"]:
+                raise ValueError(f"{p['dir']}: no summary.json (the run did not finish); finish it with "
+                                 "'stocoll reproduce --output DIR' before joining it to a report")
+        for other in parts[1:]:
+            _check_same_flow(parts[0], other)
+    case_owner: dict[str, Path] = {}
+    for p in parts:
+        for case in sorted({c for c, _ in p["clouds"]}):
+            prev = case_owner.setdefault(case, p["dir"])
+            if prev != p["dir"]:
+                raise ValueError(f"{prev} and {p['dir']} both hold clouds of {case}; a report takes each case "
+                                 "from one run")
     clouds = {k: v for p in parts for k, v in p["clouds"].items()}
     if sweep is not None:
         sweep_file = Path(sweep)
@@ -143,13 +167,16 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
                           dirs[0] / "cost_sweep.json")
     cfg = parts[0]["config"]
     start = cfg.output.averages_start_time
+    versions = sorted({str(p["machine"].get("stocoll", "?")) for p in parts})
     return {"dir": dirs[0], "dirs": dirs, "parts": parts, "config": cfg, "clouds": clouds,
-            "summary": parts[0]["summary"], "machine": parts[0]["machine"],
+            "summary": parts[0]["summary"], "machine": parts[0]["machine"], "versions": versions,
             "walls": {name: a.get("wall_seconds") for p in parts
-                      for name, a in p["summary"].get("particles", {}).items()},
+                      for name, a in p["summary"].get("particles", {}).items() if split_name(name)},
             "contacts": {name: a["contact_seconds"] for p in parts
                          for name, a in p["summary"].get("particles", {}).items() if "contact_seconds" in a},
-            "flow_difference": _flow_difference(parts),
+            "flow_difference": _flow_difference(parts) if len(parts) > 1 else ("identical", 0.0),
+            "hold_steps": max((cc.stochastic.start_step for p in parts for cc in p["config"].particles
+                               if cc.is_stochastic), default=0),
             "sweep": json.loads(sweep_file.read_text()) if sweep_file.exists() else None,
             "cases": sorted({c for c, _ in clouds}, key=list(CASES.values()).index),
             "averages": {key: averages(ds, start) for key, ds in clouds.items()}}
@@ -210,7 +237,7 @@ def versus_dps_rows(rows: list[dict]) -> list[dict]:
         d = {"case": r["case"], "model": r["model"]}
         for k in VERSUS_DPS:
             a, b = r.get(k), ref.get(k)
-            ok = all(isinstance(v, float) and math.isfinite(v) for v in (a, b)) and b != 0
+            ok = all(isinstance(v, numbers.Real) and math.isfinite(v) for v in (a, b)) and b != 0
             d[k] = f"{100 * (a - b) / abs(b):+.1f} %" if ok else "–"
         d["cost / DPS"] = r.get("cost / DPS")
         out.append(d)
@@ -349,8 +376,7 @@ def fig08(run, out):
 def fig09(run, out):
     plt = _plt()
     fig, axes = _per_case_axes(plt, run["cases"])
-    hold = run["config"].numerics.time_step * max(
-        (cc.stochastic.start_step for cc in run["config"].particles if cc.is_stochastic), default=0)
+    hold = run["config"].numerics.time_step * run["hold_steps"]
     for ax, case in zip(axes[0], run["cases"]):
         for model in MODELS:
             ds = run["clouds"].get((case, model))
@@ -473,18 +499,21 @@ def _wall_section(run: dict) -> list[str]:
     for p in parts:
         s = p["summary"]
         t = s.get("timers", {})
-        clouds = s.get("particles", {})
+        clouds = {k: a for k, a in s.get("particles", {}).items()}
         coll_wall = sum(a.get("wall_seconds") or 0.0 for k, a in clouds.items() if split_name(k))
-        contacts = sum(a.get("contact_seconds") or 0.0 for a in clouds.values())
+        dps = [a for k, a in clouds.items() if a.get("model") == "dps" or k.endswith("-dps")]
+        known = [a["contact_seconds"] for a in dps if "contact_seconds" in a]
+        contacts = (f"{sum(known):.0f} s" if dps and len(known) == len(dps) else
+                    "not recorded (a run of an older version, or resumed from one)" if dps else "none (no DPS cloud)")
         head = f"`{p['dir']}`: " if len(parts) > 1 else ""
         md += [f"{head}{s.get('steps', '?')} fluid steps in {s.get('wall_seconds') or math.nan:.0f} s "
                f"({s.get('ms_per_step') or math.nan:.0f} ms per step); parts: "
                + ", ".join(f"{k} {v or 0.0:.0f} s" for k, v in t.items())
                + f"; of the particles, clouds of the reproduction {coll_wall:.0f} s, of which DPS collisions "
-               f"(contact search and resolution, push excluded) {contacts:.0f} s.", ""]
+               f"{contacts}.", ""]
     if len(parts) > 1:
         total = sum(p["summary"].get("wall_seconds") or 0.0 for p in parts)
-        sums = {}
+        sums: dict[str, float] = {}
         for p in parts:
             for k, v in p["summary"].get("timers", {}).items():
                 sums[k] = sums.get(k, 0.0) + (v or 0.0)
@@ -493,9 +522,10 @@ def _wall_section(run: dict) -> list[str]:
     md += ["| cloud | wall [s] | of which DPS collisions [s] |", "|---|---|---|"]
     md += [f"| {k} | {v:.1f} | {_fmt(run['contacts'].get(k, math.nan))} |" for k, v in run["walls"].items()
            if v is not None]
-    return md + ["", "A stochastic cloud's collisions run inside its push (one fused kernel), so its wall time "
-                 "is push and collisions together; a DPS cloud's push alone is its wall time less its "
-                 "collisions.", ""]
+    return md + ["", "DPS collisions: finding, resolving and recording the contacts of every sub-step and the "
+                 "fluid seen at the moved particles; the DPS push alone is the cloud's wall time less this. A "
+                 "stochastic cloud's collisions run inside its push (one fused kernel), so its wall time is push "
+                 "and collisions together.", ""]
 
 
 def _provenance(run: dict) -> list[str]:
@@ -504,12 +534,14 @@ def _provenance(run: dict) -> list[str]:
     parts = run["parts"]
     md = []
     if len(parts) > 1:
-        d = run["flow_difference"]
-        same = ("the same flow: q_f^2(t) identical to the last bit" if d == 0.0 else
-                "q_f^2(t) not comparable (different output times)" if d is None or not math.isfinite(d) else
-                f"q_f^2(t) differs between the runs by at most {d:.2e} (relative)")
+        verdict, worst = run["flow_difference"]
+        same = ("q_f^2(t) identical to the last bit in every run" if verdict == "identical" else
+                f"q_f^2(t) differs between the runs by at most {worst:.2e} (relative)" if verdict == "differs"
+                else f"q_f^2(t) {verdict}")
         md += [f"The clouds come from {len(parts)} runs of one flow (same settings of "
-               f"{', '.join(FLOW_SECTIONS)}; {same}).", ""]
+               f"{', '.join(FLOW_SECTIONS)}; {same}); stocoll {', '.join(run['versions'])}.", ""]
+        if len(run["versions"]) > 1:
+            md += ["**The runs were made with different versions of stocoll.**", ""]
     for p in parts:
         head = f" of `{p['dir']}`" if len(parts) > 1 else ""
         md += [f"## Machine and versions{head}", "", "```json", json.dumps(p["machine"], indent=2), "```", ""]
@@ -530,6 +562,9 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
 
     if isinstance(run_dirs, (str, Path)):
         run_dirs = [run_dirs]
+    if len(run_dirs) > 1 and output is None:
+        raise ValueError("several run directories: name the folder of the joined report with --output "
+                         "(each run keeps its own report/)")
     run = load_runs(run_dirs, sweep)
     out = Path(output) if output is not None else run["dir"] / "report"
     out.mkdir(parents=True, exist_ok=True)
@@ -544,7 +579,7 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
     cfg = run["config"]
     sources = ", ".join(f"`{d}`" for d in run["dirs"])
     md = [f"# Reproduction report: {cfg.name}", "",
-          "; ".join(p["config"].description for p in run["parts"]), "",
+          *(f"- `{p['dir']}`: {p['config'].description}" for p in run["parts"]), "",
           f"Built by `stocoll report` from {sources} alone. Averages over t >= "
           f"{cfg.output.averages_start_time:g} s; collision PDFs and running means from "
           f"t = {cfg.output.pdf_start_time:g} s.", "",

@@ -437,7 +437,7 @@ class Simulation:
                     clouds[cc.name]["tau_fatp_t"] = float(series.column("tau_fatp_t")[-1])
                 clouds[cc.name]["model"] = collision_label(cc)
                 clouds[cc.name]["wall_seconds"] = float(self.particles.seconds[cc.name])
-                if cc.name in self.particles.contact_seconds:
+                if cc.name in self.particles.contact_seconds and cc.name not in self.particles.contact_unknown:
                     clouds[cc.name]["contact_seconds"] = float(self.particles.contact_seconds[cc.name])
         return {
             "particles": clouds,

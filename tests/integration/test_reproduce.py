@@ -1,6 +1,7 @@
 """`stocoll reproduce --scale smoke` and `stocoll report` end to end: every figure and table is produced."""
 
 import json
+import shutil
 
 from click.testing import CliRunner
 
@@ -73,9 +74,20 @@ def test_a_reproduction_run_in_parts_joins_one_report(tmp_path):
     assert "All 2 runs together" in text and text.count("## Configuration of") == 2
     for name in FIGURES:
         assert (joined / f"{name}.png").exists(), name
-    # the same cloud twice, or runs of different flows, are refused with the reason
+    # a joined report needs its own folder; a run given twice, a case in two runs, runs of different flows
+    # or of different lengths are refused with the reason
+    r = CliRunner().invoke(main, ["report", *map(str, parts)])
+    assert r.exit_code != 0 and "--output" in r.output
     r = CliRunner().invoke(main, ["report", str(parts[0]), str(parts[0]), "--output", str(joined)])
-    assert r.exit_code != 0 and "both hold caseI-" in r.output
+    assert r.exit_code != 0 and "given twice" in r.output
+    copy = tmp_path / "copy"
+    shutil.copytree(parts[0], copy)
+    r = CliRunner().invoke(main, ["report", str(parts[0]), str(parts[1]), str(copy), "--output", str(joined)])
+    assert r.exit_code != 0 and "both hold clouds of caseI" in r.output
+    summary = json.loads((copy / "summary.json").read_text())
+    (copy / "summary.json").write_text(json.dumps({**summary, "final_step": summary["final_step"] - 1}))
+    r = CliRunner().invoke(main, ["report", str(parts[1]), str(copy), "--output", str(joined)])
+    assert r.exit_code != 0 and "ended at step" in r.output
     cfg = parts[1] / "config.toml"
     cfg.write_text(cfg.read_text().replace("seed = 1\n", "seed = 2\n", 1))
     r = CliRunner().invoke(main, ["report", *map(str, parts), "--output", str(joined)])

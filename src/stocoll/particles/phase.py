@@ -58,8 +58,10 @@ class ParticlePhase:
         self.stochastic: dict[str, StochasticCollisions] = {}
         #: wall seconds spent advancing each cloud (push and collisions), for the cost of each model
         self.seconds: dict[str, float] = {cc.name: 0.0 for cc in config.particles}
-        #: of ``seconds``, the time DPS clouds spend finding and resolving contacts (the push excluded)
+        #: of ``seconds``, the time DPS clouds spend on collisions: finding, resolving and recording contacts
+        #: and the fluid seen at the moved particles (the push excluded)
         self.contact_seconds: dict[str, float] = {}
+        self.contact_unknown: set[str] = set()
         for cc in config.particles:
             count = cc.particle_count(self.length)
             try:
@@ -214,7 +216,10 @@ class ParticlePhase:
     def load_state(self, d: dict) -> None:
         self._last_sample_step = int(d["last_sample_step"])
         self.seconds.update({k: float(v) for k, v in d.get("seconds", {}).items()})
-        self.contact_seconds.update({k: float(v) for k, v in d.get("contact_seconds", {}).items()})
+        saved = {k: float(v) for k, v in d.get("contact_seconds", {}).items()}
+        self.contact_seconds.update(saved)
+        # a checkpoint written before contact times were kept: this DPS cloud's share is not known
+        self.contact_unknown = {n for n in self._workspaces if n not in saved and self.seconds.get(n, 0.0) > 0}
         for cloud, st, series, cs in zip(self.clouds, self.statistics, self.series, self.collisions):
             c = d[cloud.name]
             if cs is not None:
