@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from stocoll.collisions.partner import CovarianceError, impact_normal, partner_coefficients, tangent_frame
+from stocoll.collisions.partner import (CovarianceError, elastic_changes, impact_normal, partner_coefficients,
+                                       tangent_frame)
 from stocoll.collisions.stochastic import partner_velocities
 from stocoll.philox import ZIG_F, ZIG_K, ZIG_W
 
@@ -109,3 +110,26 @@ def test_impact_points_uniform_on_the_cross_section_on_the_approaching_side():
     t = np.array([tangent_frame(*n[i]) for i in range(m)])
     phi = np.arctan2(np.sum(k * t[:, 3:], axis=1), np.sum(k * t[:, :3], axis=1)) % (2 * np.pi)
     assert stats.kstest(phi / (2 * np.pi), "uniform").pvalue > 1e-3
+
+
+def _weighted_mean_and_error(x, wt):
+    m = np.sum(wt * x) / np.sum(wt)
+    return m, np.std(x) * np.sqrt(np.sum(wt**2)) / np.sum(wt)
+
+
+def test_csop_collisions_keep_energy_and_fluid_covariance_where_sop_loses_covariance():
+    """With Gaussian real particles correlated with the fluid (R_fp = 0.8), an elastic collision with the CSOP
+    partner changes neither |v|^2 nor v.u_f on average over the LFA's |w|-weighted collisions: (v, partner) is
+    exchangeable given u_f (Eq. 18). SOP's partner ignores u_f, so each collision removes covariance (Eq. 47)."""
+    n = 400_000
+    rng = np.random.default_rng(11)
+    for model, keeps_covariance in (("csop", True), ("sop", False)):
+        v, f, w = draw(model, 0.8, 0.6, n=n, seed=4)
+        de, dc, wa = elastic_changes(v, w, f, rng)
+        m_e, s_e = _weighted_mean_and_error(de, wa)
+        m_c, s_c = _weighted_mean_and_error(dc, wa)
+        assert abs(m_e) < 4 * s_e, (model, m_e, s_e)
+        if keeps_covariance:
+            assert abs(m_c) < 4 * s_c, (model, m_c, s_c)
+        else:
+            assert m_c < -10 * s_c, (model, m_c, s_c)

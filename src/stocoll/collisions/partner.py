@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 _INL = dict(cache=True, inline="always")
@@ -119,3 +120,26 @@ def impact_normal(n0, n1, n2, beta, alpha):
     ca = sb * math.cos(alpha)
     sa = sb * math.sin(alpha)
     return cn * n0 + ca * a0 + sa * b0, cn * n1 + ca * a1 + sa * b1, cn * n2 + ca * a2 + sa * b2
+
+
+def elastic_changes(v: np.ndarray, v2: np.ndarray, uf: np.ndarray, rng: np.random.Generator):
+    """One elastic collision of each real particle with its partner, drawn on the host (for analysis and tests).
+
+    ``v``, ``v2``, ``uf``: (3, n) real-particle, partner and fluid-seen
+    velocities [m/s]. The impact point is uniform on the cross-section (``beta``
+    uniform, Eq. 31) and the normal on the approaching side, as the kernel
+    draws them; the real particle's new velocity is ``v - (w.k) k``.
+    Returns the changes of ``|v|^2`` and of ``v . u_f`` [m^2/s^2] and ``|w|``
+    [m/s], each (n,): weighting them by ``|w|`` (times the local ``n_p``)
+    averages them over the collisions the LFA would select.
+    """
+    w = v - v2
+    wa = np.linalg.norm(w, axis=0)
+    wh = w / np.where(wa > 0, wa, 1.0)
+    beta = rng.random(v.shape[1])
+    t = rng.standard_normal(v.shape)
+    t -= np.sum(t * wh, axis=0) * wh
+    t /= np.linalg.norm(t, axis=0)
+    k = np.sqrt(1.0 - beta) * wh + np.sqrt(beta) * t
+    v1 = v - np.sum(w * k, axis=0) * k
+    return np.sum(v1 * v1, axis=0) - np.sum(v * v, axis=0), np.sum((v1 - v) * uf, axis=0), wa
