@@ -211,6 +211,7 @@ def table_rows(run: dict) -> list[dict]:
             "q_fp/(2 q_f@p^2)": a.get("qfp_ratio"), "Eq. 49": a.get("qfp_ratio_theory"),
             "q_p^2 [m^2/s^2]": a.get("q_p2"), "q_fp/2 (Eq. 50)": a.get("qp2_theory"),
             "f_c [1/s]": a.get("collision_frequency"), "Eq. 45 [1/s]": a.get("collision_frequency_eq45"),
+            "Eq. 45 CS g0 [1/s]": a.get("collision_frequency_eq45_cs"),
             "f_c normalised": a.get("collision_frequency_normalised"), "Eq. 55": a.get("collision_frequency_eq55"),
             "R_pp coll": a.get("r_pp"), "mean angle [rad]": a.get("mean_collision_angle"),
             "mean |w| [m/s]": a.get("mean_relative_velocity"),
@@ -436,6 +437,12 @@ def fig13(run, out):
     _scatter(axes[1], run, "collision_frequency_eq45", "collision_frequency")
     lim = max(1.0, *(float(np.nanmax(ds.collision_frequency.values)) for ds in run["clouds"].values()))
     axes[1].plot([0, lim], [0, lim], "k-", lw=1, label="= Eq. 45 (g0 = 1)")
+    for (case, model), a in run["averages"].items():  # the same with the dense-gas g0 at the cloud's alpha_p
+        if model == "dps" and math.isfinite(a.get("collision_frequency_eq45_cs", math.nan)):
+            axes[1].plot(a["collision_frequency_eq45"], a["collision_frequency_eq45_cs"], marker=CASE_MARK[case],
+                         color="0.55", ls="none", ms=7, mfc="none")
+    axes[1].plot([], [], marker="o", color="0.55", ls="none", mfc="none",
+                 label="Eq. 45 with Carnahan-Starling g0 (DPS clouds)")
     _legend_models(axes[0], run)
     axes[0].set(xlabel=r"$\eta_r$", ylabel=r"$f_c / (4\sqrt{\pi} d_p^2 n_p \sigma_{f@p})$",
                 title="normalised collision frequency (Fig. 13)")
@@ -588,10 +595,11 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
                          ["case", "particles", "St_t", "R_fp", "R_fp Table 3", "R_fp^coll", "R_fp^coll Table 3"]),
           "", markdown_table(rows, ["case", "model", "R_fp", "R_fp^coll", "q_fp/(2 q_f@p^2)", "Eq. 49",
                                     "q_p^2 [m^2/s^2]", "q_fp/2 (Eq. 50)", "f_c [1/s]", "Eq. 45 [1/s]",
-                                    "f_c normalised", "Eq. 55", "R_pp coll", "mean angle [rad]", "mean |w| [m/s]",
+                                    "Eq. 45 CS g0 [1/s]", "f_c normalised", "Eq. 55", "R_pp coll", "mean angle [rad]", "mean |w| [m/s]",
                                     "cost / DPS"]), "",
-          "`cost / DPS`: wall time spent advancing the cloud (push and collisions) over the DPS cloud of the "
-          "same case, in the same run.", "",
+          "`Eq. 45`: with `g0 = 1` (the paper's); `Eq. 45 CS g0`: times the Carnahan-Starling `g0` at the "
+          "cloud's volume fraction. `cost / DPS`: wall time spent advancing the cloud (push and collisions) over "
+          "the DPS cloud of the same case, in the same run.", "",
           "## The stochastic models against DPS", "",
           "Difference from the DPS cloud of the same case (the same particles on the same flow):", "",
           markdown_table(versus_dps_rows(rows), ["case", "model", *VERSUS_DPS, "cost / DPS"]), "",
