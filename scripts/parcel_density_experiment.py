@@ -13,7 +13,8 @@ the variants differ in one setting each:
 
 - ``csop-lfa``: as the reproduction (local ``n_p`` from the 3x3x3 cells, global estimates);
 - ``csop-lfa-global``: the global ``n_p``;
-- ``csop-lfa-cells``: local ``n_p`` and per-cell estimates of sigma_p, sigma_f, R_fp (4^3 cells);
+- ``csop-lfa-cells``: local ``n_p`` and per-cell estimates of sigma_p, sigma_f, R_fp (4^3 cells; R_pp
+  projected onto Eq. 26 where a cell's R_fp needs it);
 - ``csop-gfa``: as the reproduction.
 
 The flow, seeded, is the reproduction's (one-way coupling), so ``analyse``
@@ -34,7 +35,7 @@ import xarray as xr
 VARIANTS = {
     "csop-lfa": {},
     "csop-lfa-global": {"number_density": "global"},
-    "csop-lfa-cells": {"estimates": "cells"},
+    "csop-lfa-cells": {"estimates": "cells", "covariance": "project"},  # a cell may leave Eq. 26 early on
     "csop-gfa": {},
 }
 
