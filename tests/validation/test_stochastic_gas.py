@@ -218,7 +218,7 @@ def test_parcels_scale_the_partner_number_density(frequency, number_density):
     w, steps = 3.0, 10
     cloud, sc, st, e0, q = run_gas("sop", frequency, 0.0, steps, number_density=number_density, weight=w)
     sigma = math.sqrt(2 * np.mean(q) / 3)
-    n = (w * N - 1) / L**3
+    n = w * (N - 1) / L**3  # partners: the other parcels, each of w real particles
     f45 = 4 * math.sqrt(math.pi) * D**2 * n * sigma  # = pi d^2 n <|w|> for R_pp = 0
     dtp = DT / SUBSTEPS
     f = measured_frequency(st, steps)

@@ -102,7 +102,7 @@ def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids
     Push as :func:`stocoll.particles.kernels.advance`. Collision inputs: ``algorithm``
     (0 LFA, 1 GFA); ``lfa_rate = g0 pi d^2 dt`` [m^3]; ``number_density`` the
     global ``n_p`` [1/m^3], or, if ``counts`` is (N, N, N), the local
-    ``n_p = (weight counts[cell] - 1) inv_block_volume`` (``weight`` real particles per computational
+    ``n_p = weight (counts[cell] - 1) inv_block_volume`` (``weight`` real particles per computational
     one; ``inv_block_volume = 1 / (27 dx^3)``); ``coefs`` (est_side^3, 4): per
     estimate cell (one cell for global estimates) the partner coefficients
     ``(a, b', c')`` and the GFA's ``P``; ``restitution`` ``e_c``; key
@@ -168,7 +168,9 @@ def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids
                                 i = min(int(x0 * inv_dx), n - 1)
                                 j = min(int(x1 * inv_dx), n - 1)
                                 k = min(int(x2 * inv_dx), n - 1)
-                                npl = max(weight * counts[i, j, k] - 1.0, 0.0) * inv_block_volume
+                                # the particle's own parcel is not among its partners: with weight W it
+                                # would add W - 1 co-located siblings, (W - 1) / (27 dx^3) too many
+                                npl = weight * max(counts[i, j, k] - 1.0, 0.0) * inv_block_volume
                             if uniform(r[3]) < -math.expm1(-lfa_rate * npl * wabs):
                                 hit = True
                                 q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
@@ -264,7 +266,7 @@ class StochasticCollisions:
         self.stats = statistics
         volume = length**3
         represented = s.weight * cloud.count
-        self.number_density = max(represented - 1.0, 0.0) / volume  # partners: the others
+        self.number_density = s.weight * max(cloud.count - 1.0, 0.0) / volume  # partners: the other parcels
         self.volume_fraction = represented * math.pi * cloud.diameter**3 / 6.0 / volume
         self.g0 = radial_distribution(s.g0, self.volume_fraction)
         self.inv_block_volume = 1.0 / (27.0 * (length / grid_points) ** 3)
