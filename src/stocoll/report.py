@@ -506,7 +506,7 @@ def _wall_section(run: dict) -> list[str]:
     for p in parts:
         s = p["summary"]
         t = s.get("timers", {})
-        clouds = {k: a for k, a in s.get("particles", {}).items()}
+        clouds = s.get("particles", {})
         coll_wall = sum(a.get("wall_seconds") or 0.0 for k, a in clouds.items() if split_name(k))
         dps = [a for k, a in clouds.items() if a.get("model") == "dps" or k.endswith("-dps")]
         known = [a["contact_seconds"] for a in dps if "contact_seconds" in a]
