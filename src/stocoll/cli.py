@@ -171,7 +171,7 @@ def reproduce(scale, cases, run_dir, progress, verbose):
 @click.option("--sweep", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="cost_sweep.json of benchmarks/cost_sweep.py for Fig. 6 (default: RUN_DIR/cost_sweep.json).")
 @click.option("--output", type=click.Path(file_okay=False, path_type=Path),
-              help="Folder to write the report to (default: the first RUN_DIR's report/).")
+              help="Folder to write the report to (default: RUN_DIR/report/; required with several RUN_DIRs).")
 def report(run_dirs, sweep, output):
     """Write report.md (the paper's figures and Table 3) from the saved output of a reproduction.
 
