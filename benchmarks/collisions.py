@@ -89,9 +89,9 @@ def measure(u, count: int, steps: int, diameter: float = D) -> None:
 
 def measure_stochastic(u, count: int, steps: int) -> None:
     """Fluid steps (10 sub-steps) with each stochastic model against the collision-free push, same run."""
-    from stocoll.collisions.stochastic import StochasticCollisions
-    from stocoll.config.schema import ParticleCloudConfig
-    from stocoll.statistics.collisions import CollisionStatistics
+    from stocoll.collisions import COLLISION_MODELS
+    from stocoll.kernels import NUMBA
+    from stocoll.particles import StepContext
 
     substeps = 10
     density = "local" if count >= 400_000 else "global"
@@ -100,13 +100,16 @@ def measure_stochastic(u, count: int, steps: int) -> None:
     models = {}
     for model in ("sop", "csop"):
         for freq in ("gfa", "lfa"):
-            cc = ParticleCloudConfig(name=f"{model}-{freq}", count=count, diameter=D, density=RHO_P,
-                                     collisions=model, stochastic=dict(frequency=freq, number_density=density,
-                                                                       r_fp=0.82, lagrangian_time=0.026))
-            sc = StochasticCollisions(cc, c, L, 64, DT * substeps, substeps, K.SCHILLER_NAUMANN,
-                                      CollisionStatistics(1))
-            sc.initialize(c)
-            models[cc.name] = sc
+            name = f"{model}-{freq}"
+            sc = COLLISION_MODELS[model](frequency=freq, number_density=density, r_fp=0.82, lagrangian_time=0.026,
+                                         seed=3, stream=name)
+            sc.bind(c, L, 64, DT * substeps, substeps)
+            sc.initialize(c, NUMBA)
+            models[name] = sc
+
+    def advance(sc, step, time):
+        c.collisions = sc
+        return sum(r.count for r in c.advance(StepContext(u, 64 / L, L, DT, substeps, step, time, NUMBA)))
 
     def push():
         K.advance(c.x, c.v, c.uf, u, 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, substeps, K.TRICUBIC,
@@ -118,7 +121,7 @@ def measure_stochastic(u, count: int, steps: int) -> None:
 
     push()
     for sc in models.values():
-        sc.advance(c, u, 64 / L, K.TRICUBIC, K.VERLET, 0, 0.0)  # compile
+        advance(sc, 0, 0.0)  # compile
     times = {name: 0.0 for name in ("push", *models)}
     colls = dict.fromkeys(models, 0)
     for step in range(steps):  # interleaved, so drifts of the machine hit all alike
@@ -128,11 +131,9 @@ def measure_stochastic(u, count: int, steps: int) -> None:
         times["push"] += time.perf_counter() - t0
         for name, sc in models.items():
             reset()
-            before = sc.stats.total
             t0 = time.perf_counter()
-            sc.advance(c, u, 64 / L, K.TRICUBIC, K.VERLET, step + 1, (step + 1) * DT * substeps)
+            colls[name] += advance(sc, step + 1, (step + 1) * DT * substeps)
             times[name] += time.perf_counter() - t0
-            colls[name] += sc.stats.total - before
     tp = times["push"] / steps
     print(f"{count} particles, stochastic models ({density} n_p for the LFA), fluid step of {substeps} sub-steps")
     print(f"  push (collision-free, {substeps} sub-steps)  {tp * 1e3:8.2f} ms   "

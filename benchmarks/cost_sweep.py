@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
+from stocoll.collisions import COLLISION_MODELS
 from stocoll.collisions.dps import Workspace, collide_substep
-from stocoll.collisions.stochastic import StochasticCollisions
-from stocoll.config.schema import ParticleCloudConfig
+from stocoll.kernels import NUMBA
+from stocoll.particles import StepContext
 from stocoll.particles import kernels as K
-from stocoll.statistics.collisions import CollisionStatistics
 
 from particles import DT, RHO_P, D, L, case_cloud, field  # noqa: E402  (same directory)
 
@@ -56,12 +56,16 @@ def sweep(u, count: int, steps: int) -> dict[str, float]:
     runners = {"none": none_step, "dps": dps_step}
     for model in MODELS[2:]:
         kind, freq = model.split("-")
-        cc = ParticleCloudConfig(name=model, count=count, diameter=D, density=RHO_P, collisions=kind,
-                                 stochastic=dict(frequency=freq, number_density="local", r_fp=0.82,
-                                                 lagrangian_time=0.026))
-        sc = StochasticCollisions(cc, c, L, 64, DT * SUBSTEPS, SUBSTEPS, K.SCHILLER_NAUMANN, CollisionStatistics(1))
-        sc.initialize(c)
-        runners[model] = (lambda s: (lambda step: s.advance(c, u, 64 / L, K.TRICUBIC, K.VERLET, step + 1, 1.0)))(sc)
+        sc = COLLISION_MODELS[kind](frequency=freq, number_density="local", r_fp=0.82, lagrangian_time=0.026, seed=3,
+                                    stream=model)
+        sc.bind(c, L, 64, DT * SUBSTEPS, SUBSTEPS)
+        sc.initialize(c, NUMBA)
+
+        def stochastic_step(step, sc=sc):
+            c.collisions = sc
+            c.advance(StepContext(u, 64 / L, L, DT, SUBSTEPS, step + 1, 1.0, NUMBA))
+
+        runners[model] = stochastic_step
     for f in runners.values():  # compile
         reset()
         f(0)

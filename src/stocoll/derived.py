@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from .config import SimulationConfig
+from .fluid import SCHEMES, cfl_bound
 from .grid import PeriodicBox, SpectralGrid
+from .particles import BYTES_PER_PARTICLE, stokes_time, volume_fraction
 
 
 def derived_quantities(cfg: SimulationConfig) -> list[str]:
-    from .simulation import cfl_bound
-
+    """Lines of derived quantities of ``cfg`` (grid, forcing band, CFL estimates, particles, memory)."""
     box = PeriodicBox(cfg.box.length, cfg.numerics.grid_points)
     grid = SpectralGrid(box)
     nu = cfg.fluid.kinematic_viscosity
@@ -34,21 +35,21 @@ def derived_quantities(cfg: SimulationConfig) -> list[str]:
         lines.append(f"target rms velocity u'         {urms:.4g} m/s")
         # max(|u|+|v|+|w|) is about 7.7 u' in the paper's forced flow (hit preset, 64^3)
         lines.append(f"CFL estimate (max|u|+|v|+|w| ~ 8 u') {dt * 8 * urms / box.spacing:.3g}")
-    bound = cfl_bound(cfg)
+    bound = cfl_bound(SCHEMES[cfg.numerics.scheme], grid)
     lines.append(f"CFL linear stability bound     {bound:.3g} ({cfg.numerics.scheme})")
     lines.append(f"viscous factor nu kmax^2 dt    {nu * 3 * grid.kmax_dealiased**2 * dt:.3g} (integrated exactly)")
     for cc in cfg.particles:
         n_p = cc.particle_count(cfg.box.length)
-        alpha = n_p * np.pi * cc.diameter**3 / 6 / cfg.box.length**3
+        alpha = volume_fraction(n_p, cfg.box.length, cc.diameter)
         if cc.tracer:
             lines.append(f"particles {cc.name:12s} {n_p} tracers")
         else:
-            tau = cc.density * cc.diameter**2 / (18 * cfg.fluid.viscosity)
+            tau = stokes_time(cc.density, cc.diameter, cfg.fluid.viscosity)
             lines.append(f"particles {cc.name:12s} {n_p} (volume fraction {alpha:.4f}), Stokes tau_p {tau:.4g} s "
                          f"= {tau / dt:.3g} dt_f, {cc.drag}, {cc.interpolation}, {cc.integrator}, "
                          f"collisions {cc.collisions}" + (f" (e_c = {cc.restitution:g})" if cc.collisions != "none" else "")
                          + "; "
-                         f"{n_p * 104 / 2**20:.0f} MiB")
+                         f"{n_p * BYTES_PER_PARTICLE / 2**20:.0f} MiB")
     if cfg.particles:
         lines.append(f"particle sub-step dt_p                {dt / cfg.numerics.particle_substeps:.4g} s "
                      f"({cfg.numerics.particle_substeps} per fluid step)")

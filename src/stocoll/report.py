@@ -37,6 +37,8 @@ from .reproduction import CASES, MODELS, split_name
 TABLE3 = {"caseI": (0.82, 0.77), "caseII": (0.74, 0.69), "caseIII": (0.61, 0.56), "caseIV": (0.46, 0.42)}
 #: St_t of the paper's cases (caseI stated, the others from shared/paper/cases.md)
 PAPER_ST = {"caseI": 0.79, "caseII": 1.5, "caseIII": 2.9, "caseIV": 5.8}
+#: the model every other is read against: the paper's LES-DPS (deterministic hard spheres)
+REFERENCE = "dps"
 LABEL = {"dps": "LES-DPS", "sop-lfa": "SOP-LFA", "sop-gfa": "SOP-GFA", "csop-lfa": "CSOP-LFA", "csop-gfa": "CSOP-GFA"}
 #: model -> (colour, line style, marker); LFA and GFA of one model in two shades, so markers tell them apart
 STYLE = {"dps": ("k", "-", "o"), "sop-lfa": ("tab:blue", "--", "s"), "sop-gfa": ("tab:cyan", ":", "D"),
@@ -206,8 +208,8 @@ def table_rows(run: dict) -> list[dict]:
         own = wall.get(f"{case}-{model}")
         rows.append({
             "case": case, "model": model, "particles": int(ds.attrs.get("particles", 0)), "St_t": a.get("st_t"),
-            "R_fp": a.get("r_fp"), "R_fp Table 3": TABLE3[case][0] if model == "dps" else math.nan,
-            "R_fp^coll": a.get("r_fp_coll"), "R_fp^coll Table 3": TABLE3[case][1] if model == "dps" else math.nan,
+            "R_fp": a.get("r_fp"), "R_fp Table 3": TABLE3[case][0] if model == REFERENCE else math.nan,
+            "R_fp^coll": a.get("r_fp_coll"), "R_fp^coll Table 3": TABLE3[case][1] if model == REFERENCE else math.nan,
             "q_fp/(2 q_f@p^2)": a.get("qfp_ratio"), "Eq. 49": a.get("qfp_ratio_theory"),
             "q_p^2 [m^2/s^2]": a.get("q_p2"), "q_fp/2 (Eq. 50)": a.get("qp2_theory"),
             "f_c [1/s]": a.get("collision_frequency"), "Eq. 45 [1/s]": a.get("collision_frequency_eq45"),
@@ -229,11 +231,11 @@ VERSUS_DPS = ("q_p^2 [m^2/s^2]", "q_fp/(2 q_f@p^2)", "R_fp", "R_fp^coll", "f_c [
 
 def versus_dps_rows(rows: list[dict]) -> list[dict]:
     """Each stochastic cloud's numbers as relative differences from the DPS cloud of its case [%]."""
-    dps = {r["case"]: r for r in rows if r["model"] == "dps"}
+    dps = {r["case"]: r for r in rows if r["model"] == REFERENCE}
     out = []
     for r in rows:
         ref = dps.get(r["case"])
-        if r["model"] == "dps" or ref is None:
+        if r["model"] == REFERENCE or ref is None:
             continue
         d = {"case": r["case"], "model": r["model"]}
         for k in VERSUS_DPS:
@@ -280,7 +282,7 @@ def fig02(run, out):
     fig, axes = _per_case_axes(plt, run["cases"])
     z = np.linspace(-5, 5, 200)
     for ax, case in zip(axes[0], run["cases"]):
-        ds = run["clouds"].get((case, "dps")) or next(d for (c, _), d in run["clouds"].items() if c == case)
+        ds = run["clouds"].get((case, REFERENCE)) or next(d for (c, _), d in run["clouds"].items() if c == case)
         ax.semilogy(ds.component_bin, ds.pdf_v, "k-", label="particle $v_i/\\sigma_p$")
         ax.semilogy(ds.component_bin, ds.pdf_uf, "b--", label="fluid seen $u_{f@p,i}/\\sigma_f$")
         ax.semilogy(z, np.exp(-z**2 / 2) / np.sqrt(2 * np.pi), "r:", label="Gaussian N(0, 1)")
@@ -292,7 +294,7 @@ def fig02(run, out):
 def fig04(run, out):
     plt = _plt()
     case = run["cases"][0]
-    models = [m for m in ("dps", "csop-lfa", "csop-gfa") if (case, m) in run["clouds"]]
+    models = [m for m in (REFERENCE, "csop-lfa", "csop-gfa") if (case, m) in run["clouds"]]
     fig, axes = plt.subplots(1, len(models) + 1, figsize=(4.2 * (len(models) + 1), 3.8), constrained_layout=True,
                              squeeze=False)
     th = np.linspace(0, 2 * np.pi, 200)
@@ -338,7 +340,7 @@ def _scatter(ax, run, x: str, y: str) -> None:
     """One marker per cloud at its averages ``(x, y)``: colour by model, shape by case, filled for DPS."""
     for (case, model), a in run["averages"].items():
         col = STYLE[model][0]
-        ax.plot(a[x], a[y], marker=CASE_MARK[case], color=col, ls="none", mfc=col if model == "dps" else "none")
+        ax.plot(a[x], a[y], marker=CASE_MARK[case], color=col, ls="none", mfc=col if model == REFERENCE else "none")
 
 
 def fig07(run, out):
@@ -360,7 +362,7 @@ def fig08(run, out):
     plt = _plt()
     fig, axes = _per_case_axes(plt, run["cases"])
     for ax, case in zip(axes[0], run["cases"]):
-        for model in ("dps", "sop-lfa", "csop-lfa"):
+        for model in (REFERENCE, "sop-lfa", "csop-lfa"):
             ds = run["clouds"].get((case, model))
             if ds is None:
                 continue
@@ -385,7 +387,7 @@ def fig09(run, out):
                 continue
             col, ls, _ = STYLE[model]
             ax.plot(ds.time, ds.q_p2, color=col, ls=ls, label=LABEL[model])
-        ds = run["clouds"].get((case, "dps"))
+        ds = run["clouds"].get((case, REFERENCE))
         if ds is not None:
             ax.plot(ds.time, ds.qp2_theory, color="0.6", lw=1, label="DPS $q_{fp}/2$ (Eq. 50)")
         ax.axvline(hold, color="0.8", lw=1)
@@ -402,7 +404,7 @@ def fig10(run, out):
     ax.plot(st, [correlation.zaichik(s, 0.4) for s in st], "k--", label="Zaichik et al., Eq. 53 (z = 0.4)")
     _scatter(ax, run, "st_t", "r_pp")
     for (case, model), a in run["averages"].items():
-        if model == "dps":
+        if model == REFERENCE:
             ax.plot(a["st_t"], a["r_fp"] ** 2, marker="*", color="tab:green", ls="none", ms=9)
     for case, (rfp, _) in TABLE3.items():
         ax.plot(PAPER_ST[case], rfp**2, marker="*", color="0.6", ls="none", ms=9, mfc="none")
@@ -438,7 +440,7 @@ def fig13(run, out):
     lim = max(1.0, *(float(np.nanmax(ds.collision_frequency.values)) for ds in run["clouds"].values()))
     axes[1].plot([0, lim], [0, lim], "k-", lw=1, label="= Eq. 45 (g0 = 1)")
     for (case, model), a in run["averages"].items():  # the same with the dense-gas g0 at the cloud's alpha_p
-        if model == "dps" and math.isfinite(a.get("collision_frequency_eq45_cs", math.nan)):
+        if model == REFERENCE and math.isfinite(a.get("collision_frequency_eq45_cs", math.nan)):
             axes[1].plot(a["collision_frequency_eq45"], a["collision_frequency_eq45_cs"], marker=CASE_MARK[case],
                          color="0.55", ls="none", ms=7, mfc="none")
     axes[1].plot([], [], marker="o", color="0.55", ls="none", mfc="none",
@@ -455,7 +457,7 @@ def fig13(run, out):
 def _legend_models(ax, run, extra=()):
     from matplotlib.lines import Line2D
 
-    handles = [Line2D([], [], color=STYLE[m][0], marker="o", ls="none", mfc=STYLE[m][0] if m == "dps" else "none",
+    handles = [Line2D([], [], color=STYLE[m][0], marker="o", ls="none", mfc=STYLE[m][0] if m == REFERENCE else "none",
                       label=LABEL[m]) for m in MODELS if any(k[1] == m for k in run["clouds"])]
     handles += [Line2D([], [], color="0.3", marker=CASE_MARK[c], ls="none", label=c) for c in run["cases"]]
     handles += [Line2D([], [], color=col, marker="*", ls="none", mfc="none", label=lab) for col, lab in extra]
@@ -508,7 +510,7 @@ def _wall_section(run: dict) -> list[str]:
         t = s.get("timers", {})
         clouds = s.get("particles", {})
         coll_wall = sum(a.get("wall_seconds") or 0.0 for k, a in clouds.items() if split_name(k))
-        dps = [a for k, a in clouds.items() if a.get("model") == "dps" or k.endswith("-dps")]
+        dps = [a for k, a in clouds.items() if a.get("model") == REFERENCE or k.endswith("-" + REFERENCE)]
         known = [a["contact_seconds"] for a in dps if "contact_seconds" in a]
         contacts = (f"{sum(known):.0f} s" if dps and len(known) == len(dps) else
                     "not recorded (a run of an older version, or resumed from one)" if dps else "none (no DPS cloud)")
@@ -591,7 +593,7 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
           f"{cfg.output.averages_start_time:g} s; collision PDFs and running means from "
           f"t = {cfg.output.pdf_start_time:g} s.", "",
           "## Table 3 and the theory, per case and model", "",
-          markdown_table([r for r in rows if r["model"] == "dps"],
+          markdown_table([r for r in rows if r["model"] == REFERENCE],
                          ["case", "particles", "St_t", "R_fp", "R_fp Table 3", "R_fp^coll", "R_fp^coll Table 3"]),
           "", markdown_table(rows, ["case", "model", "R_fp", "R_fp^coll", "q_fp/(2 q_f@p^2)", "Eq. 49",
                                     "q_p^2 [m^2/s^2]", "q_fp/2 (Eq. 50)", "f_c [1/s]", "Eq. 45 [1/s]",

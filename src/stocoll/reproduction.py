@@ -43,7 +43,10 @@ SCALES = {
         "numerics.grid_points=16", "output.statistics=4", "output.spectra=8", "output.checkpoint=20",
         "output.progress=10", "output.particle_statistics=4", "output.autocorrelation_window=0.005",
         "output.autocorrelation_points=512", "output.particle_autocorrelation_window=0.005",
-        "output.pdf_start_time=0.0", "output.averages_start_time=0.005")),
+        "output.pdf_start_time=0.0", "output.averages_start_time=0.005",
+        # the collision models' fluid time scales on the statistics' schedule, from the same autocorrelation
+        "numerics.flow_timescales.every=4", "numerics.flow_timescales.autocorrelation_window=0.005",
+        "numerics.flow_timescales.autocorrelation_points=512")),
 }
 SMOKE_COUNT = 400
 SMOKE_START_STEP = 5

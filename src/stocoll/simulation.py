@@ -5,16 +5,21 @@ Order of work in :meth:`Simulation.run` (written once, here):
 0. at step 0 only: statistics, spectra and snapshot of the initial field;
 1. particles: every cloud advanced over ``dt`` in ``particle_substeps`` sub-steps
    on the fluid velocity at ``t_n``, frozen (one-way coupling; re-sorted by
-   cell every ``particle_sort_every`` steps);
+   cell every ``particle_sort_every`` steps), its collision records handed
+   to its recorder;
    then ``fluid.step()`` (forcing update, Runge–Kutta stages; records the CFL
    number; reuses the physical velocity of the particle step);
 2. CFL check: warning above ``cfl_warn``, :class:`SimulationDiverged` above ``cfl_abort``;
 3. NaN/Inf check (schedule ``nan_check``);
-4. Eulerian autocorrelation sample (schedule ``autocorrelation``);
-5. statistics, spectra, snapshots; particle statistics, autocorrelation
-   samples and PDFs (their schedules);
-6. progress line (schedule ``progress``);
-7. checkpoint (schedule ``checkpoint``, and always at the end or on Ctrl-C).
+4. Eulerian autocorrelation samples (``numerics.flow_timescales`` for the
+   collision models, ``output.autocorrelation`` for the output; one sampler
+   when their settings agree);
+5. the fluid time scales fed to the collision models (``numerics.flow_timescales.every``):
+   physics, on a schedule of its own, so the output never changes the particles;
+6. statistics, spectra, snapshots; particle statistics, autocorrelation
+   samples and PDFs (their ``output`` schedules);
+7. progress line (schedule ``progress``);
+8. checkpoint (schedule ``checkpoint``, and always at the end or on Ctrl-C).
 
 Every schedule is a function of the step index alone, so a checkpoint that
 restores the fluid, the forcing's random stream and state, the
@@ -39,15 +44,18 @@ import numpy as np
 
 from . import __version__
 from .backend import make_backend
+from .collisions import COLLISION_MODELS
 from .config import SimulationConfig, config_to_toml, load_config
-from .fluid import FORCINGS, FluidSolver, NoSGS, SimulationDiverged, Smagorinsky
-from .fluid import initial as initial_fields
+from .fluid import FORCINGS, INITIAL_CONDITIONS, SCHEMES, SGS_MODELS, FluidSolver, SimulationDiverged
+from .fluid import cfl_bound
 from .grid import PeriodicBox, SpectralGrid
 from .io import TimeSeries, load_checkpoint, save_checkpoint
 from .io.atomic import atomic_write
 from .io.snapshots import write_particle_snapshot, write_velocity_snapshot
-from .particles.phase import ParticlePhase
-from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidStatistics
+from .kernels import kernel_backend
+from .particles import Mover, ParticleCloud, ParticlePhase, make_cloud
+from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidStatistics, energy_spectrum
+from .statistics.recorder import CloudRecorder
 from .threads import set_threads
 
 log = logging.getLogger("stocoll")
@@ -60,46 +68,63 @@ RUNNING_ESTIMATES = ("eulerian_integral_time",)
 
 
 def build_sgs(config: SimulationConfig, box: PeriodicBox):
-    if config.sgs.model == "smagorinsky":
-        return Smagorinsky(constant=config.sgs.constant, filter_width=box.spacing)
-    return NoSGS()
+    """The sub-grid model named by ``sgs.model``."""
+    return SGS_MODELS[config.sgs.model].from_config(config.sgs, box.spacing)
 
 
 def build_forcing(config: SimulationConfig):
-    f = config.forcing
-    cls = FORCINGS[f.scheme]
-    if f.scheme == "triggered":
-        return cls(target_energy=f.target_energy, kappa_min=f.kappa_min, kappa_max=f.kappa_max,
-                   correlation_time=f.correlation_time, spectrum_exponent=f.spectrum_exponent,
-                   amplitude=f.amplitude, seed=f.seed)
-    if f.scheme == "linear":
-        return cls(target_energy=f.target_energy, relaxation_time=f.relaxation_time)
-    return cls()
+    """The forcing scheme named by ``forcing.scheme``."""
+    return FORCINGS[config.forcing.scheme].from_config(config.forcing)
 
 
 def build_initial_field(config: SimulationConfig, grid: SpectralGrid, backend) -> np.ndarray:
-    ic = config.initial
-    if ic.kind == "random":
-        return initial_fields.random_isotropic(grid, ic.energy, ic.peak_wavenumber, ic.seed)
-    if ic.kind == "taylor_green":
-        return initial_fields.taylor_green(grid, ic.velocity, backend)
-    if ic.kind == "taylor_green_2d":
-        return initial_fields.taylor_green_2d(grid, ic.velocity, backend)
-    return initial_fields.rest(grid)
+    """Fourier coefficients of the initial field named by ``initial.kind``."""
+    return INITIAL_CONDITIONS[config.initial.kind](grid, config.initial, backend)
 
 
-def cfl_bound(config: SimulationConfig) -> float:
-    """Linear advective stability bound of ``dt max(|u|+|v|+|w|) / dx`` for the scheme.
+def build_cloud(cc, config: SimulationConfig) -> ParticleCloud:
+    """A cloud from its ``[[particles]]`` table: random non-overlapping positions, its mover and collision
+    model resolved through their registries, kernel coefficients from the fluid."""
+    mover = Mover(cc.drag, cc.interpolation, cc.integrator, tracer=cc.tracer)
+    model = COLLISION_MODELS[cc.collisions].from_config(cc)
+    try:
+        cloud = make_cloud(cc.particle_count(config.box.length), config.box.length, cc.diameter, cc.density, cc.seed,
+                           name=cc.name, mover=mover, collisions=model)
+    except ValueError as err:
+        raise ValueError(f"particles {cc.name!r}: {err}") from None
+    cloud.initial_velocity = cc.initial_velocity
+    cloud.set_fluid(config.fluid.density, config.fluid.viscosity)
+    return cloud
 
-    A Fourier mode ``k`` advected by ``u`` has the eigenvalue ``i k.u``, at most
-    ``i kmax (|u|+|v|+|w|)`` with ``kmax dx = 2 pi / 3 * (2 cutoff / N)`` after
-    dealiasing; the scheme is stable while that stays inside its
-    imaginary-axis interval.
+
+class FlowTimescales:
+    """The fluid's time scales fed to the collision models, on their own schedule (``numerics.flow_timescales``).
+
+    ``T_L`` is the Eulerian integral time ``T_E`` from ``autocorrelation`` (an
+    :class:`~stocoll.statistics.fluid.EulerianAutocorrelation`), or the large-eddy
+    time ``L_11/u'`` while ``T_E`` is not yet known; the Taylor time
+    ``lambda/u'`` serves Zaichik's ``z``.
     """
-    from .fluid.timestepping import SCHEMES
 
-    grid = SpectralGrid(PeriodicBox(config.box.length, config.numerics.grid_points))
-    return SCHEMES[config.numerics.scheme].imaginary_stability / (grid.kmax_dealiased * grid.box.spacing)
+    def __init__(self, settings, autocorrelation: EulerianAutocorrelation, first_sample: int):
+        self.every = settings.every
+        self.autocorrelation = autocorrelation
+        self.first_sample = first_sample
+        self.statistics = FluidStatistics(autocorrelation)
+
+    def due(self, step: int) -> bool:
+        return step % self.every == 0
+
+    def sample_due(self, step: int) -> bool:
+        return step >= self.first_sample and step % self.autocorrelation.interval == 0
+
+    def compute(self, fluid) -> tuple[float, float, dict]:
+        """``(T_L [s], Taylor time [s], the fluid statistics they come from)``."""
+        values = self.statistics.compute(fluid)
+        t_l = values.get("eulerian_integral_time", np.nan)
+        if not (np.isfinite(t_l) and t_l > 0):
+            t_l = values.get("eddy_turnover_time", np.nan)
+        return float(t_l), float(values.get("taylor_time", np.nan)), values
 
 
 @dataclass
@@ -127,10 +152,19 @@ class Simulation:
         Where everything is written. Default: ``<output_dir>/<name>-<UTC time>``.
     write : bool
         False for an in-memory run (no files; for tests and notebooks).
+    clouds : sequence of ParticleCloud, optional
+        The particle clouds as components (each with its mover and collision
+        model), instead of those of ``config.particles``.
+    forcing, sgs : optional
+        A forcing scheme (:data:`stocoll.fluid.FORCINGS`) and a sub-grid model
+        (:data:`stocoll.fluid.SGS_MODELS`) as components, instead of the config's.
+
+    Components passed directly are not in the run directory's ``config.toml``:
+    :meth:`resume` then needs them again.
     """
 
     def __init__(self, config: SimulationConfig | str | Path, run_dir: str | Path | None = None,
-                 write: bool = True, _wisdom: bytes | None = None):
+                 write: bool = True, *, clouds=None, forcing=None, sgs=None, _wisdom: bytes | None = None):
         if not isinstance(config, SimulationConfig):
             config = load_config(config)
         self.config = config
@@ -141,14 +175,24 @@ class Simulation:
         self.grid = SpectralGrid(self.box)
         self.backend = make_backend(self.grid, library=n.fft_library, threads=self.threads,
                                     planner=n.fft_planner, wisdom=_wisdom, parallelism=n.fft_parallelism)
+        self.kernels = kernel_backend(n.kernels)
         self.fluid = FluidSolver(self.grid, self.backend, config.fluid.kinematic_viscosity,
-                                 build_sgs(config, self.box), build_forcing(config), n.scheme, n.time_step)
+                                 sgs if sgs is not None else build_sgs(config, self.box),
+                                 forcing if forcing is not None else build_forcing(config), n.scheme, n.time_step)
         self.fluid.set_state(build_initial_field(config, self.grid, self.backend))
-        self.particles = ParticlePhase(config, n.grid_points) if config.particles else None
-        if self.particles is not None:
+        if clouds is None:
+            clouds = [build_cloud(cc, config) for cc in config.particles]
+        self.particles = None
+        if clouds:
+            self.particles = ParticlePhase(clouds, length=self.box.length, grid_points=n.grid_points,
+                                           dt=n.time_step, substeps=n.particle_substeps,
+                                           sort_every=n.particle_sort_every, kernels=self.kernels)
             self.particles.initialize(self.fluid.velocity())
+            for cloud in self.particles:
+                cloud.recorder = CloudRecorder(cloud, config.output, n.time_step)
+        self._last_particle_sample = 0
         self.total_steps = config.total_steps
-        bound = cfl_bound(config)
+        bound = cfl_bound(self.fluid.tableau, self.grid)
         self.cfl_warn = n.cfl_warn if n.cfl_warn is not None else bound
         self.cfl_abort = n.cfl_abort if n.cfl_abort is not None else 2.0 * self.cfl_warn
         self.cfl_warned = False
@@ -161,6 +205,8 @@ class Simulation:
             self.autocorrelation = EulerianAutocorrelation(n.grid_points, out.autocorrelation_points, interval,
                                                            lags, n.time_step)
         self.statistics = FluidStatistics(self.autocorrelation)
+        self.timescales = self._flow_timescales()
+        self._timescale_values = (-1, None)
         self.series = TimeSeries(FLUID_VARIABLES)
         self.timers = Timers()
         self.run_dir = None
@@ -170,6 +216,28 @@ class Simulation:
                 run_dir = Path(config.run.output_dir) / f"{config.name}-{stamp}"
             self.run_dir = Path(run_dir)
         self._stop_requested = False
+
+    def _flow_timescales(self) -> FlowTimescales | None:
+        """The estimator of the fluid time scales for the collision models that need them (one Eulerian
+        autocorrelation with the output's when their settings agree)."""
+        if self.particles is None or not any(c.collisions.needs_flow_timescales for c in self.particles):
+            return None
+        ft, dt, out = self.config.numerics.flow_timescales, self.config.numerics.time_step, self.config.output
+        ac = self.autocorrelation
+        same = (ac is not None and out.autocorrelation.interval(dt) == ft.autocorrelation_every
+                and out.autocorrelation.first_step(dt) == self.timescales_first_sample(ft, dt)
+                and out.autocorrelation_window == ft.autocorrelation_window
+                and out.autocorrelation_points == ft.autocorrelation_points)
+        if not same:
+            lags = int(round(ft.autocorrelation_window / (ft.autocorrelation_every * dt))) + 1
+            ac = EulerianAutocorrelation(self.box.points, ft.autocorrelation_points, ft.autocorrelation_every, lags,
+                                         dt)
+        return FlowTimescales(ft, ac, self.timescales_first_sample(ft, dt))
+
+    @staticmethod
+    def timescales_first_sample(settings, dt: float) -> int:
+        """First step at which the flow time scales' autocorrelation samples (as :meth:`Schedule.first_step`)."""
+        return int(np.ceil(settings.autocorrelation_start_time / dt - 1e-9))
 
     # ------------------------------------------------------------------ info
     def __repr__(self) -> str:
@@ -185,10 +253,10 @@ class Simulation:
             f"  sgs        {c.sgs.model}" + (f" (C_S = {c.sgs.constant:g})" if c.sgs.model != "none" else ""),
             f"  forcing    {f.forcing.describe()}",
             f"  initial    {c.initial.kind}",
-            *[f"  particles  {cc.name}: {cl.count} " + ("tracers" if cc.tracer else
-              f"x d_p = {cc.diameter:g} m, rho_p = {cc.density:g} kg/m^3, tau_St = "
-              f"{cl.stokes_time(c.fluid.viscosity):.4g} s, {cc.drag}, {cc.interpolation}, {cc.integrator}")
-              for cc, cl in zip(c.particles, self.particles.clouds if self.particles else [])],
+            *[f"  particles  {cl.name}: {cl.count} " + ("tracers" if cl.mover.tracer else
+              f"x d_p = {cl.diameter:g} m, rho_p = {cl.density:g} kg/m^3, tau_St = "
+              f"{cl.stokes_time(c.fluid.viscosity):.4g} s, {cl.mover.describe()}") + f"; {cl.collisions.describe()}"
+              for cl in (self.particles or [])],
             f"  numerics   {f.tableau.name} with exact viscous integrating factor, dt = {f.dt:g} s, "
             f"2/3 dealiasing (|n_i| <= {self.grid.dealias_cutoff}), FFT {self.backend.describe()}",
             f"  run        {self.total_steps} steps to t = {self.total_steps * f.dt:g} s; "
@@ -200,15 +268,16 @@ class Simulation:
 
     # ------------------------------------------------------------- restart
     @classmethod
-    def resume(cls, run_dir: str | Path) -> "Simulation":
-        """Rebuild a simulation from ``run_dir`` (its config and checkpoint) where it stopped."""
+    def resume(cls, run_dir: str | Path, **components) -> "Simulation":
+        """Rebuild a simulation from ``run_dir`` (its config and checkpoint) where it stopped; ``components``
+        (``clouds``, ``forcing``, ``sgs``) as given to the run that wrote it, if it was given any."""
         run_dir = Path(run_dir)
         cfg_path = run_dir / CONFIG_NAME
         if not cfg_path.is_file():
             raise FileNotFoundError(f"{run_dir} is not a run directory: no {CONFIG_NAME}")
         state = load_checkpoint(run_dir / CHECKPOINT_NAME)
         wisdom = state.get("run", {}).get("fft_wisdom") or None
-        sim = cls(load_config(cfg_path), run_dir=run_dir, _wisdom=wisdom)
+        sim = cls(load_config(cfg_path), run_dir=run_dir, _wisdom=wisdom, **components)
         sim.load_state(state)
         return sim
 
@@ -223,8 +292,14 @@ class Simulation:
         }
         if self.autocorrelation is not None:
             d["autocorrelation"] = self.autocorrelation.state()
+        if self.timescales is not None and self.timescales.autocorrelation is not self.autocorrelation:
+            d["timescale_autocorrelation"] = self.timescales.autocorrelation.state()
         if self.particles is not None:
-            d["particles"] = self.particles.state()
+            p = self.particles.state()
+            p["last_sample_step"] = self._last_particle_sample
+            for cloud in self.particles:
+                p[cloud.name].update(cloud.recorder.state())
+            d["particles"] = p
         return d
 
     def load_state(self, state: dict) -> None:
@@ -238,8 +313,14 @@ class Simulation:
         self.cfl_warned = bool(state["run"]["cfl_warned"])
         if self.autocorrelation is not None:
             self.autocorrelation.load_state(state["autocorrelation"])
+        if self.timescales is not None and self.timescales.autocorrelation is not self.autocorrelation:
+            self.timescales.autocorrelation.load_state(state["timescale_autocorrelation"])
         if self.particles is not None:
-            self.particles.load_state(state["particles"])
+            p = state["particles"]
+            self.particles.load_state(p)
+            self._last_particle_sample = int(p["last_sample_step"])
+            for cloud in self.particles:
+                cloud.recorder.load_state(p[cloud.name])
 
     def save_checkpoint(self) -> None:
         if not self.write:
@@ -268,8 +349,8 @@ class Simulation:
             extra["eulerian_autocorrelation"] = (("lag",), r, {"units": "1", "long_name": "R_E(tau)"})
             extra["lag"] = (("lag",), tau, {"units": "s", "long_name": "time lag tau"})
         self.series.write(self.run_dir / STATISTICS_NAME, self.grid.shell_wavenumbers, self.attributes(), extra)
-        if self.particles is not None:
-            self.particles.write(self.run_dir, self.attributes())
+        for cloud in self.particles or []:
+            cloud.recorder.write(cloud, self.run_dir, self.attributes(), self.config.fluid.viscosity)
 
     def _prepare_run_dir(self) -> None:
         d = self.run_dir
@@ -286,26 +367,75 @@ class Simulation:
         o, dt = self.config.output, self.fluid.dt
         t0 = _time.perf_counter()
         if o.statistics.due(step, dt):
-            values = self.statistics.compute(self.fluid)
+            cached_step, cached = self._timescale_values
+            shared = self.timescales is not None and self.timescales.autocorrelation is self.autocorrelation
+            values = dict(cached) if shared and cached_step == step else self.statistics.compute(self.fluid)
             self.series.append(step, self.fluid.time, values)
-            if self.particles is not None:
-                self.particles.set_flow(values)
         if o.spectra.due(step, dt):
-            from .statistics.fluid import energy_spectrum
-
             self.series.append_spectrum(step, self.fluid.time, energy_spectrum(self.fluid))
         if self.particles is not None:
-            self.particles.record(step, self.fluid.time)
+            self._record_particles(step, self.fluid.time)
         t1 = _time.perf_counter()
         self.timers.statistics += t1 - t0
         if self.write and o.snapshots.due(step, dt):
             write_velocity_snapshot(self.run_dir / "snapshots" / f"velocity_{step:08d}.nc", self.fluid.velocity(),
                                     self.grid.physical_coordinates(), self.fluid.time, step, self.attributes())
         if self.write and self.particles is not None and o.particle_snapshots.due(step, dt):
-            for cloud in self.particles.clouds:
+            for cloud in self.particles:
                 write_particle_snapshot(self.run_dir / "snapshots" / f"particles_{cloud.name}_{step:08d}.nc", cloud,
                                         self.fluid.time, step, self.attributes())
         self.timers.output += _time.perf_counter() - t1
+
+    def _record_particles(self, step: int, time: float) -> None:
+        """Particle statistics, autocorrelation samples and PDFs due at ``step`` (``output`` schedules)."""
+        o, dt = self.config.output, self.fluid.dt
+        clouds = self.particles.clouds
+        if o.particle_autocorrelation.due(step, dt):
+            for cloud in clouds:
+                cloud.recorder.sample_autocorrelation(cloud)
+        if not o.particle_statistics.due(step, dt):
+            return
+        values = [cloud.recorder.compute(cloud) for cloud in clouds]
+        # St_t of the statistics: T_L the tracers' Lagrangian integral time, where a tracer cloud exists
+        t_l = next((v["tau_fatp_t"] for v, c in zip(values, clouds) if c.mover.tracer), np.nan)
+        interval = (step - self._last_particle_sample) * dt
+        self._last_particle_sample = step
+        for cloud, v in zip(clouds, values):
+            cloud.recorder.append(cloud, step, time, v, interval, self.box.length, t_l, self.kernels)
+        if time >= o.pdf_start_time:
+            for cloud in clouds:
+                cloud.recorder.accumulate_pdfs(cloud)
+
+    def _sample_autocorrelations(self, step: int) -> None:
+        """Eulerian autocorrelation samples due at ``step``: the output's and the flow time scales' (once if
+        they are one)."""
+        dt = self.fluid.dt
+        t0 = _time.perf_counter()
+        ac = self.autocorrelation
+        if ac is not None and self.config.output.autocorrelation.due(step, dt):
+            ac.sample(self.fluid.velocity())
+        ts = self.timescales
+        if ts is not None and ts.autocorrelation is not ac and ts.sample_due(step):
+            ts.autocorrelation.sample(self.fluid.velocity())
+        self.timers.statistics += _time.perf_counter() - t0
+
+    def _update_timescales(self, step: int) -> None:
+        """The fluid time scales the collision models use, on ``numerics.flow_timescales.every``."""
+        if self.timescales is None or not self.timescales.due(step):
+            return
+        t0 = _time.perf_counter()
+        t_l, taylor, values = self.timescales.compute(self.fluid)
+        self._timescale_values = (step, values)
+        self.particles.set_flow(t_l, taylor)
+        self.timers.statistics += _time.perf_counter() - t0
+
+    def _advance_particles(self) -> None:
+        t0 = _time.perf_counter()
+        records = self.particles.advance(self.fluid.velocity(), self.fluid.step_index)
+        for cloud in self.particles:
+            if records[cloud.name]:
+                cloud.recorder.add_collisions(records[cloud.name])
+        self.timers.particles += _time.perf_counter() - t0
 
     def _check_finite(self) -> None:
         fluid = self.fluid
@@ -330,9 +460,9 @@ class Simulation:
             log.info("nothing to do: the run is at step %d of %d", fluid.step_index, end)
             return self.finish(0, 0.0)
         if fluid.step_index == 0:
+            self._update_timescales(0)
             self.record(0)
-            if self.autocorrelation is not None and o.autocorrelation.due(0, dt):
-                self.autocorrelation.sample(fluid.velocity())
+            self._sample_autocorrelations(0)
         bar = _progress_bar(end, fluid.step_index, progress)
         previous = signal.getsignal(signal.SIGINT)
         if self.write:
@@ -344,9 +474,7 @@ class Simulation:
                 self._check_finite()  # the state we start from (a resumed or hand-edited one)
             while fluid.step_index < end and not self._stop_requested:
                 if self.particles is not None:
-                    t0 = _time.perf_counter()
-                    self.particles.advance(fluid.velocity(), fluid.step_index)
-                    self.timers.particles += _time.perf_counter() - t0
+                    self._advance_particles()
                 t0 = _time.perf_counter()
                 fluid.step()
                 self.timers.fluid += _time.perf_counter() - t0
@@ -354,10 +482,8 @@ class Simulation:
                 self._check_cfl()
                 if o.nan_check.due(step, dt):
                     self._check_finite()
-                if self.autocorrelation is not None and o.autocorrelation.due(step, dt):
-                    t1 = _time.perf_counter()
-                    self.autocorrelation.sample(fluid.velocity())
-                    self.timers.statistics += _time.perf_counter() - t1
+                self._sample_autocorrelations(step)
+                self._update_timescales(step)
                 self.record(step)
                 if bar is not None:
                     bar.update(1)
@@ -399,7 +525,7 @@ class Simulation:
                         "is %.3g; it assumes the largest |u|+|v|+|w| meets the largest wavenumber in every "
                         "direction, so it is pessimistic). The run continues and stops if CFL passes "
                         "numerics.cfl_abort = %.3g; RK4 (numerics.scheme) allows 1.6 times the step",
-                        cfl, self.fluid.step_index, self.cfl_warn, self.fluid.tableau.name, cfl_bound(self.config),
+                        cfl, self.fluid.step_index, self.cfl_warn, self.fluid.tableau.name, cfl_bound(self.fluid.tableau, self.grid),
                         self.cfl_abort)
 
     def finish(self, steps: int, wall: float) -> dict:
@@ -428,17 +554,19 @@ class Simulation:
                     fluctuations[k] = float(np.std(col))
         clouds = {}
         if self.particles is not None:
-            for cc, series in zip(self.config.particles, self.particles.series):
+            collision_seconds = self.particles.collision_seconds()
+            for cloud in self.particles:
+                series = cloud.recorder.series
                 ts = np.asarray(series.time)
                 m = ts >= start
-                clouds[cc.name] = {k: _finite_mean(series.column(k)[m]) for k in series.variables
-                                   if k != "tau_fatp_t"}
+                a = {k: _finite_mean(series.column(k)[m]) for k in series.variables if k != "tau_fatp_t"}
                 if series.time:
-                    clouds[cc.name]["tau_fatp_t"] = float(series.column("tau_fatp_t")[-1])
-                clouds[cc.name]["model"] = collision_label(cc)
-                clouds[cc.name]["wall_seconds"] = float(self.particles.seconds[cc.name])
-                if cc.name in self.particles.contact_seconds and cc.name not in self.particles.contact_unknown:
-                    clouds[cc.name]["contact_seconds"] = float(self.particles.contact_seconds[cc.name])
+                    a["tau_fatp_t"] = float(series.column("tau_fatp_t")[-1])
+                a["model"] = collision_label(cloud.collisions)
+                a["wall_seconds"] = float(self.particles.seconds[cloud.name])
+                if cloud.name in collision_seconds:
+                    a["contact_seconds"] = collision_seconds[cloud.name]
+                clouds[cloud.name] = a
         return {
             "particles": clouds,
             "steps": int(steps),
@@ -487,11 +615,11 @@ def format_summary(s: dict) -> str:
     return "\n".join(lines)
 
 
-def collision_label(cc) -> str:
-    """'none', 'dps', or '<sop|csop>-<lfa|gfa>' for a cloud config."""
-    if cc.is_stochastic:
-        return f"{cc.collisions}-{cc.stochastic.frequency}"
-    return cc.collisions
+def collision_label(model) -> str:
+    """'none', 'dps', or '<sop|csop>-<lfa|gfa>' for a collision model."""
+    if model.stochastic:
+        return f"{model.name}-{model.settings.frequency}"
+    return model.name
 
 
 def collision_table(s: dict) -> list[str]:

@@ -126,8 +126,8 @@ def test_same_seed_same_result_whatever_the_thread_count(planner, modes):
         sim = Simulation(cfg, write=False)
         sim.run(progress=False)
         runs.append((sim.fluid.c.copy(), sim.series.column("q_f2"), sim.particles.clouds[0].x.copy(),
-                     sim.particles.series[0].column("q_fp"), sim.particles.clouds[2].v.copy(),
-                     sim.particles.series[2].column("collisions_total")))
+                     sim.particles.clouds[0].recorder.series.column("q_fp"), sim.particles.clouds[2].v.copy(),
+                     sim.particles.clouds[2].recorder.series.column("collisions_total")))
     for run in runs[1:]:
         for a, b in zip(run, runs[0]):
             np.testing.assert_array_equal(a, b)

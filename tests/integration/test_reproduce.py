@@ -2,11 +2,14 @@
 
 import json
 import shutil
+from pathlib import Path
 
 from click.testing import CliRunner
 
 from stocoll.cli import main
 from stocoll.report import FIGURES
+
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def test_smoke_reproduction_writes_every_figure_and_table(tmp_path):
@@ -23,6 +26,10 @@ def test_smoke_reproduction_writes_every_figure_and_table(tmp_path):
     assert {(r["case"], r["model"]) for r in rows} == {
         (c, m) for c in ("caseI", "caseII", "caseIII", "caseIV")
         for m in ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")}
+    # every number the same as before the cloud objects and registries, bit for bit (wall-time ratios aside)
+    before = json.loads((DATA / "smoke_table_before.json").read_text())
+    assert [{k: v for k, v in r.items() if k != "cost / DPS"} for r in rows] == \
+        [{k: v for k, v in r.items() if k != "cost / DPS"} for r in before]
     assert "R_fp Table 3" in text and "## Wall time" in text and "## Configuration" in text
     # the collision part of the wall time: DPS contact search and resolution, a part of the cloud's time
     clouds = json.loads((out / "summary.json").read_text())["particles"]

@@ -2,14 +2,15 @@ import numpy as np
 import pytest
 
 from stocoll.config import ConfigError, load_config, validate
-from stocoll.particles import ParticleCloud
+from stocoll.particles import Mover, ParticleCloud
 from stocoll.simulation import Simulation
 from stocoll.statistics.particles import ParticleStatistics
 
 
-def cloud_with(v, uf):
+def cloud_with(v, uf, drag="schiller_naumann"):
     n = v.shape[1]
-    c = ParticleCloud(x=np.zeros((3, n)), v=v, uf=uf, ids=np.arange(n), diameter=6.56e-4, density=25.0)
+    c = ParticleCloud(x=np.zeros((3, n)), v=v, uf=uf, ids=np.arange(n), diameter=6.56e-4, density=25.0,
+                      mover=Mover(drag=drag))
     c.set_fluid(1.17, 1.72e-5)
     return c
 
@@ -21,7 +22,7 @@ def test_moments_and_correlation_of_known_joint_gaussian():
     uf = 0.3 * rng.standard_normal((3, n))
     v = a * uf + b * rng.standard_normal((3, n))
     st = ParticleStatistics(n, 10, 0, 2, 1e-3)
-    s = st.compute(cloud_with(v, uf), law=1, tracer=False)
+    s = st.compute(cloud_with(v, uf))
     r = a * 0.3 / np.sqrt(a**2 * 0.09 + b**2)
     assert s["r_fp"] == pytest.approx(r, abs=5 / np.sqrt(3 * n))
     assert s["q_fatp2"] == pytest.approx(1.5 * 0.09, rel=5 * np.sqrt(2 / (3 * n)))
@@ -30,7 +31,7 @@ def test_moments_and_correlation_of_known_joint_gaussian():
     # tau_fp^F = <f_D / tau_St>^-1 < tau_St with Schiller-Naumann, = tau_St with Stokes
     tau_st = 25.0 * 6.56e-4**2 / (18 * 1.72e-5)
     assert s["tau_fp_f"] < tau_st
-    assert st.compute(cloud_with(v, uf), law=0, tracer=False)["tau_fp_f"] == pytest.approx(tau_st)
+    assert st.compute(cloud_with(v, uf, "stokes"))["tau_fp_f"] == pytest.approx(tau_st)
 
 
 def test_pdfs_of_gaussian_velocities_are_gaussian():
@@ -62,14 +63,14 @@ def smoke_run():
 
 def test_tracers_move_with_the_fluid(smoke_run):
     i = [c.name for c in smoke_run.particles.clouds].index("tracers")
-    s = smoke_run.particles.series[i]
+    s = smoke_run.particles.clouds[i].recorder.series
     np.testing.assert_allclose(s.column("r_fp"), 1.0, atol=1e-12)
     np.testing.assert_allclose(s.column("q_p2"), s.column("q_fatp2"), rtol=1e-12)
 
 
 def test_stokes_number_uses_the_tracers_lagrangian_time(smoke_run):
     ph = smoke_run.particles
-    heavy, tracers = ph.series[0], ph.series[1]
+    heavy, tracers = ph.clouds[0].recorder.series, ph.clouds[1].recorder.series
     st = heavy.column("st_t")[-1]
     assert st == pytest.approx(heavy.column("tau_fp_f")[-1] / tracers.column("tau_fatp_t")[-1])
     assert heavy.column("eta_r")[-1] == pytest.approx(heavy.column("tau_fatp_t")[-1] / heavy.column("tau_fp_f")[-1])
@@ -104,7 +105,7 @@ def test_case_presets_extend_the_papers_flow():
 def test_dps_cloud_in_the_les(smoke_run):
     """The smoke preset's colliding cloud: collisions happen, no overlap survives, the statistics are filled."""
     i = [c.name for c in smoke_run.particles.clouds].index("colliding")
-    s = smoke_run.particles.series[i]
+    s = smoke_run.particles.clouds[i].recorder.series
     assert s.column("collisions_total")[-1] > 0
     assert np.all(s.column("max_overlap") == 0.0)
     f, f45 = s.column("collision_frequency")[1:], s.column("collision_frequency_eq45")[1:]

@@ -22,9 +22,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from stocoll.collisions.stochastic import StochasticCollisions
+from stocoll.collisions import COLLISION_MODELS
 from stocoll.config.schema import ParticleCloudConfig
-from stocoll.particles.cloud import make_cloud
+from stocoll.kernels import NUMBA
+from stocoll.particles import Mover, StepContext, make_cloud
 from stocoll.statistics.collisions import CollisionStatistics
 
 L, D, N, SIGMA = 1.0, 0.01, 100_000, 1.0
@@ -38,22 +39,36 @@ def run_gas(model="sop", frequency="gfa", r_pp=0.0, steps=20, restitution=1.0, n
                              stochastic=dict(frequency=frequency, number_density=number_density,
                                              rpp_model="constant", rpp=r_pp, lagrangian_time=1.0, seed=seed,
                                              estimates_window=window, weight=weight))
-    cloud = make_cloud(N, L, D, 1000.0, seed, name="gas")
-    cloud.inv_tau_stokes[:] = 0.0  # no fluid: free flight between collisions
-    cloud.re_coef[:] = 0.0
-    cloud.v[...] = SIGMA * np.random.default_rng(seed).standard_normal((3, N))
-    stats_ = CollisionStatistics(participants=1)
-    sc = StochasticCollisions(cc, cloud, L, GRID, dt, substeps, 0, stats_)
-    sc.initialize(cloud)
-    u = np.zeros((3, GRID, GRID, GRID))
+    cloud, sc, stats_, advance = free_gas(cc, seed, SIGMA * np.random.default_rng(seed).standard_normal((3, N)), dt,
+                                          substeps)
     e0 = float(np.sum(cloud.v**2))
     q = []
     for step in range(steps):
-        sc.advance(cloud, u, GRID / L, 0, 0, step, step * dt)
-        q.append(sc.inputs["model_q_p2"])
+        advance(step)
+        q.append(sc.inputs()["model_q_p2"])
         if per_step is not None:
             per_step.append(stats_.total)
     return cloud, sc, stats_, e0, np.array(q)
+
+
+def free_gas(cc, seed, velocities, dt, substeps):
+    """A cloud of ``cc`` in free flight (no fluid) with its collision model; ``advance(step)`` one step."""
+    sc = COLLISION_MODELS[cc.collisions].from_config(cc)
+    cloud = make_cloud(N, L, D, 1000.0, seed, name="gas", mover=Mover("stokes", "trilinear", "verlet"),
+                       collisions=sc)
+    cloud.inv_tau_stokes[:] = 0.0  # no fluid: free flight between collisions
+    cloud.re_coef[:] = 0.0
+    cloud.v[...] = velocities
+    stats_ = CollisionStatistics(participants=1)
+    sc.bind(cloud, L, GRID, dt, substeps)
+    sc.initialize(cloud, NUMBA)
+    u = np.zeros((3, GRID, GRID, GRID))
+
+    def advance(step):
+        for r in cloud.advance(StepContext(u, GRID / L, L, dt / substeps, substeps, step, step * dt, NUMBA)):
+            stats_.add_records(r.v1, r.v2, r.k, r.f1, r.f2, r.count, r.time)
+
+    return cloud, sc, stats_, advance
 
 
 def measured_frequency(st, steps):
@@ -190,18 +205,13 @@ def test_per_cell_estimates_draw_partners_from_the_local_statistics():
         cc = ParticleCloudConfig(name="gas", count=N, diameter=D, density=1000.0, collisions="sop",
                                  stochastic=dict(frequency="gfa", rpp_model="constant", rpp=0.0, lagrangian_time=1.0,
                                                  estimates=mode, estimate_cells=2, seed=3))
-        cloud = make_cloud(N, L, D, 1000.0, 3, name="gas")
-        cloud.inv_tau_stokes[:] = 0.0
-        cloud.re_coef[:] = 0.0
-        cold = cloud.x[0] < L / 2
-        cloud.v[...] = np.random.default_rng(3).standard_normal((3, N)) * np.where(cold, 1.0, 2.0)
-        st = CollisionStatistics(participants=1)
-        sc = StochasticCollisions(cc, cloud, L, GRID, DT, SUBSTEPS, 0, st)
-        sc.initialize(cloud)
+        x = make_cloud(N, L, D, 1000.0, 3).x
+        cold = x[0] < L / 2
+        cloud, sc, st, advance = free_gas(cc, 3, np.random.default_rng(3).standard_normal((3, N))
+                                          * np.where(cold, 1.0, 2.0), DT, SUBSTEPS)
         e0 = np.sum(cloud.v[:, cold] ** 2)
-        u = np.zeros((3, GRID, GRID, GRID))
         for step in range(5):
-            sc.advance(cloud, u, GRID / L, 0, 0, step, step * DT)
+            advance(step)
         # the same particles (not re-sorted here); free flight moves them 1 % of the box
         result[mode] = (np.sum(cloud.v[:, cold] ** 2) - e0) / e0, st.total, e0
     rel_global, _, _ = result["global"]

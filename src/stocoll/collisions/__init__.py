@@ -1,5 +1,23 @@
-"""Particle-particle collisions (issue 4, in progress: the binary hard-sphere update and contact times)."""
+"""Particle–particle collisions: the collision models (registry :data:`COLLISION_MODELS`) and their parts.
 
+- ``none``: :class:`~stocoll.particles.cloud.FreeMotion`;
+- ``dps``: :class:`DeterministicCollisions`, hard spheres resolved in time order (LES–DPS);
+- ``sop``, ``csop``: :class:`SOP`, :class:`CSOP`, stochastic one-particle models with the frequency
+  algorithms of :data:`FREQUENCY_ALGORITHMS` (LFA, GFA) and the ``R_pp`` models of :data:`RPP_MODELS`.
+
+The same models on NumPy arrays from one's own code: :mod:`stocoll.collide`.
+"""
+
+from .correlation import RPP_MODELS
+from .deterministic import DeterministicCollisions
+from .frequency import FREQUENCY_ALGORITHMS, G0_MODELS, GlobalFrequency, LocalFrequency
 from .hard_sphere import collide_pair, contact_time
+from .model import COLLISION_MODELS, CollisionModel, CollisionRecords
+from .partner import PARTNER_MODELS, CovarianceError
+from .settings import StochasticConfig
+from .stochastic import CSOP, SOP, StochasticCollisions
 
-__all__ = ["collide_pair", "contact_time"]
+__all__ = ["COLLISION_MODELS", "CSOP", "CollisionModel", "CollisionRecords", "CovarianceError",
+           "DeterministicCollisions", "FREQUENCY_ALGORITHMS", "G0_MODELS", "GlobalFrequency", "LocalFrequency",
+           "PARTNER_MODELS", "RPP_MODELS", "SOP", "StochasticCollisions", "StochasticConfig", "collide_pair",
+           "contact_time"]

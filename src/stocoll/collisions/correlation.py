@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import math
 
-RPP_MODELS = ("sommerfeld", "zaichik", "rfp2", "constant")
+from ..registry import Registry
+
+#: R_pp models: name -> function ``(st_t, r_fp, z, constant) -> R_pp`` (NaN where its inputs are not known)
+RPP_MODELS = Registry("R_pp model", "stochastic.rpp_model")
 
 
 def sommerfeld(st_t: float) -> float:
@@ -33,15 +36,15 @@ def rfp2(r_fp: float) -> float:
     return r_fp * r_fp
 
 
+RPP_MODELS.register("sommerfeld", lambda st_t, r_fp, z, constant:
+                    sommerfeld(st_t) if math.isfinite(st_t) else math.nan)
+RPP_MODELS.register("zaichik", lambda st_t, r_fp, z, constant:
+                    zaichik(st_t, z) if math.isfinite(st_t) and math.isfinite(z) else math.nan)
+RPP_MODELS.register("rfp2", lambda st_t, r_fp, z, constant: rfp2(r_fp))
+RPP_MODELS.register("constant", lambda st_t, r_fp, z, constant: constant)
+
+
 def r_pp(model: str, *, st_t: float = math.nan, r_fp: float = math.nan, z: float = 0.4,
          constant: float = math.nan) -> float:
-    """``R_pp`` from the named model (see the module docstring); NaN inputs give NaN."""
-    if model == "sommerfeld":
-        return sommerfeld(st_t) if math.isfinite(st_t) else math.nan
-    if model == "zaichik":
-        return zaichik(st_t, z) if math.isfinite(st_t) and math.isfinite(z) else math.nan
-    if model == "rfp2":
-        return rfp2(r_fp)
-    if model == "constant":
-        return constant
-    raise ValueError(f"R_pp model {model!r}: must be one of {', '.join(RPP_MODELS)}")
+    """``R_pp`` from the named model of :data:`RPP_MODELS` (see the module docstring); NaN inputs give NaN."""
+    return RPP_MODELS.resolve(model)(st_t, r_fp, z, constant)

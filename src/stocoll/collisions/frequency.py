@@ -23,18 +23,85 @@ import math
 import numpy as np
 from numba import njit, prange
 
-G0_MODELS = ("one", "carnahan_starling")
-LFA, GFA = 0, 1
-FREQUENCY_ALGORITHMS = {"lfa": LFA, "gfa": GFA}
+from ..registry import Registry
+
+#: radial distribution at contact: name -> function of the volume fraction ``alpha`` in [0, 1)
+G0_MODELS = Registry("g0 model", "stochastic.g0")
+G0_MODELS.register("one", lambda alpha: 1.0)
+G0_MODELS.register("carnahan_starling", lambda alpha: (1.0 - 0.5 * alpha) / (1.0 - alpha) ** 3)
+
+#: frequency algorithms: name -> class (:class:`LocalFrequency`, :class:`GlobalFrequency`)
+FREQUENCY_ALGORITHMS = Registry("collision frequency algorithm", "stochastic.frequency")
 
 
 def radial_distribution(model: str, alpha: float) -> float:
-    """``g0`` at contact for the volume fraction ``alpha`` in [0, 1)."""
-    if model == "one":
-        return 1.0
-    if model == "carnahan_starling":
-        return (1.0 - 0.5 * alpha) / (1.0 - alpha) ** 3
-    raise ValueError(f"g0 model {model!r}: must be one of {', '.join(G0_MODELS)}")
+    """``g0`` at contact for the volume fraction ``alpha`` in [0, 1) (:data:`G0_MODELS`)."""
+    return G0_MODELS.resolve(model)(alpha)
+
+
+@FREQUENCY_ALGORITHMS.register("lfa")
+class LocalFrequency:
+    """LFA (Eq. 36): a partner for every particle and sub-step, accepted with ``1 - exp(-f_c dt)``,
+    ``f_c = g0 pi d_p^2 n_p(x1) |v1 - v2|``; ``n_p`` local (3x3x3 grid cells) or global.
+
+    ``kernel`` names the kernel-backend function that runs it
+    (:func:`stocoll.collisions.stochastic.advance_lfa`).
+    """
+
+    kernel = "stochastic_lfa"
+    collision_kernel = "collide_lfa"
+
+    def __init__(self, number_density: str = "local"):
+        self.local = number_density == "local"
+
+    def describe(self) -> str:
+        return f"LFA ({'local' if self.local else 'global'} n_p)"
+
+    def capacity_guess(self, gfa_probability: float, last_probability: float) -> float:
+        """Collision probability per sub-step to size the record buffer: the last measured one counts."""
+        return max(last_probability, gfa_probability)
+
+    def frequency(self, gfa_frequency: float, measured: float) -> float:
+        """The frequency [1/s] to compare with the sub-step (``dt < tau_c / 10``): the measured one."""
+        return measured
+
+    def kernel_arguments(self, model) -> tuple:
+        """The kernel's own arguments: ``(g0 pi d^2 dt, global n_p, weight, 1 / (27 dx^3))`` and the block counts
+        (empty unless the local ``n_p`` is used)."""
+        return ((model.g0 * math.pi * model.diameter**2 * model.dtp, model.number_density,
+                 float(model.settings.weight), model.inv_block_volume), model.counts)
+
+    def collision_arguments(self, model) -> tuple:
+        """The collision-only kernel's own arguments: the grid's ``N / L`` and ``N``, then as :meth:`kernel_arguments`."""
+        return (model.n / model.length, model.n, *self.kernel_arguments(model))
+
+
+@FREQUENCY_ALGORITHMS.register("gfa")
+class GlobalFrequency:
+    """GFA (Eq. 45): one ``P = 1 - exp(-f_c dt)`` for the cloud; a partner only for accepted collisions
+    (:func:`stocoll.collisions.stochastic.advance_gfa`)."""
+
+    kernel = "stochastic_gfa"
+    collision_kernel = "collide_gfa"
+    local = False
+
+    def __init__(self, number_density: str = "global"):
+        pass  # n_p is the cloud's: the LFA's local option does not apply
+
+    def describe(self) -> str:
+        return "GFA"
+
+    def capacity_guess(self, gfa_probability: float, last_probability: float) -> float:
+        return gfa_probability
+
+    def frequency(self, gfa_frequency: float, measured: float) -> float:
+        return gfa_frequency
+
+    def kernel_arguments(self, model) -> tuple:
+        return ()
+
+    def collision_arguments(self, model) -> tuple:
+        return ()
 
 
 def gfa_frequency(g0: float, diameter: float, number_density: float, sigma_p2: float, r_fp: float) -> float:

@@ -45,10 +45,12 @@ import math
 import numpy as np
 from numba import njit
 
+from ..registry import Registry
+
 _INL = dict(cache=True, inline="always")
 
-SOP, CSOP = 0, 1
-PARTNER_MODELS = {"sop": SOP, "csop": CSOP}
+#: partner models: name -> function ``(r_fp, r_pp, sigma_p2, sigma_f2, covariance) -> (a, b', c', R_pp used)``
+PARTNER_MODELS = Registry("partner model", "particles.collisions")
 
 
 class CovarianceError(ValueError):
@@ -59,23 +61,43 @@ def partner_coefficients(model: str, r_fp: float, r_pp: float, sigma_p2: float, 
                          covariance: str = "error") -> tuple[float, float, float, float]:
     """``(a, b sigma_p/sigma_f, c sigma_p, R_pp used)`` of the partner velocity (see the module docstring).
 
-    ``model`` 'sop' or 'csop'; ``r_fp`` in (-1, 1), ``r_pp`` in [-1, 1];
+    ``model`` a name of :data:`PARTNER_MODELS` ('sop' or 'csop'); ``r_fp`` in (-1, 1), ``r_pp`` in [-1, 1];
     ``sigma_p2``, ``sigma_f2`` per-component variances [m^2/s^2] (> 0, except
     ``sigma_f2`` may be 0 when ``r_fp = 0``). ``covariance``: 'error' raises
     :class:`CovarianceError` outside Eq. 26; 'project' moves ``R_pp`` onto the
     nearest valid value, ``max(R_pp, 2 R_fp^2 - 1)`` (then ``c = 0``).
     """
-    if model not in PARTNER_MODELS:
-        raise ValueError(f"partner model {model!r}: must be one of {sorted(PARTNER_MODELS)}")
-    checks = (("R_pp", r_pp),) if model == "sop" else (("R_pp", r_pp), ("R_fp", r_fp))
-    for name, val in checks:
-        if not (math.isfinite(val) and -1.0 <= val <= 1.0):
-            raise CovarianceError(f"{name} = {val!r}: must be a number in [-1, 1]")
+    coefficients = PARTNER_MODELS.resolve(model)
+    return coefficients(r_fp, r_pp, sigma_p2, sigma_f2, covariance)
+
+
+def _check(name: str, value: float) -> None:
+    if not (math.isfinite(value) and -1.0 <= value <= 1.0):
+        raise CovarianceError(f"{name} = {value!r}: must be a number in [-1, 1]")
+
+
+def _sigma_p(sigma_p2: float) -> float:
     if not (math.isfinite(sigma_p2) and sigma_p2 >= 0):
         raise CovarianceError(f"particle velocity variance sigma_p^2 = {sigma_p2!r} m^2/s^2: must be >= 0")
-    sp = math.sqrt(sigma_p2)
-    if model == "sop":
-        return r_pp, 0.0, sp * math.sqrt(max(1.0 - r_pp * r_pp, 0.0)), r_pp
+    return math.sqrt(sigma_p2)
+
+
+@PARTNER_MODELS.register("sop")
+def sop_coefficients(r_fp: float, r_pp: float, sigma_p2: float, sigma_f2: float = 0.0,
+                     covariance: str = "error") -> tuple[float, float, float, float]:
+    """Eq. 15: ``(R_pp, 0, sigma_p sqrt(1 - R_pp^2), R_pp)``; the fluid seen is ignored."""
+    _check("R_pp", r_pp)
+    sp = _sigma_p(sigma_p2)
+    return r_pp, 0.0, sp * math.sqrt(max(1.0 - r_pp * r_pp, 0.0)), r_pp
+
+
+@PARTNER_MODELS.register("csop")
+def csop_coefficients(r_fp: float, r_pp: float, sigma_p2: float, sigma_f2: float,
+                      covariance: str = "error") -> tuple[float, float, float, float]:
+    """Eq. 30 from the Cholesky factor of Eq. 18 (see the module docstring)."""
+    _check("R_pp", r_pp)
+    _check("R_fp", r_fp)
+    sp = _sigma_p(sigma_p2)
     if abs(r_fp) >= 1.0:
         raise CovarianceError(f"R_fp = {r_fp!r}: CSOP needs |R_fp| < 1 (the partner would be the fluid itself)")
     bound = 2.0 * r_fp * r_fp - 1.0

@@ -8,8 +8,9 @@ discarded:
    CSOP Eq. 30), ``xi`` three standard normals;
 2. acceptance with probability ``P = 1 - exp(-f_c dt)`` (Eq. 46), ``f_c`` from
    the LFA (Eq. 36: ``g0 pi d^2 n_p(x1) |v1 - v2|``, partner generated for
-   every particle) or the GFA (Eq. 45: one ``f_c`` for the cloud, partner
-   generated only for accepted collisions) (:mod:`.frequency`);
+   every particle; :func:`advance_lfa`) or the GFA (Eq. 45: one ``f_c`` for
+   the cloud, partner generated only for accepted collisions;
+   :func:`advance_gfa`) (:mod:`.frequency`);
 3. impact point uniform on the cross-section and collision normal ``k`` on the
    approaching side (Eqs. 31–35, :func:`.partner.impact_normal`);
 4. the hard-sphere update of the real particle only, equal masses:
@@ -39,19 +40,15 @@ import numpy as np
 from numba import njit, prange
 
 from ..particles.kernels import CHUNK, drag_factor, push_one
+from ..particles.moments import cloud_moments
+from ..particles.motion import volume_fraction
 from ..philox import ZIG_F, ZIG_K, ZIG_W, counter, normal, philox4x32, uniform
-from ..statistics.particles import cloud_moments
-from . import correlation
+from .correlation import RPP_MODELS
 from .estimates import CellStatistics, ModelStatistics
-from .frequency import (
-    FREQUENCY_ALGORITHMS,
-    GFA,
-    block_counts,
-    collision_probability,
-    gfa_frequency,
-    radial_distribution,
-)
-from .partner import CovarianceError, impact_normal, partner_coefficients
+from .frequency import FREQUENCY_ALGORITHMS, collision_probability, gfa_frequency, radial_distribution
+from .model import COLLISION_MODELS, CollisionModel, CollisionRecords
+from .partner import PARTNER_MODELS, CovarianceError, impact_normal
+from .settings import StochasticConfig
 
 log = logging.getLogger("stocoll")
 
@@ -62,13 +59,15 @@ _TWO_PI = 2.0 * math.pi
 STOCHASTIC_VARIABLES: dict[str, tuple[str, str]] = {
     "model_r_fp": ("1", "R_fp fed to the collision model (on-line estimate or given)"),
     "model_r_pp": ("1", "R_pp fed to the collision model (from its R_pp model)"),
-    "model_st_t": ("1", "St_t fed to the R_pp model"),
+    "model_st_t": ("1", "St_t fed to the R_pp model: tau_fp^F / T_L, T_L as stochastic.lagrangian_time says "
+                   "(default: the Eulerian integral time T_E)"),
     "model_q_p2": ("m^2/s^2", "q_p^2 fed to the collision model"),
     "model_frequency_gfa": ("1/s", "Eq. 45 frequency with the model inputs (the GFA's f_c)"),
     "collisions_unrecorded": ("1", "collisions counted but not recorded for the PDFs (record buffer full)"),
 }
 
 
+# --------------------------------------------------------------------------- kernels
 @njit(cache=True, inline="always")
 def _partner(v0, v1, v2, f0, f1, f2, a, b, c, r, c0, c1, c2, c3, k0, k1, kn, wn, fn):
     """Partner velocity ``a v + b u_f + c xi`` (Eqs. 15, 30) with ``xi`` from the words ``r[0:3]``."""
@@ -92,32 +91,152 @@ def partner_velocities(v, uf, ids, a, b, c, k0, k1, step, kn, wn, fn):
     return out
 
 
-@njit(cache=True, parallel=True, nogil=True, fastmath=False)
-def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids, dt, substeps, scheme, law,
-                       integrator, active, algorithm, lfa_rate, number_density, counts, weight, inv_block_volume,
-                       coefs, est_side, restitution, k0, k1, step, kn, wn, fn, records, record_count, capacity,
-                       sums):
-    """Push every particle ``substeps`` times and, if ``active``, try a stochastic collision after each push.
+@njit(cache=True, inline="always")
+def _estimate_cell(x0, x1, x2, est_side, length):
+    """Index of the estimate cell holding ``x`` (0 for the cloud's global estimates)."""
+    if est_side > 1:
+        inv_e = est_side / length
+        return ((min(int(x0 * inv_e), est_side - 1) * est_side + min(int(x1 * inv_e), est_side - 1)) * est_side
+                + min(int(x2 * inv_e), est_side - 1))
+    return 0
 
-    Push as :func:`stocoll.particles.kernels.advance`. Collision inputs: ``algorithm``
-    (0 LFA, 1 GFA); ``lfa_rate = g0 pi d^2 dt`` [m^3]; ``number_density`` the
-    global ``n_p`` [1/m^3], or, if ``counts`` is (N, N, N), the local
-    ``n_p = weight (counts[cell] - 1) inv_block_volume`` (``weight`` real particles per computational
-    one; ``inv_block_volume = 1 / (27 dx^3)``); ``coefs`` (est_side^3, 4): per
-    estimate cell (one cell for global estimates) the partner coefficients
-    ``(a, b', c')`` and the GFA's ``P``; ``restitution`` ``e_c``; key
-    ``(k0, k1)``, fluid ``step``; ziggurat tables ``kn, wn, fn``.
-    Outputs: ``records`` (12, nchunks * capacity) and ``record_count`` (nchunks,)
-    (collisions per chunk, may exceed ``capacity``: only the first are recorded);
-    ``sums`` (nchunks, 4) the chunk sums of ``v.v, u_f.u_f, v.u_f, 1/tau_p`` at the end.
+
+@njit(cache=True, inline="always")
+def _collide(v0, v1, v2, p0, p1, p2, f0, f1, f2, w0, w1, w2, wabs, beta, alpha, half, records, o, record):
+    """Hard-sphere update of the real particle only (Eq. 11, equal masses): ``v1' = v1 - (1 + e_c)/2 (w.k) k``,
+    ``k`` from the impact point ``(beta, alpha)`` (Eqs. 31–35); writes the record at column ``o`` if ``record``."""
+    inv = 1.0 / wabs
+    kx, ky, kz = impact_normal(w0 * inv, w1 * inv, w2 * inv, beta, alpha)
+    if record:
+        records[0, o] = v0
+        records[1, o] = v1
+        records[2, o] = v2
+        records[3, o] = p0
+        records[4, o] = p1
+        records[5, o] = p2
+        records[6, o] = kx
+        records[7, o] = ky
+        records[8, o] = kz
+        records[9, o] = f0
+        records[10, o] = f1
+        records[11, o] = f2
+    g = half * (w0 * kx + w1 * ky + w2 * kz)  # w.k = |w| sqrt(1 - beta) > 0: approaching
+    return v0 - g * kx, v1 - g * ky, v2 - g * kz
+
+
+@njit(cache=True, inline="always")
+def _chunk_sums(v, uf, re_coef, inv_tau_stokes, law, lo, hi, sums, ch):
+    """Chunk sums of ``v.v, u_f.u_f, v.u_f, 1/tau_p`` for the on-line estimates."""
+    svv = 0.0
+    sff = 0.0
+    svf = 0.0
+    sit = 0.0
+    for p in range(lo, hi):
+        a0 = v[0, p]
+        a1 = v[1, p]
+        a2 = v[2, p]
+        b0 = uf[0, p]
+        b1 = uf[1, p]
+        b2 = uf[2, p]
+        svv += a0 * a0 + a1 * a1 + a2 * a2
+        sff += b0 * b0 + b1 * b1 + b2 * b2
+        svf += a0 * b0 + a1 * b1 + a2 * b2
+        d0 = b0 - a0
+        d1 = b1 - a1
+        d2 = b2 - a2
+        sit += drag_factor(re_coef[p] * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2), law) * inv_tau_stokes[p]
+    sums[ch, 0] = svv
+    sums[ch, 1] = sff
+    sums[ch, 2] = svf
+    sums[ch, 3] = sit
+
+
+@njit(cache=True, inline="always")
+def _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, coefs, est_side, length, half, k0, k1, kn,
+                   wn, fn, records, o, record):
+    """One GFA try of one particle after its push in sub-step ``s``: accepted if a uniform draw is below
+    ``P = coefs[e, 3]`` (Eq. 46 with Eq. 45), then partner (Eqs. 15/30), impact point and update.
+    Returns the new velocity and whether it collided."""
+    e = _estimate_cell(x0, x1, x2, est_side, length)
+    c0, c1, c2, c3 = counter(pid, step, s, 0)
+    r = philox4x32(c0, c1, c2, c3, k0, k1)
+    if uniform(r[0]) < coefs[e, 3]:  # partner only for accepted collisions
+        beta = uniform(r[1])
+        alpha = _TWO_PI * uniform(r[2])
+        q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
+        p0, p1, p2 = _partner(v0, v1, v2, f0, f1, f2, coefs[e, 0], coefs[e, 1], coefs[e, 2], q, c0, c1, c2, c3, k0,
+                              k1, kn, wn, fn)
+        w0 = v0 - p0
+        w1 = v1 - p1
+        w2 = v2 - p2
+        wabs = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+        if wabs > 0.0:
+            v0, v1, v2 = _collide(v0, v1, v2, p0, p1, p2, f0, f1, f2, w0, w1, w2, wabs, beta, alpha, half, records,
+                                  o, record)
+            return v0, v1, v2, True
+    return v0, v1, v2, False
+
+
+@njit(cache=True, inline="always")
+def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, coefs, est_side, length, half, k0, k1, kn,
+                   wn, fn, records, o, record, inv_dx, n, density, counts, local):
+    """One LFA try of one particle after its push in sub-step ``s``: partner for every particle, accepted with
+    ``1 - exp(-g0 pi d^2 dt n_p |w|)`` (Eqs. 36, 46), ``n_p`` local (``counts`` of the 3x3x3 block of grid
+    cells around the particle's, ``n`` cells per side) or global; ``density`` as :func:`advance_lfa` says.
+    Returns the new velocity and whether it collided."""
+    lfa_rate, number_density, weight, inv_block_volume = density
+    e = _estimate_cell(x0, x1, x2, est_side, length)
+    c0, c1, c2, c3 = counter(pid, step, s, 0)
+    r = philox4x32(c0, c1, c2, c3, k0, k1)
+    p0, p1, p2 = _partner(v0, v1, v2, f0, f1, f2, coefs[e, 0], coefs[e, 1], coefs[e, 2], r, c0, c1, c2, c3, k0, k1,
+                          kn, wn, fn)
+    w0 = v0 - p0
+    w1 = v1 - p1
+    w2 = v2 - p2
+    wabs = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    npl = number_density
+    if local:
+        i = min(int(x0 * inv_dx), n - 1)
+        j = min(int(x1 * inv_dx), n - 1)
+        k = min(int(x2 * inv_dx), n - 1)
+        # the particle's own parcel is not among its partners: with weight W it
+        # would add W - 1 co-located siblings, (W - 1) / (27 dx^3) too many
+        npl = weight * max(counts[i, j, k] - 1.0, 0.0) * inv_block_volume
+    if uniform(r[3]) < -math.expm1(-lfa_rate * npl * wabs) and wabs > 0.0:
+        q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
+        beta = uniform(q[0])
+        alpha = _TWO_PI * uniform(q[1])
+        v0, v1, v2 = _collide(v0, v1, v2, p0, p1, p2, f0, f1, f2, w0, w1, w2, wabs, beta, alpha, half, records, o,
+                              record)
+        return v0, v1, v2, True
+    return v0, v1, v2, False
+
+
+@njit(cache=True, parallel=True, nogil=True, fastmath=False)
+def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_sub, substeps, motion, active, coefs,
+                est_side, restitution, key, step, zig, records, record_count, sums, capacity):
+    """Push every particle ``substeps`` sub-steps of ``dt_sub`` [s] and, if ``active``, try a GFA collision after
+    each push.
+
+    The cloud's arrays ``x, v, uf`` (3, n) and ``inv_tau_stokes, re_coef, ids`` (n,); push as
+    :func:`stocoll.particles.kernels.advance` with ``motion = (interpolation, drag law, integrator)``
+    codes on the frozen ``u``. ``coefs`` (est_side^3, 4): per estimate cell (one for global
+    estimates) the partner coefficients ``(a, b', c')`` and ``P = 1 - exp(-f_c dt)`` of Eq. 45;
+    ``restitution`` ``e_c``; Philox ``key = (k0, k1)``, fluid ``step``; ziggurat tables
+    ``zig = (kn, wn, fn)``. A uniform draw below ``P`` accepts a collision; only then is the
+    partner generated. Outputs (written arrays are arguments, never tuple members: Numba's parallel
+    loops do not write through arrays unpacked from a tuple): ``records`` (12, nchunks * capacity) the
+    first ``capacity`` collisions of each chunk, ``record_count`` (nchunks,) the collisions per chunk,
+    and ``sums`` (nchunks, 4) the chunk sums of ``v.v, u_f.u_f, v.u_f, 1/tau_p`` at the end.
     """
+    interpolation, law, integrator = motion
+    kn, wn, fn = zig
     n = u.shape[1]
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
     half = 0.5 * (1.0 + restitution)
-    k0 = np.uint64(k0)  # keys must stay unsigned: int64 + uint64 would become float64
-    k1 = np.uint64(k1)
-    local = counts.shape[0] == n
+    k0 = np.uint64(key[0])  # keys must stay unsigned: int64 + uint64 would become float64
+    k1 = np.uint64(key[1])
     for ch in prange(nchunks):
         lo = ch * CHUNK
         hi = min(lo + CHUNK, npart)
@@ -127,78 +246,13 @@ def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids
             for p in range(lo, hi):
                 x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
                     x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                    u, inv_dx, n, length, inv_tau_stokes[p], re_coef[p], dt, scheme, law, integrator)
+                    u, inv_dx, n, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator)
                 if active:
-                    e = 0
-                    if est_side > 1:
-                        inv_e = est_side / length
-                        e = ((min(int(x0 * inv_e), est_side - 1) * est_side + min(int(x1 * inv_e), est_side - 1))
-                             * est_side + min(int(x2 * inv_e), est_side - 1))
-                    coef_a = coefs[e, 0]
-                    coef_b = coefs[e, 1]
-                    coef_c = coefs[e, 2]
-                    probability = coefs[e, 3]
-                    c0, c1, c2, c3 = counter(ids[p], step, s, 0)
-                    r = philox4x32(c0, c1, c2, c3, k0, k1)
-                    hit = False
-                    beta = 0.0
-                    alpha = 0.0
-                    p0 = 0.0
-                    p1 = 0.0
-                    p2 = 0.0
-                    if algorithm == GFA:
-                        if uniform(r[0]) < probability:  # partner only for accepted collisions
-                            hit = True
-                            beta = uniform(r[1])
-                            alpha = _TWO_PI * uniform(r[2])
-                            q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
-                            p0, p1, p2 = _partner(v0, v1, v2, f0, f1, f2, coef_a, coef_b, coef_c, q, c0, c1, c2, c3,
-                                                  k0, k1, kn, wn, fn)
-                    else:
-                        p0, p1, p2 = _partner(v0, v1, v2, f0, f1, f2, coef_a, coef_b, coef_c, r, c0, c1, c2, c3, k0,
-                                              k1, kn, wn, fn)
-                    if hit or algorithm != GFA:
-                        w0 = v0 - p0
-                        w1 = v1 - p1
-                        w2 = v2 - p2
-                        wabs = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-                        if algorithm != GFA:
-                            npl = number_density
-                            if local:
-                                i = min(int(x0 * inv_dx), n - 1)
-                                j = min(int(x1 * inv_dx), n - 1)
-                                k = min(int(x2 * inv_dx), n - 1)
-                                # the particle's own parcel is not among its partners: with weight W it
-                                # would add W - 1 co-located siblings, (W - 1) / (27 dx^3) too many
-                                npl = weight * max(counts[i, j, k] - 1.0, 0.0) * inv_block_volume
-                            if uniform(r[3]) < -math.expm1(-lfa_rate * npl * wabs):
-                                hit = True
-                                q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
-                                beta = uniform(q[0])
-                                alpha = _TWO_PI * uniform(q[1])
-                        if hit and wabs > 0.0:
-                            inv = 1.0 / wabs
-                            kx, ky, kz = impact_normal(w0 * inv, w1 * inv, w2 * inv, beta, alpha)
-                            if m < capacity:
-                                o = base + m
-                                records[0, o] = v0
-                                records[1, o] = v1
-                                records[2, o] = v2
-                                records[3, o] = p0
-                                records[4, o] = p1
-                                records[5, o] = p2
-                                records[6, o] = kx
-                                records[7, o] = ky
-                                records[8, o] = kz
-                                records[9, o] = f0
-                                records[10, o] = f1
-                                records[11, o] = f2
-                            m += 1
-                            wk = w0 * kx + w1 * ky + w2 * kz  # = |w| sqrt(1 - beta) > 0: approaching
-                            g = half * wk
-                            v0 -= g * kx
-                            v1 -= g * ky
-                            v2 -= g * kz
+                    v0, v1, v2, hit = _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s, coefs,
+                                                     est_side, length, half, k0, k1, kn, wn, fn, records, base + m,
+                                                     m < capacity)
+                    if hit:
+                        m += 1
                 x[0, p] = x0
                 x[1, p] = x1
                 x[2, p] = x2
@@ -209,28 +263,113 @@ def advance_stochastic(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, ids
                 uf[1, p] = f1
                 uf[2, p] = f2
         record_count[ch] = m
-        svv = 0.0
-        sff = 0.0
-        svf = 0.0
-        sit = 0.0
-        for p in range(lo, hi):
-            a0 = v[0, p]
-            a1 = v[1, p]
-            a2 = v[2, p]
-            b0 = uf[0, p]
-            b1 = uf[1, p]
-            b2 = uf[2, p]
-            svv += a0 * a0 + a1 * a1 + a2 * a2
-            sff += b0 * b0 + b1 * b1 + b2 * b2
-            svf += a0 * b0 + a1 * b1 + a2 * b2
-            d0 = b0 - a0
-            d1 = b1 - a1
-            d2 = b2 - a2
-            sit += drag_factor(re_coef[p] * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2), law) * inv_tau_stokes[p]
-        sums[ch, 0] = svv
-        sums[ch, 1] = sff
-        sums[ch, 2] = svf
-        sums[ch, 3] = sit
+        _chunk_sums(v, uf, re_coef, inv_tau_stokes, law, lo, hi, sums, ch)
+
+
+@njit(cache=True, parallel=True, nogil=True, fastmath=False)
+def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_sub, substeps, motion, active, coefs,
+                est_side, restitution, key, step, zig, records, record_count, sums, capacity, density, counts):
+    """Push every particle ``substeps`` sub-steps of ``dt_sub`` [s] and, if ``active``, try an LFA collision after
+    each push.
+
+    Arguments as :func:`advance_gfa` (``coefs[:, 3]`` unused); the partner is generated for every
+    particle and accepted with ``1 - exp(-g0 pi d^2 dt n_p |w|)`` (Eqs. 36, 46).
+    ``density = (g0 pi d^2 dt [m^3], global n_p [1/m^3], weight, 1 / (27 dx^3) [1/m^3])``; if ``counts``
+    is (N, N, N) the local ``n_p = weight (counts[cell] - 1) / (27 dx^3)`` (``weight`` real particles per
+    computational one), else the global one.
+    """
+    interpolation, law, integrator = motion
+    kn, wn, fn = zig
+    n = u.shape[1]
+    npart = x.shape[1]
+    nchunks = (npart + CHUNK - 1) // CHUNK
+    half = 0.5 * (1.0 + restitution)
+    k0 = np.uint64(key[0])
+    k1 = np.uint64(key[1])
+    local = counts.shape[0] == n
+    for ch in prange(nchunks):
+        lo = ch * CHUNK
+        hi = min(lo + CHUNK, npart)
+        m = 0
+        base = ch * capacity
+        for s in range(substeps):
+            for p in range(lo, hi):
+                x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
+                    x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
+                    u, inv_dx, n, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator)
+                if active:
+                    v0, v1, v2, hit = _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s, coefs,
+                                                     est_side, length, half, k0, k1, kn, wn, fn, records, base + m,
+                                                     m < capacity, inv_dx, n, density, counts, local)
+                    if hit:
+                        m += 1
+                x[0, p] = x0
+                x[1, p] = x1
+                x[2, p] = x2
+                v[0, p] = v0
+                v[1, p] = v1
+                v[2, p] = v2
+                uf[0, p] = f0
+                uf[1, p] = f1
+                uf[2, p] = f2
+        record_count[ch] = m
+        _chunk_sums(v, uf, re_coef, inv_tau_stokes, law, lo, hi, sums, ch)
+
+
+@njit(cache=True, parallel=True, nogil=True, fastmath=False)
+def collide_gfa(x, v, uf, ids, length, coefs, est_side, restitution, key, step, substep, zig, records, record_count,
+                capacity):
+    """The GFA collisions of one sub-step alone, on particles pushed by the caller (``v`` updated in place);
+    draws as :func:`advance_gfa` in sub-step ``substep`` of ``step``. Records and counts per chunk of
+    :data:`~stocoll.particles.kernels.CHUNK` particles as there."""
+    kn, wn, fn = zig
+    npart = x.shape[1]
+    nchunks = (npart + CHUNK - 1) // CHUNK
+    half = 0.5 * (1.0 + restitution)
+    k0 = np.uint64(key[0])
+    k1 = np.uint64(key[1])
+    for ch in prange(nchunks):
+        m = 0
+        base = ch * capacity
+        for p in range(ch * CHUNK, min(ch * CHUNK + CHUNK, npart)):
+            v0, v1, v2, hit = _gfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p],
+                                             uf[2, p], ids[p], step, substep, coefs, est_side, length, half, k0, k1,
+                                             kn, wn, fn, records, base + m, m < capacity)
+            if hit:
+                m += 1
+                v[0, p] = v0
+                v[1, p] = v1
+                v[2, p] = v2
+        record_count[ch] = m
+
+
+@njit(cache=True, parallel=True, nogil=True, fastmath=False)
+def collide_lfa(x, v, uf, ids, length, coefs, est_side, restitution, key, step, substep, zig, records, record_count,
+                capacity, inv_dx, n, density, counts):
+    """The LFA collisions of one sub-step alone, on particles pushed by the caller (``v`` updated in place);
+    as :func:`collide_gfa`, with ``inv_dx``, ``n`` cells per side, ``density`` and ``counts`` as
+    :func:`advance_lfa` takes them."""
+    kn, wn, fn = zig
+    npart = x.shape[1]
+    nchunks = (npart + CHUNK - 1) // CHUNK
+    half = 0.5 * (1.0 + restitution)
+    k0 = np.uint64(key[0])
+    k1 = np.uint64(key[1])
+    local = counts.shape[0] == n
+    for ch in prange(nchunks):
+        m = 0
+        base = ch * capacity
+        for p in range(ch * CHUNK, min(ch * CHUNK + CHUNK, npart)):
+            v0, v1, v2, hit = _lfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p],
+                                             uf[2, p], ids[p], step, substep, coefs, est_side, length, half, k0, k1,
+                                             kn, wn, fn, records, base + m, m < capacity, inv_dx, n, density,
+                                             counts, local)
+            if hit:
+                m += 1
+                v[0, p] = v0
+                v[1, p] = v1
+                v[2, p] = v2
+        record_count[ch] = m
 
 
 def stream_key(seed: int, name: str) -> tuple[np.uint64, np.uint64]:
@@ -240,63 +379,99 @@ def stream_key(seed: int, name: str) -> tuple[np.uint64, np.uint64]:
     return np.uint64(seed & 0xFFFFFFFF), np.uint64((name_hash ^ (seed >> 32)) & 0xFFFFFFFF)
 
 
-class StochasticCollisions:
-    """The stochastic collision model of one cloud: inputs, estimates, kernel call and records.
+# --------------------------------------------------------------------------- the model
+class StochasticCollisions(CollisionModel):
+    """A stochastic one-particle collision model of one cloud: inputs, estimates, kernel call and records.
 
-    ``cc`` the cloud's config (``collisions`` 'sop' or 'csop', ``stochastic`` its
-    settings), ``cloud`` the :class:`~stocoll.particles.cloud.ParticleCloud`,
-    ``statistics`` a :class:`~stocoll.statistics.collisions.CollisionStatistics`
-    fed with the records.
+    Subclasses name their partner model (``partner``: a key of
+    :data:`~stocoll.collisions.partner.PARTNER_MODELS`). Parameters: ``settings``
+    (:class:`~stocoll.collisions.settings.StochasticConfig`, or its fields as
+    keywords), ``restitution`` ``e_c``, ``seed`` and ``stream`` (the cloud's
+    name) of the random stream.
     """
 
-    def __init__(self, cc, cloud, length: float, grid_points: int, dt: float, substeps: int, law: int,
-                 statistics):
-        s = cc.stochastic
-        self.cc = cc
+    partner = ""
+    participants = 1
+    stochastic = True
+    needs_flow_timescales = True
+    output_variables = STOCHASTIC_VARIABLES
+
+    def __init__(self, settings: StochasticConfig | None = None, *, restitution: float = 1.0, seed: int = 0,
+                 stream: str = "particles", **fields):
+        if settings is None:
+            settings = StochasticConfig(**fields)
+        elif fields:
+            settings = settings.model_copy(update=fields)
+        s = settings
         self.settings = s
-        self.model = cc.collisions
-        self.algorithm = FREQUENCY_ALGORITHMS[s.frequency]
-        self.local = s.frequency == "lfa" and s.number_density == "local"
+        self.restitution = float(restitution)
+        self.stream = stream
+        self.frequency = FREQUENCY_ALGORITHMS[s.frequency](s.number_density)
+        self.rpp_model = RPP_MODELS[s.rpp_model]
+        self.coefficients = PARTNER_MODELS[self.partner]
+        given = {k: (None if getattr(s, k) == "online" else float(getattr(s, k)))
+                 for k in ("q_p2", "q_fatp2", "r_fp", "st_t")}
+        self.estimates = ModelStatistics(s.estimates_window, given)
+        self._given = given
+        self.key = stream_key(s.seed if s.seed is not None else seed, stream)
+        self.collision_seconds = None  # fused with the push
+        self.unrecorded = 0
+        self.lagrangian_time = math.nan
+        self.taylor_time = math.nan
+        self._warned_dt = False
+        self._last_probability = 0.0
+        self.capacity = 0
+        self._bound = None
+        self.cells = None
+        self.last_inputs: dict[str, float] = {k: math.nan for k in STOCHASTIC_VARIABLES}
+
+    @classmethod
+    def from_config(cls, cloud_config) -> "StochasticCollisions":
+        return cls(cloud_config.stochastic, restitution=cloud_config.restitution, seed=cloud_config.seed,
+                   stream=cloud_config.name)
+
+    def describe(self) -> str:
+        s = self.settings
+        return (f"{self.name.upper()}-{self.frequency.describe()}, R_pp {s.rpp_model}, g0 {s.g0}, "
+                f"e_c = {self.restitution:g}")
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(frequency={self.settings.frequency!r}, rpp_model={self.settings.rpp_model!r})"
+
+    # -- binding to a cloud -------------------------------------------------------------------------
+    def bind(self, cloud, length: float, grid_points: int, dt: float, substeps: int) -> None:
+        """Per-cloud constants and work arrays: box side ``length`` [m], grid points per side, fluid step
+        ``dt`` [s] and its particle ``substeps`` (again only when one of them changed)."""
+        if self._bound == (cloud.count, length, grid_points, dt, substeps):
+            return
+        s = self.settings
+        self._bound = (cloud.count, length, grid_points, dt, substeps)
+        self.diameter = cloud.diameter
         self.length = length
         self.n = grid_points
         self.dt = dt
         self.substeps = substeps
         self.dtp = dt / substeps
-        self.law = law
-        self.stats = statistics
         volume = length**3
-        represented = s.weight * cloud.count
         self.number_density = s.weight * max(cloud.count - 1.0, 0.0) / volume  # partners: the other parcels
-        self.volume_fraction = represented * math.pi * cloud.diameter**3 / 6.0 / volume
+        self.volume_fraction = volume_fraction(s.weight * cloud.count, length, cloud.diameter)
         self.g0 = radial_distribution(s.g0, self.volume_fraction)
         self.inv_block_volume = 1.0 / (27.0 * (length / grid_points) ** 3)
-        given = {k: (None if getattr(s, k) == "online" else float(getattr(s, k)))
-                 for k in ("q_p2", "q_fatp2", "r_fp", "st_t")}
-        self.estimates = ModelStatistics(s.estimates_window, given)
-        self.cells = (CellStatistics(s.estimate_cells, length, s.estimates_window, given)
+        self.cells = (CellStatistics(s.estimate_cells, length, s.estimates_window, self._given)
                       if s.estimates == "cells" else None)
         self.coefs = np.zeros((1 if self.cells is None else s.estimate_cells**3, 4))
-        self.key = stream_key(s.seed if s.seed is not None else cc.seed, cc.name)
-        nchunks = (cloud.count + CHUNK - 1) // CHUNK
-        self.nchunks = nchunks
-        self.capacity = 0
-        self.records = np.empty((RECORD_FIELDS, 0))
-        self.record_count = np.zeros(nchunks, dtype=np.int64)
-        self.sums = np.zeros((nchunks, 4))
-        shape = (grid_points,) * 3 if self.local else (0, 0, 0)
+        self.nchunks = (cloud.count + CHUNK - 1) // CHUNK
+        self.records = np.empty((RECORD_FIELDS, self.nchunks * self.capacity))
+        self.record_count = np.zeros(self.nchunks, dtype=np.int64)
+        self.sums = np.zeros((self.nchunks, 4))
+        shape = (grid_points,) * 3 if self.frequency.local else (0, 0, 0)
         self.counts = np.zeros(shape, dtype=np.int32)
         self._work = np.zeros(shape, dtype=np.int32)
-        self._warned_dt = False
-        self._last_probability = 0.0
-        self.unrecorded = 0
-        self.inputs: dict[str, float] = {k: math.nan for k in STOCHASTIC_VARIABLES}
-        self.lagrangian_time = math.nan
-        self.taylor_time = math.nan
 
     # -- inputs -------------------------------------------------------------------------------------
-    def initialize(self, cloud) -> None:
-        """Start the on-line estimates from the initial state of the cloud."""
-        vv, ff, vf, inv_tau, _, _ = cloud_moments(cloud, self.law)
+    def initialize(self, cloud, kernels) -> None:
+        """Start the on-line estimates from the initial state of the cloud (bound with :meth:`bind`)."""
+        vv, ff, vf, inv_tau, _, _ = cloud_moments(cloud, cloud.mover.drag_law)
         self.estimates.update((vv, ff, vf, inv_tau), self.dt)
         if self.cells is not None:
             self.cells.update(cloud.x, cloud.v, cloud.uf, self.dt)
@@ -318,40 +493,50 @@ class StochasticCollisions:
         st_t = est.st_t(t_l)
         z = s.zaichik_z if not isinstance(s.zaichik_z, str) else (self.taylor_time / t_l if t_l > 0 else math.nan)
         r_fp = est.r_fp
-        r_pp = correlation.r_pp(s.rpp_model, st_t=st_t, r_fp=r_fp, z=z, constant=s.rpp)
+        r_pp = self.rpp_model(st_t, r_fp, z, s.rpp)
         if not math.isfinite(r_pp):
             raise CovarianceError(
-                f"cloud {self.cc.name!r}: the R_pp model {s.rpp_model!r} has no value yet (St_t = {st_t!r}, "
+                f"cloud {self.stream!r}: the R_pp model {s.rpp_model!r} has no value yet (St_t = {st_t!r}, "
                 f"T_L = {t_l!r} s); give lagrangian_time [s] or st_t in [particles.stochastic]")
         sp2 = est.sigma_p2
         sf2 = est.sigma_f2
-        try:
-            a, b, c, r_pp_used = partner_coefficients(self.model, r_fp, r_pp, sp2, sf2, s.covariance)
-        except CovarianceError as err:
-            hint = (" (the particles still move with the fluid: hold the collisions off with "
-                    "[particles.stochastic] start_step; the paper waits 100 steps)" if abs(r_fp) > 0.999 else "")
-            raise CovarianceError(f"cloud {self.cc.name!r}: {err}{hint}") from None
-        f_gfa = gfa_frequency(self.g0, self.cc.diameter, self.number_density, sp2, r_fp)
+        a, b, c, r_pp_used = self._coefficients(r_fp, r_pp, sp2, sf2, "")
+        f_gfa = gfa_frequency(self.g0, self.diameter, self.number_density, sp2, r_fp)
         self.coefs[:] = (a, b, c, collision_probability(f_gfa, self.dtp))
         if self.cells is not None:
-            self._cell_coefficients(r_pp)
+            self._cell_coefficients(st_t, z)
         return {"a": a, "b": b, "c": c, "r_fp": r_fp, "r_pp": r_pp_used, "st_t": st_t, "q_p2": 1.5 * sp2,
                 "f_gfa": f_gfa}
 
-    def _cell_coefficients(self, r_pp_cloud: float) -> None:
-        """``self.coefs`` per estimate cell from the cell's sigma_p^2, sigma_f^2 and R_fp (R_pp from the cloud's
-        St_t, or the cell's R_fp^2 for the 'rfp2' model)."""
+    def _coefficients(self, r_fp, r_pp, sp2, sf2, where: str):
+        try:
+            return self.coefficients(r_fp, r_pp, sp2, sf2, self.settings.covariance)
+        except CovarianceError as err:
+            hint = (" (the particles still move with the fluid: hold the collisions off with "
+                    "[particles.stochastic] start_step; the paper waits 100 steps)" if abs(r_fp) > 0.999 else "")
+            raise CovarianceError(f"cloud {self.stream!r}{where}: {err}{hint}") from None
+
+    def _cell_coefficients(self, st_t: float, z: float) -> None:
+        """``self.coefs`` per estimate cell from the cell's sigma_p^2, sigma_f^2 and R_fp (R_pp from its model
+        with the cloud's St_t and the cell's R_fp)."""
         s = self.settings
         sp2, sf2, r_fp = self.cells.inputs(self.estimates)
         for e in range(sp2.size):
-            r_pp = r_fp[e] ** 2 if s.rpp_model == "rfp2" else r_pp_cloud
-            try:
-                a, b, c, _ = partner_coefficients(self.model, float(r_fp[e]), r_pp, float(sp2[e]), float(sf2[e]),
-                                                  s.covariance)
-            except CovarianceError as err:
-                raise CovarianceError(f"cloud {self.cc.name!r}, estimate cell {e} of {sp2.size}: {err}") from None
-            f = gfa_frequency(self.g0, self.cc.diameter, self.number_density, float(sp2[e]), float(r_fp[e]))
+            r_pp = self.rpp_model(st_t, float(r_fp[e]), z, s.rpp)
+            a, b, c, _ = self._coefficients(float(r_fp[e]), r_pp, float(sp2[e]), float(sf2[e]),
+                                            f", estimate cell {e} of {sp2.size}")
+            f = gfa_frequency(self.g0, self.diameter, self.number_density, float(sp2[e]), float(r_fp[e]))
             self.coefs[e] = (a, b, c, collision_probability(f, self.dtp))
+
+    def inputs(self) -> dict[str, float]:
+        """The model's inputs of the last step (:data:`STOCHASTIC_VARIABLES`)."""
+        return self.last_inputs
+
+    def attributes(self) -> dict:
+        out = {"restitution": self.restitution}
+        out.update({f"stochastic_{k}": (v if not isinstance(v, bool) else int(v))
+                    for k, v in self.settings.model_dump().items() if v is not None})
+        return out
 
     # -- stepping -----------------------------------------------------------------------------------
     def _ensure_capacity(self, probability: float) -> None:
@@ -361,67 +546,92 @@ class StochasticCollisions:
             self.capacity = max(want, 2 * self.capacity)
             self.records = np.empty((RECORD_FIELDS, self.nchunks * self.capacity))
 
-    def advance(self, cloud, velocity, inv_dx: float, scheme: int, integrator: int, step: int, time: float) -> None:
+    def advance(self, cloud, ctx) -> list[CollisionRecords]:
         """One fluid step of the cloud: ``substeps`` pushes, each followed by the stochastic collisions."""
+        self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
         s = self.settings
+        step, time = ctx.step, ctx.time
         active = step >= s.start_step and time >= s.start_time - 1e-12
-        inp = self.model_inputs() if active else dict.fromkeys(("a", "b", "c", "r_fp", "r_pp", "st_t", "q_p2",
-                                                                 "f_gfa"), 0.0)
-        prob = collision_probability(inp["f_gfa"], self.dtp)
-        if not active:
-            self.coefs[:] = 0.0
-        lfa_rate = self.g0 * math.pi * self.cc.diameter**2 * self.dtp
+        names = ("a", "b", "c", "r_fp", "r_pp", "st_t", "q_p2", "f_gfa")
+        inp = self.model_inputs() if active else dict.fromkeys(names, 0.0)
         if active:
-            guess = max(prob, float(self.coefs[:, 3].max()))
-            if self.algorithm != GFA:
-                guess = max(self._last_probability, guess)
+            prob = collision_probability(inp["f_gfa"], self.dtp)
+            guess = self.frequency.capacity_guess(max(prob, float(self.coefs[:, 3].max())), self._last_probability)
             self._ensure_capacity(1.5 * guess)
-            if self.local:
-                block_counts(cloud.x, self.length, self.n, self._work, self.counts)
+            if self.frequency.local:
+                ctx.kernels.block_counts(cloud.x, self.length, self.n, self._work, self.counts)
         else:
+            self.coefs[:] = 0.0
             self._ensure_capacity(0.0)
-        k0, k1 = self.key
-        advance_stochastic(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, self.length, cloud.inv_tau_stokes,
-                           cloud.re_coef, cloud.ids, self.dtp, self.substeps, scheme, self.law, integrator, active,
-                           self.algorithm, lfa_rate, self.number_density, self.counts, self.settings.weight,
-                           self.inv_block_volume,
-                           self.coefs, 1 if self.cells is None else self.cells.side, self.cc.restitution, k0, k1,
-                           step, ZIG_K, ZIG_W, ZIG_F, self.records, self.record_count, self.capacity, self.sums)
+        common = (cloud.x, cloud.v, cloud.uf, cloud.inv_tau_stokes, cloud.re_coef, cloud.ids, ctx.velocity, ctx.inv_dx,
+                  self.length, self.dtp, self.substeps, cloud.mover.codes, active, self.coefs,
+                  1 if self.cells is None else self.cells.side, self.restitution, self.key, step,
+                  (ZIG_K, ZIG_W, ZIG_F), self.records, self.record_count, self.sums, self.capacity)
+        kernel = getattr(ctx.kernels, self.frequency.kernel)
+        kernel(*common, *self.frequency.kernel_arguments(self))
         total = int(self.record_count.sum())
+        records = []
         if active:
-            self._collect(total, time)
+            records = self._collect(total, time)
             self._last_probability = total / (cloud.count * self.substeps)
-            self._check_time_step(inp["f_gfa"] if self.algorithm == GFA else total / (cloud.count * self.dt))
+            self._check_time_step(self.frequency.frequency(inp["f_gfa"], total / (cloud.count * self.dt)))
         self.estimates.update(self.sums.sum(axis=0) / cloud.count, self.dt)
         if self.cells is not None:
             self.cells.update(cloud.x, cloud.v, cloud.uf, self.dt)
         if not active:
             inp = dict.fromkeys(inp, math.nan)
-        self.inputs = {"model_r_fp": inp["r_fp"], "model_r_pp": inp["r_pp"], "model_st_t": inp["st_t"],
-                       "model_q_p2": inp["q_p2"], "model_frequency_gfa": inp["f_gfa"],
-                       "collisions_unrecorded": float(self.unrecorded)}
+        self.last_inputs = {"model_r_fp": inp["r_fp"], "model_r_pp": inp["r_pp"], "model_st_t": inp["st_t"],
+                            "model_q_p2": inp["q_p2"], "model_frequency_gfa": inp["f_gfa"],
+                            "collisions_unrecorded": float(self.unrecorded)}
+        return records
 
-    def _collect(self, total: int, time: float) -> None:
-        """Hand this step's records to the statistics; grow the buffer if a chunk overflowed."""
+    def collide(self, cloud, step: int, substep: int, kernels) -> list[CollisionRecords]:
+        """The collisions of one sub-step alone, on a cloud its caller has pushed (one's own Euler–Lagrange
+        code; :mod:`stocoll.collide`): the on-line estimates first take the cloud as it is, then each particle
+        tries one collision drawn as in sub-step ``substep`` of fluid step ``step``; ``cloud.v`` is updated."""
+        self.estimates.update(cloud_moments(cloud, cloud.mover.drag_law)[:4], self.dtp)
+        if self.cells is not None:
+            self.cells.update(cloud.x, cloud.v, cloud.uf, self.dtp)
+        inp = self.model_inputs()
+        prob = collision_probability(inp["f_gfa"], self.dtp)
+        guess = self.frequency.capacity_guess(max(prob, float(self.coefs[:, 3].max())), self._last_probability)
+        self._ensure_capacity(1.5 * guess / self.substeps)  # one sub-step, not a fluid step
+        if self.frequency.local:
+            kernels.block_counts(cloud.x, self.length, self.n, self._work, self.counts)
+        kernel = getattr(kernels, self.frequency.collision_kernel)
+        kernel(cloud.x, cloud.v, cloud.uf, cloud.ids, self.length, self.coefs,
+               1 if self.cells is None else self.cells.side, self.restitution, self.key, step, substep,
+               (ZIG_K, ZIG_W, ZIG_F), self.records, self.record_count, self.capacity,
+               *self.frequency.collision_arguments(self))
+        total = int(self.record_count.sum())
+        self._last_probability = total / cloud.count
+        self.last_inputs = {"model_r_fp": inp["r_fp"], "model_r_pp": inp["r_pp"], "model_st_t": inp["st_t"],
+                            "model_q_p2": inp["q_p2"], "model_frequency_gfa": inp["f_gfa"],
+                            "collisions_unrecorded": float(self.unrecorded)}
+        return self._collect(total, step * self.dt + substep * self.dtp)
+
+    def _collect(self, total: int, time: float) -> list[CollisionRecords]:
+        """This step's records; grow the buffer if a chunk overflowed."""
         cap = self.capacity
         kept = np.minimum(self.record_count, cap)
         mask = (np.arange(cap)[None, :] < kept[:, None]).ravel()
         rec = self.records[:, mask]
         f = rec[9:12]
-        self.stats.add_records(rec[0:3], rec[3:6], rec[6:9], f, f, total, time)
+        out = [CollisionRecords(rec[0:3], rec[3:6], rec[6:9], f, f, total, time)]
         dropped = total - int(kept.sum())
         if dropped:
             self.unrecorded += dropped
             log.warning("cloud %s: %d collisions of step not recorded for the PDFs (buffer of %d per chunk full); "
-                        "growing it", self.cc.name, dropped, cap)
+                        "growing it", self.stream, dropped, cap)
             self.capacity *= 2
             self.records = np.empty((RECORD_FIELDS, self.nchunks * self.capacity))
+        return out
 
     def _check_time_step(self, frequency: float) -> None:
         if not self._warned_dt and frequency * self.dtp > 0.1:
             self._warned_dt = True
             log.warning("cloud %s: particle time step %.3g s exceeds tau_c/10 = %.3g s (collision frequency %.4g 1/s;"
-                        " paper Sect. 3.4): more particle_substeps are advised", self.cc.name, self.dtp,
+                        " paper Sect. 3.4): more particle_substeps are advised", self.stream, self.dtp,
                         0.1 / frequency, frequency)
 
     def state(self) -> dict:
@@ -442,3 +652,19 @@ class StochasticCollisions:
         self._warned_dt = bool(int(d["warned_dt"]))
         self.lagrangian_time = float(d["lagrangian_time"])
         self.taylor_time = float(d["taylor_time"])
+
+
+@COLLISION_MODELS.register("sop")
+class SOP(StochasticCollisions):
+    """Stochastic one-particle model of Sommerfeld (2001): partner velocity Eq. 15, correlated with the
+    real particle's by ``R_pp`` only."""
+
+    partner = "sop"
+
+
+@COLLISION_MODELS.register("csop")
+class CSOP(StochasticCollisions):
+    """Correlated stochastic one-particle model (paper Sect. 3): partner velocity Eq. 30, correlated with the
+    real particle's (``R_pp``) and with the fluid it sees (``R_fp``)."""
+
+    partner = "csop"

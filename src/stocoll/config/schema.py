@@ -13,17 +13,28 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, field_validator, model_validator
+
+from ..collisions import COLLISION_MODELS
+from ..collisions.settings import StochasticConfig
+from ..fields import Section
+from ..fields import setting as _field
+from ..fluid import FORCINGS, INITIAL_CONDITIONS, SCHEMES, SGS_MODELS
+from ..kernels import KERNEL_BACKENDS
+from ..particles.motion import DRAG_LAWS, INTEGRATORS, INTERPOLATIONS, particle_count
 
 
-class Section(BaseModel):
-    """Base of all sections: unknown keys are errors, values are validated on assignment."""
+def _registered(*fields_and_registries):
+    """A validator that resolves each named field through its registry (the error lists the choices)."""
+    registries = dict(fields_and_registries)
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+    def check(cls, value, info):
+        registry = registries[info.field_name]
+        if value not in registry:
+            raise ValueError(registry.unknown_message(value, with_parameter=False))
+        return value
 
-
-def _field(default, unit: str, description: str, **constraints):
-    return Field(default, description=description, json_schema_extra={"unit": unit}, **constraints)
+    return field_validator(*registries)(classmethod(check))
 
 
 class BoxConfig(Section):
@@ -48,16 +59,17 @@ class FluidConfig(Section):
 class SGSConfig(Section):
     """Sub-grid-scale model (paper Eq. 5)."""
 
-    model: Literal["smagorinsky", "none"] = _field("smagorinsky", "-",
-                                                   "sub-grid model: 'smagorinsky' (LES) or 'none' (DNS)")
+    model: str = _field("smagorinsky", "-", "sub-grid model: 'smagorinsky' (LES) or 'none' (DNS)")
     constant: float = _field(0.12, "-", "Smagorinsky constant C_S (paper: 0.12)", ge=0, le=1,
                              allow_inf_nan=False)
+
+    _names = _registered(("model", SGS_MODELS))
 
 
 class ForcingConfig(Section):
     """Forcing that sustains the turbulence."""
 
-    scheme: Literal["triggered", "linear", "none"] = _field(
+    scheme: str = _field(
         "triggered", "-", "'triggered' (paper Eq. 4), 'linear' (Lundgren, fixed energy) or 'none' (decaying)")
     target_energy: float = _field(0.135, "m^2/s^2", "turbulence kinetic energy q_f^2 to hold (paper: 0.135)",
                                   gt=0, allow_inf_nan=False)
@@ -76,6 +88,8 @@ class ForcingConfig(Section):
                                     gt=0, allow_inf_nan=False)
     seed: int = _field(1, "-", "seed of the v_trig random stream", ge=0)
 
+    _names = _registered(("scheme", FORCINGS))
+
     @model_validator(mode="after")
     def _band(self):
         if self.kappa_max <= self.kappa_min:
@@ -86,7 +100,7 @@ class ForcingConfig(Section):
 class InitialConfig(Section):
     """Initial velocity field."""
 
-    kind: Literal["random", "taylor_green", "taylor_green_2d", "rest"] = _field(
+    kind: str = _field(
         "random", "-", "'random' isotropic field, 'taylor_green' (3-D), 'taylor_green_2d', or 'rest'")
     energy: float = _field(0.135, "m^2/s^2", "random: kinetic energy of the initial field", ge=0,
                            allow_inf_nan=False)
@@ -95,6 +109,29 @@ class InitialConfig(Section):
     velocity: float = _field(1.0, "m/s", "taylor_green*: velocity amplitude V0", allow_inf_nan=False)
     seed: int = _field(2, "-", "random: seed of the initial field", ge=0)
 
+    _names = _registered(("kind", INITIAL_CONDITIONS))
+
+
+class FlowTimescalesConfig(Section):
+    """When the fluid time scales that collision models use are estimated: physics, apart from the output.
+
+    The stochastic models take ``T_L`` (the Eulerian integral time ``T_E`` from
+    the temporal autocorrelation of the velocity at fixed points, or
+    ``L_11/u'`` until it is known) and the Taylor time. They are updated on
+    this schedule whatever ``[output]`` says, so two runs that differ only in
+    their output give the same particles. When these settings equal the
+    output's Eulerian autocorrelation, one accumulator serves both.
+    """
+
+    every: int = _field(10, "steps", "update the time scales every this many fluid steps", ge=1)
+    autocorrelation_every: int = _field(2, "steps", "sample the velocity for T_E every this many steps", ge=1)
+    autocorrelation_start_time: float = _field(0.0, "s", "no sample for T_E before this time (a steady flow's "
+                                               "T_E leaves the spin-up out)", ge=0, allow_inf_nan=False)
+    autocorrelation_window: float = _field(0.12, "s", "longest time lag of the autocorrelation behind T_E", gt=0,
+                                           allow_inf_nan=False)
+    autocorrelation_points: int = _field(4096, "-", "grid points sampled for the autocorrelation behind T_E",
+                                         ge=1, le=10_000_000)
+
 
 class NumericsConfig(Section):
     """Numerical settings: resolution, time step, schemes, threads."""
@@ -102,7 +139,8 @@ class NumericsConfig(Section):
     grid_points: int = _field(64, "-", "grid points per direction N (even; 64 in the paper)", ge=8, le=1024)
     time_step: float = _field(6.75e-4, "s", "fixed fluid time step dt_f (paper: 6.75e-4 s)", gt=0,
                               allow_inf_nan=False)
-    scheme: Literal["RK3", "RK4"] = _field("RK3", "-", "explicit Runge-Kutta scheme (integrating factor for viscosity)")
+    scheme: str = _field("RK3", "-", "explicit Runge-Kutta time stepper 'RK3' or 'RK4' (integrating factor for "
+                         "viscosity)")
     fft_library: Literal["fftw", "scipy"] = _field("fftw", "-", "FFT library: FFTW via pyFFTW, or scipy.fft")
     fft_planner: Literal["estimate", "measure", "patient"] = _field(
         "estimate", "-", "FFTW planning effort. 'estimate' plans are the same in every process, so a seed fixes "
@@ -120,70 +158,15 @@ class NumericsConfig(Section):
                                     "(default: the scheme's linear stability bound)", gt=0)
     cfl_abort: float | None = _field(None, "-", "stop when the CFL number exceeds this (default: 2 x cfl_warn)",
                                      gt=0)
+    kernels: str = _field("numba", "-", "kernel backend of the particle side (stocoll.kernels.KERNEL_BACKENDS)")
+    flow_timescales: FlowTimescalesConfig = Field(default_factory=FlowTimescalesConfig)
+
+    _names = _registered(("scheme", SCHEMES), ("kernels", KERNEL_BACKENDS))
 
     @model_validator(mode="after")
     def _even(self):
         if self.grid_points % 2:
             raise ValueError(f"grid_points = {self.grid_points} must be even")
-        return self
-
-
-class StochasticConfig(Section):
-    """Settings of a stochastic collision model (``collisions = 'sop'`` or ``'csop'``; paper Sect. 2.5, 3).
-
-    The statistics the model needs are estimated on-line from the cloud
-    (``'online'``) or given as numbers; see :mod:`stocoll.collisions.estimates`.
-    """
-
-    frequency: Literal["lfa", "gfa"] = _field(
-        "lfa", "-", "collision frequency algorithm: 'lfa' (local, Eq. 36) or 'gfa' (global, Eq. 45)")
-    number_density: Literal["local", "global"] = _field(
-        "local", "-", "LFA: n_p from the 3x3x3 grid cells around the particle, or global (paper: global for "
-        "cases III, IV)")
-    rpp_model: Literal["sommerfeld", "zaichik", "rfp2", "constant"] = _field(
-        "sommerfeld", "-", "R_pp model: Sommerfeld Eq. 17, Zaichik Eqs. 52-53, R_fp^2 Eq. 51, or 'constant'")
-    rpp: float = _field(0.5, "-", "R_pp of the 'constant' model", ge=-1, le=1, allow_inf_nan=False)
-    zaichik_z: float | Literal["flow"] = _field(
-        0.4, "-", "Zaichik's z = tau_T / T_L (paper: 0.4), or 'flow' to take it from the run's Taylor and "
-        "Lagrangian times")
-    g0: Literal["one", "carnahan_starling"] = _field(
-        "one", "-", "radial distribution at contact g0: 1 (the paper) or Carnahan-Starling at the cloud's "
-        "volume fraction")
-    covariance: Literal["error", "project"] = _field(
-        "error", "-", "CSOP with R_pp < 2 R_fp^2 - 1 (outside Eq. 26): stop with an error, or 'project' onto "
-        "R_pp = 2 R_fp^2 - 1")
-    start_step: int = _field(0, "steps", "no stochastic collisions before this fluid step (paper: 100)", ge=0)
-    start_time: float = _field(0.0, "s", "no stochastic collisions before this time", ge=0, allow_inf_nan=False)
-    weight: float = _field(1.0, "-", "real particles represented by each computational particle (parcels): "
-                           "scales n_p of the partners", gt=0, le=1e9, allow_inf_nan=False)
-    estimates_window: float = _field(0.01, "s", "time constant of the running averages of the on-line "
-                                     "estimates", gt=0, allow_inf_nan=False)
-    estimates: Literal["global", "cells"] = _field(
-        "global", "-", "on-line sigma_p, sigma_f, R_fp of the whole cloud (homogeneous flows), or per cell of "
-        "estimate_cells^3 cubic cells (each partner drawn with its cell's)")
-    estimate_cells: int = _field(4, "-", "cells per side for estimates = 'cells'", ge=1, le=16)
-    q_p2: float | Literal["online"] = _field("online", "m^2/s^2", "particle kinetic energy q_p^2 the model "
-                                             "uses: 'online' or a number")
-    q_fatp2: float | Literal["online"] = _field("online", "m^2/s^2", "kinetic energy of the fluid seen q_f@p^2 "
-                                                "the model uses: 'online' or a number")
-    r_fp: float | Literal["online"] = _field("online", "-", "fluid-particle correlation R_fp the model uses: "
-                                             "'online' or a number (the paper: from LES-DPS)")
-    st_t: float | Literal["online"] = _field("online", "-", "turbulent Stokes number for the R_pp model: "
-                                             "'online' (tau_fp^F / T_L) or a number")
-    lagrangian_time: float | Literal["fluid"] = _field(
-        "fluid", "s", "fluid Lagrangian integral time T_L in St_t: 'fluid' (the run's Eulerian integral time "
-        "T_E, as the paper) or a number")
-    seed: int | None = _field(None, "-", "seed of the collision random stream (default: the cloud's seed)", ge=0)
-
-    @model_validator(mode="after")
-    def _values(self):
-        bounds = {"q_p2": (0.0, math.inf, "online"), "q_fatp2": (0.0, math.inf, "online"),
-                  "r_fp": (-1.0, 1.0, "online"), "st_t": (0.0, math.inf, "online"),
-                  "lagrangian_time": (0.0, math.inf, "fluid"), "zaichik_z": (0.0, math.inf, "flow")}
-        for name, (lo, hi, word) in bounds.items():
-            val = getattr(self, name)
-            if not isinstance(val, str) and not (math.isfinite(val) and lo < val < hi):
-                raise ValueError(f"stochastic.{name} = {val!r}: must be a number in ({lo:g}, {hi:g}) or {word!r}")
         return self
 
 
@@ -204,15 +187,14 @@ class ParticleCloudConfig(Section):
     count: int | None = _field(None, "-", "number of particles", ge=1, le=100_000_000)
     volume_fraction: float | None = _field(None, "-", "volume fraction alpha_p (instead of count)", gt=0, le=0.3,
                                            allow_inf_nan=False)
-    drag: Literal["schiller_naumann", "stokes"] = _field("schiller_naumann", "-",
-                                                          "drag law: 'schiller_naumann' (Eq. 10) or 'stokes'")
-    interpolation: Literal["tricubic", "trilinear"] = _field(
+    drag: str = _field("schiller_naumann", "-", "drag law: 'schiller_naumann' (Eq. 10) or 'stokes'")
+    interpolation: str = _field(
         "tricubic", "-", "fluid velocity at the particle: 'tricubic' (third order, the paper's DPS) or 'trilinear'")
-    integrator: Literal["verlet", "exponential"] = _field(
+    integrator: str = _field(
         "verlet", "-", "'verlet' (the paper's) or 'exponential' (exact for a frozen fluid velocity and tau_p)")
     initial_velocity: Literal["fluid", "zero"] = _field("fluid", "-",
                                                         "initial velocity: the fluid velocity seen, or zero")
-    collisions: Literal["none", "dps", "sop", "csop"] = _field(
+    collisions: str = _field(
         "none", "-", "particle-particle collisions: 'none', 'dps' (deterministic hard spheres, paper Sect. 2.3), "
         "or a stochastic model 'sop' (Eq. 15) or 'csop' (Eq. 30) set in [particles.stochastic]")
     restitution: float = _field(1.0, "-", "restitution coefficient e_c of the collisions (paper: 1, elastic)",
@@ -220,9 +202,13 @@ class ParticleCloudConfig(Section):
     seed: int = _field(3, "-", "seed of the initial positions", ge=0)
     stochastic: StochasticConfig = Field(default_factory=StochasticConfig)
 
+    _names = _registered(("drag", DRAG_LAWS), ("interpolation", INTERPOLATIONS), ("integrator", INTEGRATORS),
+                         ("collisions", COLLISION_MODELS))
+
     @property
     def is_stochastic(self) -> bool:
-        return self.collisions in ("sop", "csop")
+        """Whether the collision model draws fictitious partners (its ``[particles.stochastic]`` applies)."""
+        return bool(COLLISION_MODELS[self.collisions].stochastic)
 
     @model_validator(mode="after")
     def _how_many(self):
@@ -234,9 +220,10 @@ class ParticleCloudConfig(Section):
         return self
 
     def particle_count(self, box_length: float) -> int:
+        """``count``, or the count of ``volume_fraction`` in the cube of side ``box_length`` [m]."""
         if self.count is not None:
             return self.count
-        return int(round(self.volume_fraction * box_length**3 / (math.pi * self.diameter**3 / 6.0)))
+        return particle_count(self.volume_fraction, box_length, self.diameter)
 
 
 class Schedule(Section):

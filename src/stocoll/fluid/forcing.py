@@ -18,7 +18,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..rng import generator_state_from_json, generator_state_to_json, philox
+from ..registry import Registry
 from . import kernels
+
+#: forcing schemes: name -> class with ``from_config(forcing_config)``
+FORCINGS = Registry("forcing scheme", "forcing.scheme")
 
 
 class Forcing:
@@ -26,6 +30,13 @@ class Forcing:
 
     name = "base"
     injection = 0.0  # power of the force [m^2/s^3], for the statistics
+    #: the fields of the ``[forcing]`` section the scheme takes, in the order of its constructor
+    parameters: tuple[str, ...] = ()
+
+    @classmethod
+    def from_config(cls, config) -> "Forcing":
+        """The scheme with its :attr:`parameters` read from the ``[forcing]`` section."""
+        return cls(**{k: getattr(config, k) for k in cls.parameters})
 
     def prepare(self, solver) -> None:
         pass
@@ -88,6 +99,9 @@ class TriggeredForcing(Forcing):
     """
 
     name = "triggered"
+
+    parameters = ("target_energy", "kappa_min", "kappa_max", "correlation_time", "spectrum_exponent", "amplitude",
+                  "seed")
 
     def __init__(self, target_energy: float, kappa_min: float, kappa_max: float,
                  correlation_time: float, spectrum_exponent: float = -5.0 / 3.0,
@@ -204,6 +218,7 @@ class LinearForcing(Forcing):
     """
 
     name = "linear"
+    parameters = ("target_energy", "relaxation_time")
 
     def __init__(self, target_energy: float, relaxation_time: float):
         self.target_energy = float(target_energy)
@@ -234,4 +249,6 @@ class LinearForcing(Forcing):
         return f"linear (Lundgren): q_target={self.target_energy:g} m^2/s^2, T_relax={self.relaxation_time:g} s"
 
 
-FORCINGS = {"triggered": TriggeredForcing, "linear": LinearForcing, "none": NoForcing}
+FORCINGS.register("triggered", TriggeredForcing)
+FORCINGS.register("linear", LinearForcing)
+FORCINGS.register("none", NoForcing)

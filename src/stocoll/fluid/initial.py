@@ -9,7 +9,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..grid import SpectralGrid
+from ..registry import Registry
 from ..rng import philox
+
+#: initial fields: name -> function ``(grid, initial_config, backend) -> Fourier coefficients``
+INITIAL_CONDITIONS = Registry("initial field", "initial.kind")
 
 
 def random_isotropic(grid: SpectralGrid, energy: float, peak_wavenumber: float, seed: int) -> np.ndarray:
@@ -72,4 +76,8 @@ def _to_spectral(grid, u, backend):
     return np.array(c)
 
 
-INITIAL_CONDITIONS = ("random", "taylor_green", "taylor_green_2d", "rest")
+INITIAL_CONDITIONS.register("random", lambda grid, ic, backend:
+                            random_isotropic(grid, ic.energy, ic.peak_wavenumber, ic.seed))
+INITIAL_CONDITIONS.register("taylor_green", lambda grid, ic, backend: taylor_green(grid, ic.velocity, backend))
+INITIAL_CONDITIONS.register("taylor_green_2d", lambda grid, ic, backend: taylor_green_2d(grid, ic.velocity, backend))
+INITIAL_CONDITIONS.register("rest", lambda grid, ic, backend: rest(grid))

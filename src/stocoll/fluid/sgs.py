@@ -8,6 +8,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..registry import Registry
+
+#: sub-grid models: name -> class with ``from_config(sgs_config, grid_spacing)``
+SGS_MODELS = Registry("sub-grid model", "sgs.model")
+
 
 @dataclass(frozen=True)
 class Smagorinsky:
@@ -28,6 +33,11 @@ class Smagorinsky:
     filter_width: float
     name: str = "smagorinsky"
 
+    @classmethod
+    def from_config(cls, config, spacing: float) -> "Smagorinsky":
+        """From the ``[sgs]`` section and the grid spacing [m] (the filter width)."""
+        return cls(constant=config.constant, filter_width=spacing)
+
     @property
     def cdelta2(self) -> float:
         """``(C_S Delta)^2`` [m^2]."""
@@ -40,9 +50,14 @@ class NoSGS:
 
     name: str = "none"
 
+    @classmethod
+    def from_config(cls, config, spacing: float) -> "NoSGS":
+        return cls()
+
     @property
     def cdelta2(self) -> None:
         return None
 
 
-SGS_MODELS = {"smagorinsky": Smagorinsky, "none": NoSGS}
+SGS_MODELS.register("smagorinsky", Smagorinsky)
+SGS_MODELS.register("none", NoSGS)

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..registry import Registry
+
 import numpy as np
 
 
@@ -80,7 +82,10 @@ RK4 = ButcherTableau(
     reference="Kutta (1901)",
 )
 
-SCHEMES: dict[str, ButcherTableau] = {"RK3": RK3, "RK4": RK4}
+#: explicit Runge–Kutta tableaux: name -> :class:`ButcherTableau`
+SCHEMES = Registry("time stepper", "numerics.scheme")
+SCHEMES.register("RK3", RK3)
+SCHEMES.register("RK4", RK4)
 
 
 class IntegratingFactorRK:
@@ -121,3 +126,14 @@ class IntegratingFactorRK:
                 coefs[t] = dt * rows[i][j]
                 which[t] = j
             self.stage_factors.append((E(ci * dt), which, factors, coefs, n))
+
+
+def cfl_bound(tableau: ButcherTableau, grid) -> float:
+    """Linear advective stability bound of ``dt max(|u|+|v|+|w|) / dx`` for ``tableau`` on ``grid``.
+
+    A Fourier mode ``k`` advected by ``u`` has the eigenvalue ``i k.u``, at most
+    ``i kmax (|u|+|v|+|w|)`` with ``kmax dx = 2 pi / 3 * (2 cutoff / N)`` after
+    dealiasing; the scheme is stable while that stays inside its
+    imaginary-axis interval.
+    """
+    return tableau.imaginary_stability / (grid.kmax_dealiased * grid.box.spacing)

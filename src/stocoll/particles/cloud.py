@@ -1,34 +1,110 @@
-"""A cloud of inertial point particles: state as a structure of arrays, and its initial conditions.
+"""A cloud of inertial point particles: one object with its state, its mover and its collision model.
 
-Particle motion follows the paper's Eqs. 6–10 (see :func:`stocoll.particles.kernels.advance`).
-Memory: position, velocity and fluid velocity seen (9 float64), id (int64) and
-the two per-particle coefficients of the kernels (2 float64): 96 bytes per
-particle, plus 8 bytes per particle transiently when re-sorting.
+State as a structure of arrays (:data:`BYTES_PER_PARTICLE`): position,
+velocity and fluid velocity seen (9 float64), id (int64) and the two
+per-particle coefficients of the kernels (2 float64), plus 8 bytes per
+particle transiently when re-sorting. Motion follows the paper's Eqs. 6–10
+(:class:`~stocoll.particles.motion.Mover`); collisions are the cloud's
+collision model (:mod:`stocoll.collisions`; :class:`FreeMotion` without).
+A recorder (statistics and output, a layer above the physics) may be
+attached as ``recorder``; the physics never reads it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ..rng import philox
-from . import kernels
+from . import kernels as numba_kernels
+from .motion import Mover, stokes_time, volume_fraction
 
-#: component registries: config name -> kernel code
-INTERPOLATIONS = {"trilinear": kernels.TRILINEAR, "tricubic": kernels.TRICUBIC}
-DRAG_LAWS = {"stokes": kernels.STOKES, "schiller_naumann": kernels.SCHILLER_NAUMANN}
-INTEGRATORS = {"verlet": kernels.VERLET, "exponential": kernels.EXPONENTIAL}
+#: bytes of state per particle: x, v, u_f (9 float64), id (int64), 1/tau_St and Re_p / |w| (2 float64)
+BYTES_PER_PARTICLE = 9 * 8 + 8 + 2 * 8
 
 
-def particle_count(volume_fraction: float, box_length: float, diameter: float) -> int:
-    """``N = alpha_p L^3 / (pi d^3 / 6)``, rounded to the nearest integer."""
-    return int(round(volume_fraction * box_length**3 / (np.pi * diameter**3 / 6.0)))
+@dataclass(frozen=True)
+class StepContext:
+    """What a cloud needs to advance over one fluid step.
+
+    ``velocity`` (3, N, N, N) the frozen fluid velocity at ``t_n`` [m/s];
+    ``inv_dx = N / L`` [1/m]; ``length`` ``L`` [m]; ``dt`` the particle sub-step
+    [s] and ``substeps`` their number; ``step`` the fluid step index ``n`` and
+    ``time`` ``t_n`` [s]; ``kernels`` the kernel backend (:mod:`stocoll.kernels`).
+    """
+
+    velocity: np.ndarray
+    inv_dx: float
+    length: float
+    dt: float
+    substeps: int
+    step: int
+    time: float
+    kernels: Any
+
+    @property
+    def grid_points(self) -> int:
+        return int(self.velocity.shape[1])
+
+
+class FreeMotion:
+    """No collisions: the particles only move (``collisions = 'none'``).
+
+    The interface of every collision model (:class:`stocoll.collisions.CollisionModel`
+    derives from it; its module docstring says what each member is for).
+    """
+
+    name = "none"
+    participants = 0
+    stochastic = False
+    needs_flow_timescales = False
+    hard_spheres = False
+    output_variables: dict[str, tuple[str, str]] = {}
+    collision_seconds = None
+
+    @classmethod
+    def from_config(cls, cloud_config) -> "FreeMotion":
+        return cls()
+
+    def bind(self, cloud, length: float, grid_points: int, dt: float, substeps: int) -> None:
+        """Meet the cloud before its first step: box side [m], grid points per side, fluid step [s], sub-steps."""
+
+    def initialize(self, cloud, kernels) -> None:
+        """Start from the cloud's initial state (after :meth:`bind`)."""
+
+    def advance(self, cloud, ctx: StepContext) -> list:
+        cloud.mover.advance(cloud, ctx.velocity, ctx.inv_dx, ctx.length, ctx.dt, ctx.substeps, ctx.kernels)
+        return []
+
+    def set_flow(self, lagrangian_time: float, taylor_time: float) -> None:
+        pass
+
+    def inputs(self) -> dict[str, float]:
+        """Values of ``output_variables`` after the last step."""
+        return {}
+
+    def attributes(self) -> dict:
+        """The model's settings as output-file attributes."""
+        return {}
+
+    def state(self) -> dict:
+        return {}
+
+    def load_state(self, d: dict) -> None:
+        pass
+
+    def describe(self) -> str:
+        return "no collisions"
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
 
 
 @dataclass(eq=False)
 class ParticleCloud:
-    """Monodisperse inertial particles (one cloud), structure of arrays.
+    """One cloud of monodisperse particles: state, mover and collision model.
 
     Attributes
     ----------
@@ -39,6 +115,14 @@ class ParticleCloud:
         Identity, kept through re-sorting (for random streams and tracking).
     diameter, density : float
         ``d_p`` [m], ``rho_p`` [kg/m^3].
+    initial_velocity : str
+        ``'fluid'`` (the fluid velocity seen) or ``'zero'``, set by :meth:`initialize`.
+    mover : Mover
+        Drag law, interpolation and integrator.
+    collisions
+        The collision model (:data:`stocoll.collisions.COLLISION_MODELS`), :class:`FreeMotion` without.
+    inv_tau_stokes, re_coef : (n,) float64
+        Kernel coefficients ``1/tau_St`` [1/s] and ``rho_f d_p / mu_f`` [s/m] (:meth:`set_fluid`).
     """
 
     x: np.ndarray
@@ -48,6 +132,10 @@ class ParticleCloud:
     diameter: float
     density: float
     name: str = "particles"
+    initial_velocity: str = "fluid"
+    mover: Mover = field(default_factory=Mover)
+    collisions: Any = field(default_factory=FreeMotion)
+    recorder: Any = field(default=None, repr=False)
     inv_tau_stokes: np.ndarray = field(init=False, repr=False)
     re_coef: np.ndarray = field(init=False, repr=False)
 
@@ -59,20 +147,41 @@ class ParticleCloud:
         self.inv_tau_stokes = np.empty(n)
         self.re_coef = np.empty(n)
 
+    def __repr__(self) -> str:
+        return (f"ParticleCloud({self.name!r}: {self.count} x d_p = {self.diameter:g} m, rho_p = {self.density:g} "
+                f"kg/m^3; {self.mover.describe()}; {self.collisions.describe()})")
+
     @property
     def count(self) -> int:
         return int(self.ids.size)
 
+    def volume_fraction(self, box_length: float) -> float:
+        return volume_fraction(self.count, box_length, self.diameter)
+
     def set_fluid(self, density: float, viscosity: float) -> None:
-        """Per-particle kernel coefficients from the fluid: ``18 mu / (rho_p d^2)``, ``rho_f d / mu``."""
-        self.inv_tau_stokes[:] = 18.0 * viscosity / (self.density * self.diameter**2)
-        self.re_coef[:] = density * self.diameter / viscosity if viscosity > 0 else 0.0
+        """Per-particle kernel coefficients from the fluid density [kg/m^3] and viscosity [Pa s]."""
+        self.inv_tau_stokes[:], self.re_coef[:] = self.mover.coefficients(self.count, self.density, self.diameter,
+                                                                           density, viscosity)
 
     def stokes_time(self, viscosity: float) -> float:
-        """``tau_p`` for ``f_D = 1``: ``rho_p d^2 / (18 mu_f)`` [s]."""
-        return self.density * self.diameter**2 / (18.0 * viscosity)
+        """``tau_St`` for ``f_D = 1`` [s] (0 for tracers)."""
+        return 0.0 if self.mover.tracer else stokes_time(self.density, self.diameter, viscosity)
 
-    def sort_by_cell(self, grid_points: int, box_length: float) -> None:
+    def initialize(self, velocity: np.ndarray, inv_dx: float, kernels=numba_kernels) -> None:
+        """Fluid velocity seen at the positions; velocity the fluid's (``initial_velocity = 'fluid'``, always
+        for tracers) or ``'zero'``; the collision model's start (its on-line estimates)."""
+        kernels.interpolate(velocity, self.x, inv_dx, self.mover.codes[0], self.uf)
+        self.v[...] = self.uf if (self.initial_velocity == "fluid" or self.mover.tracer) else 0.0
+        self.collisions.initialize(self, kernels)
+
+    def advance(self, ctx: StepContext) -> list:
+        """One fluid step: the collision model's sub-steps (push and collisions). Returns its collision
+        records (:class:`stocoll.collisions.CollisionRecords`, in time order)."""
+        records = self.collisions.advance(self, ctx)
+        self.mover.end_step(self)
+        return records
+
+    def sort_by_cell(self, grid_points: int, box_length: float, kernels=numba_kernels) -> None:
         """Reorder all arrays by grid cell (O(n), stable): interpolation then reads from cache."""
         order = kernels.cell_order(self.x, grid_points / box_length, grid_points)
         for name in ("x", "v", "uf"):
@@ -83,6 +192,19 @@ class ParticleCloud:
 
     def nbytes(self) -> int:
         return sum(a.nbytes for a in (self.x, self.v, self.uf, self.ids, self.inv_tau_stokes, self.re_coef))
+
+    def state(self) -> dict:
+        """Arrays and collision-model state for a checkpoint."""
+        return {"x": self.x, "v": self.v, "uf": self.uf, "ids": self.ids, "inv_tau_stokes": self.inv_tau_stokes,
+                "re_coef": self.re_coef, "collision_model": self.collisions.state()}
+
+    def load_state(self, d: dict) -> None:
+        self.x, self.v, self.uf = (np.ascontiguousarray(d[k]) for k in ("x", "v", "uf"))
+        self.ids = np.asarray(d["ids"])
+        self.inv_tau_stokes = np.asarray(d["inv_tau_stokes"], dtype=float)
+        self.re_coef = np.asarray(d["re_coef"], dtype=float)
+        model = d.get("collision_model", d.get("stochastic", {}))  # 'stochastic': checkpoints of earlier versions
+        self.collisions.load_state(model)
 
 
 def random_positions(count: int, box_length: float, diameter: float, seed: int) -> np.ndarray:
@@ -95,7 +217,7 @@ def random_positions(count: int, box_length: float, diameter: float, seed: int) 
         raise ValueError(f"particle count = {count}: must be >= 0")
     if diameter <= 0 or box_length <= 0:
         raise ValueError(f"diameter = {diameter}, box length = {box_length}: both must be > 0 [m]")
-    alpha = count * np.pi * diameter**3 / 6.0 / box_length**3
+    alpha = volume_fraction(count, box_length, diameter)
     if alpha > 0.3:
         raise ValueError(f"{count} particles of diameter {diameter:g} m fill {alpha:.3f} of the box: random "
                          f"sequential addition cannot place more than about 0.3 (allowed: volume fraction <= 0.3)")
@@ -109,7 +231,7 @@ def random_positions(count: int, box_length: float, diameter: float, seed: int) 
     tries = 0
     while pos.shape[1] < count:
         batch = rng.random((max(2 * (count - pos.shape[1]), 1024), 3))
-        got, used = kernels.random_nonoverlapping(np.concatenate([pos.T / box_length, batch]), box_length,
+        got, used = numba_kernels.random_nonoverlapping(np.concatenate([pos.T / box_length, batch]), box_length,
                                                   diameter, cells, count)
         tries += used - pos.shape[1]
         if got.shape[1] == pos.shape[1] or tries > 50 * count + 10_000:
@@ -120,9 +242,14 @@ def random_positions(count: int, box_length: float, diameter: float, seed: int) 
 
 
 def make_cloud(count: int, box_length: float, diameter: float, density: float, seed: int,
-               name: str = "particles") -> ParticleCloud:
-    """A cloud at rest at random non-overlapping positions (velocities are set by the caller)."""
+               name: str = "particles", mover: Mover | None = None, collisions=None) -> ParticleCloud:
+    """A cloud at rest at random non-overlapping positions (velocities are set by :meth:`ParticleCloud.initialize`).
+
+    ``count`` particles of ``diameter`` [m] and ``density`` [kg/m^3] in the cube of side ``box_length`` [m];
+    ``mover`` and ``collisions`` default to Schiller–Naumann/tricubic/Verlet and no collisions.
+    """
     x = random_positions(count, box_length, diameter, seed)
     z = np.zeros_like(x)
     return ParticleCloud(x=x, v=z.copy(), uf=z.copy(), ids=np.arange(count, dtype=np.int64), diameter=diameter,
-                         density=density, name=name)
+                         density=density, name=name, mover=mover or Mover(),
+                         collisions=collisions if collisions is not None else FreeMotion())

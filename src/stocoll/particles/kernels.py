@@ -109,8 +109,8 @@ def tricubic(u, x0, x1, x2, inv_dx, n):
 
 
 @njit(**_INL)
-def interpolate_one(u, x0, x1, x2, inv_dx, n, scheme):
-    if scheme == TRICUBIC:
+def interpolate_one(u, x0, x1, x2, inv_dx, n, interpolation):
+    if interpolation == TRICUBIC:
         return tricubic(u, x0, x1, x2, inv_dx, n)
     return trilinear(u, x0, x1, x2, inv_dx, n)
 
@@ -123,7 +123,14 @@ def interpolate_one(u, x0, x1, x2, inv_dx, n, scheme):
 SN_TABLE_RESOLUTION = 256.0
 SN_TABLE_MAX = 128.0
 SN_TABLE_EXACT_BELOW = 1.0 / 64.0
-SN_TABLE = 0.15 * (np.arange(int(SN_TABLE_MAX * SN_TABLE_RESOLUTION) + 2) / SN_TABLE_RESOLUTION) ** 0.687
+
+
+def schiller_naumann_correction(re_p):
+    """``f_D - 1 = 0.15 Re_p^0.687`` of the Schiller–Naumann drag (paper Eq. 10), elementwise."""
+    return 0.15 * re_p**0.687
+
+
+SN_TABLE = schiller_naumann_correction(np.arange(int(SN_TABLE_MAX * SN_TABLE_RESOLUTION) + 2) / SN_TABLE_RESOLUTION)
 
 
 @njit(**_INL)
@@ -158,30 +165,30 @@ def _periodic(x, length):
 
 
 @njit(cache=True, nogil=True)
-def interpolate_subset(u, x, idx, inv_dx, scheme, out):
+def interpolate_subset(u, x, idx, inv_dx, interpolation, out):
     """``out[:, p] = u(x[:, p])`` for the particles ``p`` in ``idx`` (after collisions moved them)."""
     n = u.shape[1]
     for m in range(idx.size):
         p = idx[m]
-        r0, r1, r2 = interpolate_one(u, x[0, p], x[1, p], x[2, p], inv_dx, n, scheme)
+        r0, r1, r2 = interpolate_one(u, x[0, p], x[1, p], x[2, p], inv_dx, n, interpolation)
         out[0, p] = r0
         out[1, p] = r1
         out[2, p] = r2
 
 
 @njit(**_PAR)
-def interpolate(u, x, inv_dx, scheme, out):
+def interpolate(u, x, inv_dx, interpolation, out):
     """Fluid velocity at every particle: ``out[:, p] = u(x[:, p])``."""
     n = u.shape[1]
     for p in prange(x.shape[1]):
-        r0, r1, r2 = interpolate_one(u, x[0, p], x[1, p], x[2, p], inv_dx, n, scheme)
+        r0, r1, r2 = interpolate_one(u, x[0, p], x[1, p], x[2, p], inv_dx, n, interpolation)
         out[0, p] = r0
         out[1, p] = r1
         out[2, p] = r2
 
 
 @njit(**_INL)
-def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, inv_dx, n, length, inv_tau_stokes, re_coef, dt, scheme, law,
+def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, inv_dx, n, length, inv_tau_stokes, re_coef, dt, interpolation, law,
              integrator):
     """One sub-step of one particle (see :func:`advance`): returns ``(x', v', u_f(x'))`` as nine floats."""
     w0 = f0 - v0
@@ -198,14 +205,14 @@ def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, inv_dx, n, length, inv_tau_s
         v0 = f0 - w0 * e
         v1 = f1 - w1 * e
         v2 = f2 - w2 * e
-        f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, scheme)
+        f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, interpolation)
     else:
         c = 0.5 * dt * inv_tau
         h = c * dt
         x0 = _periodic(x0 + v0 * dt + h * w0, length)
         x1 = _periodic(x1 + v1 * dt + h * w1, length)
         x2 = _periodic(x2 + v2 * dt + h * w2, length)
-        f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, scheme)
+        f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, interpolation)
         den = 1.0 / (1.0 + c)
         v0 = (v0 + c * (w0 + f0)) * den
         v1 = (v1 + c * (w1 + f1)) * den
@@ -220,7 +227,7 @@ CHUNK = 256
 
 
 @njit(**_PAR)
-def advance(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, scheme, law, integrator):
+def advance(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, interpolation, law, integrator):
     """Advance every particle by ``substeps`` sub-steps of ``dt`` on the frozen grid velocity ``u``.
 
     Equation of motion (paper Eqs. 6–10): ``dx/dt = v``, ``dv/dt = (u_f - v) / tau_p``,
@@ -250,7 +257,7 @@ def advance(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, 
         for _ in range(substeps):
             for p in range(lo, hi):
                 r = push_one(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                             u, inv_dx, n, length, inv_tau_stokes[p], re_coef[p], dt, scheme, law, integrator)
+                             u, inv_dx, n, length, inv_tau_stokes[p], re_coef[p], dt, interpolation, law, integrator)
                 x[0, p] = r[0]
                 x[1, p] = r[1]
                 x[2, p] = r[2]

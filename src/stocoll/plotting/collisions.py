@@ -6,13 +6,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .style import pyplot
+
 
 def plot_collisions(run_dir: Path, out: Path) -> list[Path]:
     """Collision frequency over time beside Eq. 45, PDFs of |w|, of the collision angle, of the colliding
     particles' slip (Fig. 8), of (b/d_p)^2, and the impact points of the first cloud (Fig. 4)."""
     import xarray as xr
-
-    from .fluid import _mpl
 
     sets = []
     for f in sorted(Path(run_dir).glob("particles_*.nc")):
@@ -21,7 +21,7 @@ def plot_collisions(run_dir: Path, out: Path) -> list[Path]:
             sets.append((ds.attrs.get("cloud", f.stem), ds))
     if not sets:
         return []
-    plt = _mpl()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(15, 8), constrained_layout=True)
     ax = axes.ravel()
     for i, (name, ds) in enumerate(sets):

@@ -1,4 +1,4 @@
-"""Summary figures of a run, from its ``statistics.nc`` alone."""
+"""Figures of the flow (``fluid_history.png``, ``spectrum.png``) and of the particles (``particles.png``)."""
 
 from __future__ import annotations
 
@@ -6,25 +6,14 @@ from pathlib import Path
 
 import numpy as np
 
-
-def _mpl():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from ..io import open_statistics
+from .style import pyplot
 
 
-def plot_run(run_dir: str | Path) -> list[Path]:
-    """Draw ``fluid_history.png`` and ``spectrum.png`` into ``<run_dir>/figures``; return their paths."""
-    from ..io import open_statistics
-
-    run_dir = Path(run_dir)
+def plot_fluid(run_dir: Path, out: Path) -> list[Path]:
+    """``fluid_history.png`` and ``spectrum.png`` from ``<run_dir>/statistics.nc`` into ``out``."""
     ds = open_statistics(run_dir)
-    plt = _mpl()
-    out = run_dir / "figures"
-    out.mkdir(exist_ok=True)
+    plt = pyplot()
     paths = []
 
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
@@ -70,10 +59,6 @@ def plot_run(run_dir: str | Path) -> list[Path]:
         fig.savefig(p, dpi=110)
         plt.close(fig)
         paths.append(p)
-    paths += plot_particles(run_dir, out)
-    from .collisions import plot_collisions
-
-    paths += plot_collisions(run_dir, out)
     return paths
 
 
@@ -84,7 +69,7 @@ def plot_particles(run_dir: Path, out: Path) -> list[Path]:
     files = sorted(run_dir.glob("particles_*.nc"))
     if not files:
         return []
-    plt = _mpl()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
     for i, f in enumerate(files):
         ds = xr.load_dataset(f, engine="h5netcdf")

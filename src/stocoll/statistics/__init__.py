@@ -1,4 +1,4 @@
-"""Statistics of the flow (and, later, of particles and collisions), with the paper's theory."""
+"""Statistics of the flow, the particle clouds and their collisions, with the paper's theory; per-cloud recorders."""
 
 from .fluid import EulerianAutocorrelation, FluidStatistics, energy_spectrum
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..particles.moments import cloud_moments
 from .fluid import RunningAutocorrelation
 
 PARTICLE_VARIABLES: dict[str, tuple[str, str]] = {
@@ -44,18 +45,6 @@ PARTICLE_VARIABLES: dict[str, tuple[str, str]] = {
 
 COMPONENT_EDGES = np.linspace(-6.0, 6.0, 121)
 SLIP_EDGES = np.linspace(0.0, 8.0, 161)
-
-
-def cloud_moments(cloud, law: int):
-    """``<v.v>, <u_f.u_f>, <v.u_f>, <1/tau_p>`` of a cloud, with the slip ``|u_f - v|`` and ``Re_p`` per particle."""
-    v, uf = cloud.v, cloud.uf
-    vv = float(np.mean(np.sum(v * v, axis=0)))
-    ff = float(np.mean(np.sum(uf * uf, axis=0)))
-    vf = float(np.mean(np.sum(v * uf, axis=0)))
-    w = np.sqrt(np.sum((uf - v) ** 2, axis=0))
-    re = cloud.re_coef * w
-    fd = 1.0 + 0.15 * re**0.687 if law == 1 else np.ones_like(re)
-    return vv, ff, vf, float(np.mean(fd * cloud.inv_tau_stokes)), w, re
 
 
 class ParticleStatistics:
@@ -82,9 +71,10 @@ class ParticleStatistics:
         idx = idx[np.argsort(cloud.ids[idx], kind="stable")]
         self.autocorrelation.add(cloud.uf[:, idx])
 
-    def compute(self, cloud, law: int, tracer: bool) -> dict[str, float]:
-        vv, ff, vf, inv_tau, w, re = cloud_moments(cloud, law)
-        tau_f = 0.0 if tracer else 1.0 / inv_tau
+    def compute(self, cloud) -> dict[str, float]:
+        """The statistics of ``cloud`` (a :class:`~stocoll.particles.cloud.ParticleCloud`) now."""
+        vv, ff, vf, inv_tau, w, re = cloud_moments(cloud, cloud.mover.drag_law)
+        tau_f = 0.0 if cloud.mover.tracer else 1.0 / inv_tau
         tau_t = self.autocorrelation.integral_time() if self.autocorrelation is not None else np.nan
         eta = tau_t / tau_f if tau_f > 0 else np.inf
         out = {

@@ -1,0 +1,61 @@
+"""The collision-model interface, its registry and the records a model hands to the statistics.
+
+A collision model owns the sub-steps of its cloud's fluid step (push and
+collisions, fused or split as it needs) and declares, as class attributes,
+what the layers above use:
+
+- ``participants``: real particles per recorded collision (2 for pairs of
+  the cloud, 1 for a real particle and a fictitious partner, 0 for none);
+- ``stochastic``: whether the model draws fictitious partners;
+- ``output_variables``: ``name -> (units, long name)`` of the values
+  :meth:`CollisionModel.inputs` returns each step (written to the cloud's time
+  series);
+- ``needs_flow_timescales``: whether :meth:`CollisionModel.set_flow` must be
+  fed the fluid's Lagrangian and Taylor times;
+- ``hard_spheres``: whether the cloud's own particles must not overlap (checked
+  with the statistics);
+- ``collision_seconds``: wall seconds spent in collisions, where they are
+  separable from the push (``None`` otherwise).
+
+Its state for a checkpoint is :meth:`~CollisionModel.state` /
+:meth:`~CollisionModel.load_state`; :meth:`~CollisionModel.bind` gives it the
+cloud, the box, the grid and the time steps before the first step. Config
+names resolve through :data:`COLLISION_MODELS` (``particles.collisions``); a
+model is built from its cloud's config with ``from_config(cloud_config)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..particles.cloud import FreeMotion
+from ..registry import Registry
+
+COLLISION_MODELS = Registry("collision model", "particles.collisions")
+
+
+@dataclass(frozen=True)
+class CollisionRecords:
+    """Collisions of one batch (a sub-step of DPS, a fluid step of a stochastic model), each (3, m).
+
+    ``v1``, ``v2`` pre-collision velocities of the two partners [m/s], ``k`` the normal from 1 to 2,
+    ``f1``, ``f2`` the fluid velocity each partner sees [m/s]; ``count`` collisions that happened
+    (``>= m`` when some were not recorded); ``time`` [s] of the batch.
+    """
+
+    v1: np.ndarray
+    v2: np.ndarray
+    k: np.ndarray
+    f1: np.ndarray
+    f2: np.ndarray
+    count: int
+    time: float
+
+
+class CollisionModel(FreeMotion):
+    """Base of collision models: by default the particles only move (see the module docstring)."""
+
+
+COLLISION_MODELS.register("none", FreeMotion)

@@ -1,0 +1,76 @@
+"""The kernel seam: every Numba kernel of the particle side is reached through a :class:`KernelBackend`.
+
+The physics (:mod:`stocoll.particles`, :mod:`stocoll.collisions`) never calls
+a particle kernel by import: it is handed a backend with each step
+(:class:`~stocoll.particles.cloud.StepContext`) and calls its functions. An
+MPI- or GPU-resident backend is one more instance registered in
+:data:`KERNEL_BACKENDS` with the same functions, not a branch in every file;
+``numerics.kernels`` chooses one. The same seam for transforms is
+:mod:`stocoll.backend`.
+
+Functions of a backend (shapes: particles ``(3, n)``, grid ``(3, N, N, N)``):
+
+- ``advance``: the push of :func:`stocoll.particles.kernels.advance`;
+- ``interpolate``, ``interpolate_subset``: the fluid velocity at all or some particles;
+- ``cell_order``: the permutation that sorts particles by grid cell;
+- ``collide_substep``: every hard-sphere contact of a sub-step (:func:`stocoll.collisions.dps.collide_substep`);
+- ``worst_overlap``: the largest overlap of a cloud, in diameters;
+- ``stochastic_lfa``, ``stochastic_gfa``: fused push and stochastic collisions
+  (:func:`stocoll.collisions.stochastic.advance_lfa`, :func:`~stocoll.collisions.stochastic.advance_gfa`);
+- ``collide_lfa``, ``collide_gfa``: the stochastic collisions of one sub-step alone, on particles pushed
+  by other code (:mod:`stocoll.collide`);
+- ``block_counts``: particles in the 3x3x3 grid-cell block around each cell (the LFA's local ``n_p``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from .collisions import dps, frequency, stochastic
+from .particles import kernels as particle_kernels
+from .registry import Registry
+
+KERNEL_BACKENDS = Registry("kernel backend", "numerics.kernels")
+
+
+@dataclass(frozen=True)
+class KernelBackend:
+    """A named set of kernels with the signatures of the Numba ones (see the module docstring)."""
+
+    name: str
+    advance: Callable
+    interpolate: Callable
+    interpolate_subset: Callable
+    cell_order: Callable
+    collide_substep: Callable
+    worst_overlap: Callable
+    stochastic_lfa: Callable
+    stochastic_gfa: Callable
+    collide_lfa: Callable
+    collide_gfa: Callable
+    block_counts: Callable
+
+    def __repr__(self) -> str:
+        return f"KernelBackend({self.name!r})"
+
+
+NUMBA = KERNEL_BACKENDS.register("numba", KernelBackend(
+    name="numba",
+    advance=particle_kernels.advance,
+    interpolate=particle_kernels.interpolate,
+    interpolate_subset=particle_kernels.interpolate_subset,
+    cell_order=particle_kernels.cell_order,
+    collide_substep=dps.collide_substep,
+    worst_overlap=dps.worst_overlap,
+    stochastic_lfa=stochastic.advance_lfa,
+    stochastic_gfa=stochastic.advance_gfa,
+    collide_lfa=stochastic.collide_lfa,
+    collide_gfa=stochastic.collide_gfa,
+    block_counts=frequency.block_counts,
+))
+
+
+def kernel_backend(name: str = "numba") -> KernelBackend:
+    """The registered kernel backend ``name``."""
+    return KERNEL_BACKENDS.resolve(name)

@@ -1,0 +1,101 @@
+"""What is recorded of a cloud: its statistics, collision statistics and time series, and their output file.
+
+A :class:`CloudRecorder` is attached to a :class:`~stocoll.particles.cloud.ParticleCloud`
+as its ``recorder`` by the simulation; the physics never reads it. Per cloud:
+:class:`~stocoll.statistics.particles.ParticleStatistics` (moments, PDFs, the
+Lagrangian autocorrelation of the fluid seen), the collision statistics when
+the cloud's collision model records collisions (``participants > 0``), and
+the values the collision model reports each step (its ``output_variables``),
+all in one :class:`~stocoll.io.TimeSeries` written to ``particles_<name>.nc``.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from ..io import TimeSeries
+from .collisions import COLLISION_VARIABLES, OVERLAP_TOLERANCE, CollisionStatistics
+from .particles import PARTICLE_VARIABLES, ParticleStatistics
+
+log = logging.getLogger("stocoll")
+
+
+class CloudRecorder:
+    """Statistics and output of one cloud.
+
+    ``cloud`` the cloud; ``output`` the output settings
+    (:class:`~stocoll.config.schema.OutputConfig`); ``dt`` the fluid time step [s].
+    """
+
+    def __init__(self, cloud, output, dt: float):
+        ac = output.particle_autocorrelation
+        interval = ac.interval(dt)
+        lags = int(round(output.particle_autocorrelation_window / (max(interval, 1) * dt))) + 1
+        self.statistics = ParticleStatistics(cloud.count, output.particle_autocorrelation_samples, interval, lags,
+                                             dt)
+        model = cloud.collisions
+        self.collisions = (CollisionStatistics(model.participants, output.pdf_start_time)
+                           if model.participants else None)
+        self.series = TimeSeries({**PARTICLE_VARIABLES, **(COLLISION_VARIABLES if self.collisions else {}),
+                                  **model.output_variables})
+
+    def add_collisions(self, records) -> None:
+        """Hand a step's :class:`~stocoll.collisions.CollisionRecords` to the collision statistics, in order."""
+        for r in records:
+            self.collisions.add_records(r.v1, r.v2, r.k, r.f1, r.f2, r.count, r.time)
+
+    def compute(self, cloud) -> dict[str, float]:
+        return self.statistics.compute(cloud)
+
+    def append(self, cloud, step: int, time: float, values: dict, interval: float, length: float,
+               lagrangian_time: float, kernels) -> None:
+        """Complete ``values`` (from :meth:`compute`) with ``St_t`` (``tau_fp^F / T_L``, ``lagrangian_time`` the
+        tracers' ``T_L`` [s]), the collision model's inputs and the collision statistics over the last
+        ``interval`` [s], and append them to the time series."""
+        v = values
+        tl = lagrangian_time
+        v["st_t"] = v["tau_fp_f"] / tl if np.isfinite(tl) and tl > 0 else np.nan
+        v.update(cloud.collisions.inputs())
+        if self.collisions is not None:
+            v.update(self.collisions.compute(cloud.count, interval, length**3, cloud.diameter, v["q_p2"], v["r_fp"],
+                                             v["q_fatp2"], v["eta_r"]))
+        if getattr(cloud.collisions, "hard_spheres", False):
+            v["max_overlap"] = kernels.worst_overlap(cloud.x, cloud.diameter, length)
+            if v["max_overlap"] > OVERLAP_TOLERANCE:
+                log.warning("cloud %s: spheres overlap by %.3g d_p at step %d (tolerance %.0e d_p)", cloud.name,
+                            v["max_overlap"], step, OVERLAP_TOLERANCE)
+        self.series.append(step, time, v)
+
+    def sample_autocorrelation(self, cloud) -> None:
+        if self.statistics.autocorrelation is not None:
+            self.statistics.sample_autocorrelation(cloud)
+
+    def accumulate_pdfs(self, cloud) -> None:
+        self.statistics.accumulate_pdfs(cloud)
+
+    def write(self, cloud, run_dir: Path, attrs: dict, fluid_viscosity: float) -> None:
+        """``particles_<name>.nc`` with the time series, PDFs and the cloud's description in the attributes."""
+        a = {**attrs, "cloud": cloud.name, "particles": cloud.count, "diameter_m": cloud.diameter,
+             "density_kg_m3": cloud.density, "tracer": int(cloud.mover.tracer),
+             "stokes_response_time_s": cloud.stokes_time(fluid_viscosity)}
+        extra = self.statistics.pdf_variables()
+        if self.collisions is not None:
+            extra.update(self.collisions.pdf_variables())
+            a["collisions"] = cloud.collisions.name
+            a.update(cloud.collisions.attributes())
+        self.series.write(run_dir / f"particles_{cloud.name}.nc", None, a, extra)
+
+    def state(self) -> dict:
+        d = {"statistics": self.statistics.state(), "series": self.series.state()}
+        if self.collisions is not None:
+            d["collisions"] = self.collisions.state()
+        return d
+
+    def load_state(self, d: dict) -> None:
+        if self.collisions is not None:
+            self.collisions.load_state(d["collisions"])
+        self.statistics.load_state(d["statistics"])
+        self.series.load_state(d["series"])
