@@ -20,12 +20,12 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 
 from stocoll.collisions.dps import collide_substep
 from stocoll.particles import kernels as K
+from stocoll.particles import volume_fraction
 
-from particles import DT, RHO_P, D, L, case_cloud, field  # noqa: E402  (same directory)
+from particles import DT, D, L, case_cloud, field  # noqa: E402  (same directory)
 
 
 def main(argv=None):
@@ -57,7 +57,7 @@ def main(argv=None):
 def measure(u, count: int, steps: int, diameter: float = D) -> None:
     D = diameter  # noqa: N806  (the module's D unless scaled for --flatness)
     c = case_cloud(u, count, D)
-    alpha = count * np.pi * D**3 / 6 / L**3
+    alpha = volume_fraction(count, L, D)
     print(f"{c.count} particles, volume fraction {alpha:.4f}, sub-step {DT:g} s")
 
     def push():

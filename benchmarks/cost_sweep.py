@@ -26,7 +26,7 @@ from stocoll.kernels import NUMBA
 from stocoll.particles import StepContext
 from stocoll.particles import kernels as K
 
-from particles import DT, RHO_P, D, L, case_cloud, field  # noqa: E402  (same directory)
+from particles import DT, D, L, case_cloud, field  # noqa: E402  (same directory)
 
 SUBSTEPS = 10
 MODELS = ("none", "dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")

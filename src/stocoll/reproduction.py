@@ -22,8 +22,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
 MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")
 
@@ -62,6 +60,7 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
     """
     from .config import load_config
     from .config.loading import config_to_dict
+    from .particles.motion import particle_number
 
     if isinstance(scale, Scale):
         sc, scale = scale, "custom"
@@ -85,7 +84,7 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
             continue
         if cloud["name"] not in [CASES[c] for c in cases]:
             continue
-        n = cloud.pop("volume_fraction") * base["box"]["length"] ** 3 / (np.pi * cloud["diameter"] ** 3 / 6)
+        n = particle_number(cloud.pop("volume_fraction"), base["box"]["length"], cloud["diameter"])
         cloud["count"] = SMOKE_COUNT if scale == "smoke" else max(1, int(round(sc.fraction * n)))
         dense = cloud["name"] in ("caseI", "caseII")
         for model in models:

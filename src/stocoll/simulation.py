@@ -46,7 +46,7 @@ from . import __version__
 from .backend import make_backend
 from .collisions import COLLISION_MODELS
 from .config import SimulationConfig, config_to_toml, load_config
-from .fluid import FORCINGS, INITIAL_CONDITIONS, SCHEMES, SGS_MODELS, FluidSolver, SimulationDiverged
+from .fluid import FORCINGS, INITIAL_CONDITIONS, SGS_MODELS, FluidSolver, SimulationDiverged
 from .fluid import cfl_bound
 from .grid import PeriodicBox, SpectralGrid
 from .io import TimeSeries, load_checkpoint, save_checkpoint

@@ -108,3 +108,27 @@ def test_import_layers_hold():
     r = subprocess.run([lint], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "0 broken" in r.stdout
+
+
+def test_components_passed_directly_are_the_same_as_their_config():
+    """A cloud built in Python (mover, CSOP model) runs bit for bit as the same cloud from the TOML config, and
+    the objects print what they are."""
+    from stocoll.collisions import CSOP
+    from stocoll.particles import Mover, make_cloud
+
+    d = config_to_dict(load_config("smoke"))
+    d["particles"] = [c for c in d["particles"] if c["name"] == "csop"]
+    from_config = Simulation(validate(d), write=False)
+    from_config.run(progress=False)
+    model = CSOP(frequency="lfa", start_step=4, covariance="project", seed=3, stream="csop")
+    cloud = make_cloud(1500, 0.128, 3e-3, 100.0, seed=3, name="csop", mover=Mover(), collisions=model)
+    cloud.set_fluid(1.17, 1.72e-5)
+    d["particles"] = []
+    direct = Simulation(validate(d), write=False, clouds=[cloud])
+    direct.run(progress=False)
+    a, b = from_config.particles["csop"], direct.particles["csop"]
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.v, b.v)
+    assert a.recorder.series.column("collisions_total")[-1] == b.recorder.series.column("collisions_total")[-1] > 0
+    text = repr(direct)
+    assert "csop: 1500 x d_p = 0.003 m" in text and "CSOP-LFA (local n_p)" in text
+    assert repr(cloud).startswith("ParticleCloud('csop': 1500 x d_p = 0.003 m")

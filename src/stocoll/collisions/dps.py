@@ -1,6 +1,6 @@
 """Deterministic hard-sphere collisions within a particle sub-step (LES–DPS, paper Sect. 2.3–2.4).
 
-Used per cloud with ``collisions = "dps"`` (:class:`stocoll.particles.phase.ParticlePhase`);
+The kernels of the ``dps`` collision model (:class:`stocoll.collisions.DeterministicCollisions`);
 validated on hard-sphere gases (``tests/validation/test_hard_sphere_gas.py``).
 
 Operator splitting, per sub-step of length ``dt``: the particle kernel first

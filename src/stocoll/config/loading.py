@@ -74,6 +74,10 @@ def _source_dict(source) -> dict:
         return copy.deepcopy(dict(source))
     text = None
     path = Path(source)
+    bare = str(source) == path.name and path.suffix != ".toml"
+    if bare and str(source) in preset_names() and path.exists():
+        raise ConfigError(f"{str(source)!r} is both a preset and a file in this directory: write ./{source} for the "
+                          f"file, or run from another directory for the preset")
     if path.suffix == ".toml" or path.exists():
         if not path.is_file():
             raise ConfigError(f"config file {str(path)!r} not found")
@@ -97,6 +101,9 @@ def _resolve_extends(data: dict, where: str, depth: int = 0) -> dict:
     base_name = data.pop("extends", None)
     if base_name is None:
         return data
+    if not isinstance(base_name, str):
+        raise ConfigError(f"{where}: extends = {base_name!r}: must be the name of a preset (a string); available: "
+                          f"{', '.join(preset_names())}")
     if depth > 8:
         raise ConfigError(f"{where}: 'extends' chain too long (a cycle?)")
     if base_name not in preset_names():

@@ -36,9 +36,14 @@ def inverse_stokes_time(density: float, diameter: float, viscosity: float) -> fl
     return 18.0 * viscosity / (density * diameter**2)
 
 
+def particle_number(volume_fraction: float, box_length: float, diameter: float) -> float:
+    """``N = alpha_p L^3 / (pi d_p^3 / 6)``, the (real) number of spheres of a volume fraction."""
+    return volume_fraction * box_length**3 / (math.pi * diameter**3 / 6.0)
+
+
 def particle_count(volume_fraction: float, box_length: float, diameter: float) -> int:
-    """``N = alpha_p L^3 / (pi d_p^3 / 6)``, rounded to the nearest integer."""
-    return int(round(volume_fraction * box_length**3 / (math.pi * diameter**3 / 6.0)))
+    """:func:`particle_number` rounded to the nearest integer."""
+    return int(round(particle_number(volume_fraction, box_length, diameter)))
 
 
 def volume_fraction(count: float, box_length: float, diameter: float) -> float:

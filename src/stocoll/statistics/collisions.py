@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..collisions.frequency import radial_distribution
+
 W_EDGES = np.linspace(0.0, 3.0, 151)        # m/s
 ANGLE_EDGES = np.linspace(0.0, np.pi, 91)   # rad
 B2_EDGES = np.linspace(0.0, 1.0, 21)
@@ -112,7 +114,7 @@ class CollisionStatistics:
         """Scalars for the time series; resets the interval counter."""
         n = count / volume
         alpha = n * np.pi * diameter**3 / 6
-        g0_cs = (1 - alpha / 2) / (1 - alpha) ** 3
+        g0_cs = radial_distribution("carnahan_starling", alpha)
         sigma = np.sqrt(2.0 * q_p2 / 3.0)
         base = 4.0 * np.sqrt(np.pi) * diameter**2 * n * sigma
         corr = np.sqrt(max(1.0 - r_fp**2, 0.0)) if np.isfinite(r_fp) else np.nan
