@@ -1,7 +1,12 @@
 """Command line: thin wrappers over the Python API (no physics here).
 
-    stocoll run [CONFIG] [--set key=value ...] [--output DIR]
+    stocoll run [CONFIG] [--set key=value ...] [--output DIR] [--overwrite]
     stocoll run --resume RUN_DIR
+
+Failures while running print one message (also written to the run's
+``log.txt``) and exit with status 1; a run stopped by Ctrl-C or SIGTERM
+writes its checkpoint, says "interrupted" and exits with 128 + the signal's
+number (130 for Ctrl-C).
     stocoll check CONFIG
     stocoll presets
     stocoll plot RUN_DIR
@@ -18,6 +23,39 @@ from pathlib import Path
 import click
 
 DEFAULT_PRESET = "demo"
+log = logging.getLogger("stocoll")
+
+
+def _run_errors() -> tuple[type, ...]:
+    """Failures of a run that have a clear message of their own (no traceback)."""
+    from .collisions import CovarianceError
+    from .fluid import SimulationDiverged
+    from .simulation import RunError
+
+    return SimulationDiverged, CovarianceError, RunError
+
+
+def _setup_errors() -> tuple[type, ...]:
+    """Failures before any work (bad config, run directory, checkpoint): one message, exit status 1."""
+    from .config import ConfigError
+    from .io.checkpoint import CheckpointError
+    from .io.rundir import RunDirectoryError
+    from .simulation import ResumeError
+
+    return ConfigError, CheckpointError, RunDirectoryError, ResumeError, FileNotFoundError
+
+
+def _execute(sim, progress) -> None:
+    """Run ``sim``; a failure is logged (terminal and log.txt) with where its statistics are, and exits 1; an
+    interrupted run exits with 128 + the signal's number."""
+    try:
+        sim.run(progress=progress)
+    except _run_errors() as err:
+        where = f" The statistics up to the failure are in {sim.run_dir}." if sim.run_dir else ""
+        log.error("Error at step %d: %s%s", sim.fluid.step_index, err, where)
+        raise click.exceptions.Exit(1) from None
+    if sim.interrupted:
+        raise click.exceptions.Exit(128 + sim.interrupted)
 
 
 def _setup_logging(run_dir: Path | None, verbose: bool) -> None:
@@ -58,32 +96,33 @@ def main():
               help="Run directory (default: <run.output_dir>/<name>-<UTC time>).")
 @click.option("--resume", "resume_dir", type=click.Path(exists=True, file_okay=False, path_type=Path),
               help="Continue the run in this directory from its checkpoint.")
+@click.option("--overwrite", is_flag=True,
+              help="Use --output even if it holds files: they are moved aside to <DIR>.replaced-<time>, not deleted.")
 @click.option("--progress/--no-progress", default=None, help="Progress bar (default: when on a terminal).")
 @click.option("--plot/--no-plot", default=True, help="Draw the summary figures at the end.")
 @click.option("-v", "--verbose", is_flag=True)
-def run(config, overrides, run_dir, resume_dir, progress, plot, verbose):
+def run(config, overrides, run_dir, resume_dir, progress, plot, verbose, overwrite):
     """Run CONFIG (a TOML file or a preset name; default: the 'demo' preset)."""
-    from .fluid import SimulationDiverged
     from .simulation import Simulation
 
     if resume_dir is not None:
-        if config or overrides or run_dir:
+        if config or overrides or run_dir or overwrite:
             raise click.UsageError("--resume takes the run directory only (its config.toml is used)")
         _setup_logging(resume_dir, verbose)
         try:
             sim = Simulation.resume(resume_dir)
-        except (FileNotFoundError, ValueError) as err:
-            raise click.ClickException(str(err)) from None
-        logging.getLogger("stocoll").info("resuming %s at step %d", resume_dir, sim.fluid.step_index)
+        except _setup_errors() as err:
+            log.error("Error: cannot resume %s: %s", resume_dir, err)
+            raise click.exceptions.Exit(1) from None
+        log.info("resuming %s at step %d", resume_dir, sim.fluid.step_index)
     else:
         cfg = _load(config or DEFAULT_PRESET, overrides)
-        sim = Simulation(cfg, run_dir=run_dir)
+        try:
+            sim = Simulation(cfg, run_dir=run_dir, overwrite=overwrite)
+        except _setup_errors() as err:
+            raise click.ClickException(str(err)) from None
         _setup_logging(sim.run_dir, verbose)
-    try:
-        sim.run(progress=progress)
-    except SimulationDiverged as err:
-        sim.flush()
-        raise click.ClickException(f"{err}\n(statistics up to the failure are in {sim.run_dir})") from None
+    _execute(sim, progress)
     if plot:
         from .plotting import plot_run
 
@@ -99,12 +138,15 @@ def run(config, overrides, run_dir, resume_dir, progress, plot, verbose):
 def check(config, overrides):
     """Validate CONFIG and print the resolved setup and derived quantities; no run."""
     from .config import config_to_toml
-    from .derived import derived_quantities
+    from .derived import derived_quantities, preflight
 
     cfg = _load(config, overrides)
-    click.echo(f"# {config}: valid\n")
+    p = preflight(cfg)
+    click.echo(f"# {config}: " + ("cannot run" if p.errors else "valid") + "\n")
     for line in derived_quantities(cfg):
         click.echo(line)
+    if p.errors:
+        raise click.ClickException(f"{config} cannot run:\n" + "\n".join(f"  {e}" for e in p.errors))
     click.echo("\n# resolved configuration\n")
     click.echo(config_to_toml(cfg))
 
@@ -124,6 +166,9 @@ def plot(run_dir):
     """Redraw the summary figures of RUN_DIR from its saved output."""
     from .plotting import plot_run
 
+    if not (run_dir / "statistics.nc").is_file():
+        raise click.ClickException(f"{run_dir} holds no statistics.nc: not a run directory, or its run has not "
+                                   f"written statistics yet (they are written with each checkpoint)")
     for f in plot_run(run_dir):
         click.echo(f"figure: {f}")
 
@@ -144,20 +189,25 @@ def reproduce(scale, cases, run_dir, progress, verbose):
     from .simulation import Simulation
 
     chosen = tuple(c.strip() for c in cases.split(",") if c.strip())
+    if not chosen:
+        raise click.ClickException(f"--cases {cases!r}: choose at least one of I, II, III, IV (comma-separated)")
     try:
         cfg = load_config(build_config(scale, chosen))
     except ValueError as err:
         raise click.ClickException(str(err)) from None
-    if run_dir is not None and (run_dir / "checkpoint.npz").exists():
-        sim = Simulation.resume(run_dir)
-        if sim.config.name != cfg.name or len(sim.config.particles) != len(cfg.particles):
-            raise click.ClickException(f"{run_dir} holds another run ({sim.config.name!r}); choose a new --output")
-        _setup_logging(run_dir, verbose)
-        logging.getLogger("stocoll").info("resuming %s at step %d", run_dir, sim.fluid.step_index)
-    else:
-        sim = Simulation(cfg, run_dir=run_dir)
-        _setup_logging(sim.run_dir, verbose)
-    sim.run(progress=progress)
+    try:
+        if run_dir is not None and (run_dir / "checkpoint.npz").exists():
+            sim = Simulation.resume(run_dir)
+            if sim.config.name != cfg.name or len(sim.config.particles) != len(cfg.particles):
+                raise click.ClickException(f"{run_dir} holds another run ({sim.config.name!r}); choose a new --output")
+            _setup_logging(run_dir, verbose)
+            log.info("resuming %s at step %d", run_dir, sim.fluid.step_index)
+        else:
+            sim = Simulation(cfg, run_dir=run_dir)
+            _setup_logging(sim.run_dir, verbose)
+    except _setup_errors() as err:
+        raise click.ClickException(str(err)) from None
+    _execute(sim, progress)
     from .plotting import plot_run
     from .report import write_report
 

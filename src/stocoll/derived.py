@@ -1,22 +1,109 @@
-"""Quantities derived from a configuration before any run (for ``stocoll check``)."""
+"""What a configuration implies before it runs (``stocoll check``, and the checks every run makes first).
+
+:func:`preflight` derives the grid, forcing band, CFL estimate, particle
+counts, Stokes numbers, memory and run time of a configuration, and sorts
+what it finds into errors (the run cannot work: refused before any work)
+and warnings (the run works but breaks an assumption of the model).
+
+The flow estimates scale our measured run of the paper's flow
+(``docs/validation/hit_table1.csv``: ``q_f^2`` = 0.134 m^2/s^2,
+``eps`` = 2.25 m^2/s^3, ``T_E`` = 0.030 s with the forcing band from
+``kappa_min`` = 170 1/m) as ``eps ~ u'^3 kappa_min`` and ``T_E ~ 1 / (u'
+kappa_min)``: an order of magnitude for other flows, not a prediction. The
+run-time estimate uses the costs of the committed full reproduction on 2
+cores (``docs/reproduction.md``): 37 ms per 64^3 fluid step (scaled as
+``N^3 log N``), and per particle and sub-step 60 ns without collisions,
+220 ns with DPS, 75 ns with a stochastic model.
+"""
 
 from __future__ import annotations
 
-import numpy as np
+import math
+import os
+from dataclasses import dataclass, field
 
+
+from .collisions import COLLISION_MODELS
 from .config import SimulationConfig
 from .fluid import SCHEMES, cfl_bound
 from .grid import PeriodicBox, SpectralGrid
 from .particles import BYTES_PER_PARTICLE, stokes_time, volume_fraction
 
+#: measured in the paper's flow (hit preset, 64^3): q_f^2 [m^2/s^2], eps [m^2/s^3], T_E [s], kappa_min [1/m]
+REFERENCE_FLOW = (0.1335, 2.255, 0.02993, 170.0)
+#: max(|u|+|v|+|w|) / u' in the paper's forced flow (measured: about 7.7)
+PEAK_VELOCITY_SUM = 8.0
+#: wall seconds of a 64^3 fluid step and per particle sub-step (none, DPS, stochastic) on 2 cores
+FLUID_STEP_64 = 0.037
+PARTICLE_SUBSTEP = {"none": 60e-9, "dps": 220e-9, "stochastic": 75e-9}
+#: a particle larger than this fraction of the grid spacing breaks the point-particle assumption
+POINT_PARTICLE_FRACTION = 0.5
 
-def derived_quantities(cfg: SimulationConfig) -> list[str]:
-    """Lines of derived quantities of ``cfg`` (grid, forcing band, CFL estimates, particles, memory)."""
+
+@dataclass
+class Preflight:
+    """The derived quantities of a configuration (``lines``), and what it cannot do or should not."""
+
+    lines: list[str] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
+def machine_memory() -> int:
+    """Physical memory of this machine [bytes] (0 when unknown)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover
+        return 0
+
+
+def memory_estimate(cfg: SimulationConfig) -> tuple[float, float]:
+    """``(fluid, particles)`` memory of a run [bytes]: the spectral and physical work arrays of the solver,
+    and per particle its state plus, for DPS, the contact-search work arrays (about 1.5 times the state)."""
+    n = cfg.numerics.grid_points
+    stages = SCHEMES[cfg.numerics.scheme].stages
+    spectral = 3 + 5 + 1 + 3 * stages + 3 + 3
+    fluid = spectral * n * n * (n // 2 + 1) * 16 + 8 * n**3 * 8
+    particles = 0.0
+    for cc in cfg.particles:
+        extra = 1.5 if COLLISION_MODELS[cc.collisions].hard_spheres else 0.0
+        particles += cc.particle_count(cfg.box.length) * BYTES_PER_PARTICLE * (1.0 + extra)
+    return float(fluid), particles
+
+
+def _model_kind(cc) -> str:
+    model = COLLISION_MODELS[cc.collisions]
+    return "dps" if model.hard_spheres else "stochastic" if model.stochastic else "none"
+
+
+def runtime_estimate(cfg: SimulationConfig) -> float:
+    """Wall seconds of the whole run on a 2-core machine like the one of the committed reproduction."""
+    n = cfg.numerics.grid_points
+    fluid = FLUID_STEP_64 * (n / 64) ** 3 * math.log(n) / math.log(64)
+    sub = cfg.numerics.particle_substeps
+    particles = sum(cc.particle_count(cfg.box.length) * sub * PARTICLE_SUBSTEP[_model_kind(cc)]
+                    for cc in cfg.particles)
+    return cfg.total_steps * (fluid + particles)
+
+
+def flow_estimate(cfg: SimulationConfig) -> tuple[float, float, float]:
+    """``(u' [m/s], eps [m^2/s^3], T_E [s])`` expected of the configured flow (see the module docstring)."""
+    q = cfg.forcing.target_energy if cfg.forcing.scheme != "none" else cfg.initial.energy
+    q_ref, eps_ref, te_ref, k_ref = REFERENCE_FLOW
+    urms = math.sqrt(2.0 * q / 3.0)
+    ratio = math.sqrt(q / q_ref)
+    k = cfg.forcing.kappa_min / k_ref
+    return urms, eps_ref * ratio**3 * k, te_ref / (ratio * k)
+
+
+def preflight(cfg: SimulationConfig) -> Preflight:
+    """Derived quantities, errors and warnings of ``cfg``."""
+    out = Preflight()
+    lines = out.lines
     box = PeriodicBox(cfg.box.length, cfg.numerics.grid_points)
     grid = SpectralGrid(box)
     nu = cfg.fluid.kinematic_viscosity
     dt = cfg.numerics.time_step
-    lines = ["# derived quantities"]
     lines.append(f"kinematic viscosity nu        {nu:.4g} m^2/s")
     lines.append(f"grid spacing dx (filter width) {box.spacing:.4g} m")
     lines.append(f"fundamental wavenumber kappa0 {box.kappa0:.4g} 1/m")
@@ -28,35 +115,78 @@ def derived_quantities(cfg: SimulationConfig) -> list[str]:
                      f"{cfg.forcing.kappa_min / box.kappa0:.2f}..{cfg.forcing.kappa_max / box.kappa0:.2f} kappa0, "
                      f"{int(band.sum())} modes in the half layout")
         if int(band.sum()) == 0:
-            lines.append("  WARNING: no resolved mode in the band; the run will refuse to start")
-    if cfg.forcing.scheme != "none":
-        q = cfg.forcing.target_energy
-        urms = np.sqrt(2 * q / 3)
-        lines.append(f"target rms velocity u'         {urms:.4g} m/s")
-        # max(|u|+|v|+|w|) is about 7.7 u' in the paper's forced flow (hit preset, 64^3)
-        lines.append(f"CFL estimate (max|u|+|v|+|w| ~ 8 u') {dt * 8 * urms / box.spacing:.3g}")
+            out.errors.append(f"forcing band {cfg.forcing.kappa_min:g}..{cfg.forcing.kappa_max:g} 1/m holds no "
+                              f"resolved mode of this grid (resolved: {box.kappa0:.4g}..{grid.kmax_dealiased:.4g} 1/m)")
+    urms, eps, t_e = flow_estimate(cfg)
     bound = cfl_bound(SCHEMES[cfg.numerics.scheme], grid)
-    lines.append(f"CFL linear stability bound     {bound:.3g} ({cfg.numerics.scheme})")
+    abort = cfg.numerics.cfl_abort if cfg.numerics.cfl_abort is not None else 2.0 * (cfg.numerics.cfl_warn or bound)
+    lines.append(f"rms velocity u'                {urms:.4g} m/s (target or initial energy)")
+    cfl = dt * PEAK_VELOCITY_SUM * urms / box.spacing
+    lines.append(f"CFL estimate (max|u|+|v|+|w| ~ {PEAK_VELOCITY_SUM:g} u') {cfl:.3g}")
+    lines.append(f"CFL linear stability bound     {bound:.3g} ({cfg.numerics.scheme}); the run stops above "
+                 f"{abort:.3g}")
+    if cfl > abort:
+        out.errors.append(f"numerics.time_step = {dt:g} s: the CFL estimate {cfl:.3g} exceeds the abort bound "
+                          f"{abort:.3g}, so the run would stop in its first steps; allowed: time_step below "
+                          f"{dt * abort / cfl:.3g} s")
     lines.append(f"viscous factor nu kmax^2 dt    {nu * 3 * grid.kmax_dealiased**2 * dt:.3g} (integrated exactly)")
+    tau_eta = math.sqrt(nu / eps) if nu > 0 else math.nan
+    lines.append(f"flow estimate                  eps ~ {eps:.3g} m^2/s^3, tau_eta ~ {tau_eta:.3g} s, T_E ~ "
+                 f"{t_e:.3g} s (scaled from the paper's flow as measured)")
     for cc in cfg.particles:
-        n_p = cc.particle_count(cfg.box.length)
-        alpha = volume_fraction(n_p, cfg.box.length, cc.diameter)
-        if cc.tracer:
-            lines.append(f"particles {cc.name:12s} {n_p} tracers")
-        else:
-            tau = stokes_time(cc.density, cc.diameter, cfg.fluid.viscosity)
-            lines.append(f"particles {cc.name:12s} {n_p} (volume fraction {alpha:.4f}), Stokes tau_p {tau:.4g} s "
-                         f"= {tau / dt:.3g} dt_f, {cc.drag}, {cc.interpolation}, {cc.integrator}, "
-                         f"collisions {cc.collisions}" + (f" (e_c = {cc.restitution:g})" if cc.collisions != "none" else "")
-                         + "; "
-                         f"{n_p * BYTES_PER_PARTICLE / 2**20:.0f} MiB")
+        _particle_lines(cfg, cc, box, dt, tau_eta, t_e, out)
     if cfg.particles:
         lines.append(f"particle sub-step dt_p                {dt / cfg.numerics.particle_substeps:.4g} s "
                      f"({cfg.numerics.particle_substeps} per fluid step)")
     steps = cfg.total_steps
     lines.append(f"steps                          {steps} (t_end = {steps * dt:g} s)")
-    n = cfg.numerics.grid_points
-    fields = 3 + 5 + 1 + 3 * (4 if cfg.numerics.scheme == "RK4" else 3) + 3 + 3  # spectral
-    mem = (fields * n * n * (n // 2 + 1) * 16 + 8 * n**3 * 8) / 2**20
-    lines.append(f"fluid memory (work arrays)     {mem:.0f} MiB")
-    return lines
+    fluid_mem, particle_mem = memory_estimate(cfg)
+    total = fluid_mem + particle_mem
+    have = machine_memory()
+    lines.append(f"memory estimate                {total / 2**20:.0f} MiB (fluid {fluid_mem / 2**20:.0f} MiB, particles "
+                 f"{particle_mem / 2**20:.0f} MiB)" + (f" of {have / 2**30:.1f} GiB on this machine" if have else ""))
+    if have and total > 0.9 * have:
+        out.errors.append(f"the run needs about {total / 2**30:.1f} GiB, more than the {have / 2**30:.1f} GiB of this "
+                          f"machine: reduce numerics.grid_points or the particle counts")
+    seconds = runtime_estimate(cfg)
+    lines.append(f"run time estimate              {_duration(seconds)} on 2 cores (from the full reproduction's costs)")
+    return out
+
+
+def _particle_lines(cfg, cc, box, dt, tau_eta, t_e, out) -> None:
+    n_p = cc.particle_count(cfg.box.length)
+    alpha = volume_fraction(n_p, cfg.box.length, cc.diameter)
+    mem = n_p * BYTES_PER_PARTICLE / 2**20
+    if cc.tracer:
+        out.lines.append(f"particles {cc.name:12s} {n_p} tracers; {mem:.0f} MiB")
+        return
+    tau = stokes_time(cc.density, cc.diameter, cfg.fluid.viscosity)
+    collisions = f"collisions {cc.collisions}" + (f" (e_c = {cc.restitution:g})" if cc.collisions != "none" else "")
+    out.lines.append(f"particles {cc.name:12s} {n_p} (volume fraction {alpha:.4f}), Stokes tau_p {tau:.4g} s "
+                     f"= {tau / dt:.3g} dt_f, tau_p/tau_eta ~ {tau / tau_eta:.3g}, tau_p/T_E ~ {tau / t_e:.3g}; "
+                     f"{cc.drag}, {cc.interpolation}, {cc.integrator}, {collisions}; {mem:.0f} MiB")
+    if cc.diameter > POINT_PARTICLE_FRACTION * box.spacing:
+        out.warnings.append(f"cloud {cc.name!r}: d_p = {cc.diameter:g} m is {cc.diameter / box.spacing:.2f} grid "
+                            f"spacings: point particles assume d_p well below dx = {box.spacing:.4g} m (here "
+                            f"warned above {POINT_PARTICLE_FRACTION:g} dx)")
+    if COLLISION_MODELS[cc.collisions].stochastic and cc.stochastic.covariance == "project":
+        if not isinstance(cc.stochastic.r_fp, str):
+            out.warnings.append(f"cloud {cc.name!r}: covariance = 'project' moves R_pp onto 2 R_fp^2 - 1 whenever the "
+                                f"R_pp model gives less (Eq. 26)")
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def derived_quantities(cfg: SimulationConfig) -> list[str]:
+    """The lines of :func:`preflight` with its errors and warnings (for ``stocoll check``)."""
+    p = preflight(cfg)
+    return (["# derived quantities", *p.lines] + [f"ERROR: {e}" for e in p.errors]
+            + [f"WARNING: {w}" for w in p.warnings])
+
+

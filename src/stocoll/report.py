@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .collisions import correlation
+from .config.changes import EXECUTION_ONLY
 from .reproduction import CASES, MODELS, split_name
 
 #: the paper's Table 3 (LES-DPS): R_fp and R_fp of colliding particles
@@ -55,8 +56,6 @@ def load_run(run_dir: Path, sweep: Path | None = None) -> dict:
 
 #: config sections that must agree for clouds of different runs to have seen the same flow
 FLOW_SECTIONS = ("box", "fluid", "sgs", "forcing", "initial", "numerics")
-#: settings of those sections that change how fast a run goes, not what it computes
-EXECUTION_ONLY = {"numerics": ("threads", "fft_parallelism", "particle_sort_every", "cfl_warn", "cfl_abort")}
 
 
 def _load_part(run_dir: Path) -> dict:
@@ -568,6 +567,7 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
     for Fig. 6 (default: a run directory's, if any); ``output``: the folder to
     write (default: ``report/`` in the first run directory)."""
     from .io import atomic_write
+    from .io.jsonfile import write_json
 
     if isinstance(run_dirs, (str, Path)):
         run_dirs = [run_dirs]
@@ -614,7 +614,5 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
         tmp.write_text("\n".join(md))
     with atomic_write(out / "report.html") as tmp:
         tmp.write_text(html_page("\n".join(md), out, title=f"stocoll reproduction report: {cfg.name}"))
-    clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()} for r in rows]
-    with atomic_write(out / "table.json") as tmp:  # strict JSON: missing values are null
-        tmp.write_text(json.dumps(clean, indent=1, default=float, allow_nan=False))
+    write_json(out / "table.json", rows, indent=1)  # strict JSON: missing values are null
     return path

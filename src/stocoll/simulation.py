@@ -29,7 +29,7 @@ schedules too: a resumed run is bit-for-bit the uninterrupted one.
 
 from __future__ import annotations
 
-import json
+import contextlib
 import logging
 import platform
 import signal
@@ -45,13 +45,18 @@ import numpy as np
 from . import __version__
 from .backend import make_backend
 from .collisions import COLLISION_MODELS
-from .config import SimulationConfig, config_to_toml, load_config
+from .config import ConfigError, SimulationConfig, config_to_toml, load_config
+from .config.loading import validate_toml
+from .derived import preflight
 from .fluid import FORCINGS, INITIAL_CONDITIONS, SGS_MODELS, FluidSolver, SimulationDiverged
 from .fluid import cfl_bound
 from .grid import PeriodicBox, SpectralGrid
+from .config.changes import config_differences, physics_differences
 from .io import TimeSeries, load_checkpoint, save_checkpoint
 from .io.atomic import atomic_write
-from .io.snapshots import write_particle_snapshot, write_velocity_snapshot
+from .io.jsonfile import write_json
+from .io.rundir import claim_run_directory, default_run_directory
+from .io.snapshots import Snapshots
 from .kernels import kernel_backend
 from .particles import Mover, ParticleCloud, ParticlePhase, make_cloud
 from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidStatistics, energy_spectrum
@@ -65,6 +70,16 @@ STATISTICS_NAME = "statistics.nc"
 CONFIG_NAME = "config.toml"
 #: statistics that are running estimates over the whole run: summaries report their final value
 RUNNING_ESTIMATES = ("eulerian_integral_time",)
+#: exit status of a run stopped by a signal: 128 + the signal's number (130 for Ctrl-C)
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class ResumeError(ValueError):
+    """A run directory whose configuration no longer matches its checkpoint (the message names the settings)."""
+
+
+class RunError(RuntimeError):
+    """A run that failed while running; the message says what failed and what to do."""
 
 
 def build_sgs(config: SimulationConfig, box: PeriodicBox):
@@ -111,6 +126,18 @@ class FlowTimescales:
         self.autocorrelation = autocorrelation
         self.first_sample = first_sample
         self.statistics = FluidStatistics(autocorrelation)
+
+    @staticmethod
+    def first_sample(settings, dt: float) -> int:
+        """First step at which the autocorrelation samples (as :meth:`~stocoll.config.Schedule.first_step`)."""
+        return int(np.ceil(settings.autocorrelation_start_time / dt - 1e-9))
+
+    @staticmethod
+    def separate_autocorrelation(settings, grid_points: int, dt: float) -> EulerianAutocorrelation:
+        """An Eulerian autocorrelation of its own, as ``numerics.flow_timescales`` says."""
+        lags = int(round(settings.autocorrelation_window / (settings.autocorrelation_every * dt))) + 1
+        return EulerianAutocorrelation(grid_points, settings.autocorrelation_points, settings.autocorrelation_every,
+                                       lags, dt)
 
     def due(self, step: int) -> bool:
         return step % self.every == 0
@@ -159,14 +186,22 @@ class Simulation:
         A forcing scheme (:data:`stocoll.fluid.FORCINGS`) and a sub-grid model
         (:data:`stocoll.fluid.SGS_MODELS`) as components, instead of the config's.
 
+    overwrite : bool
+        A non-empty ``run_dir`` is refused (a run never writes over another); with
+        ``overwrite`` its old contents are moved aside to ``<run_dir>.replaced-<time>``.
+
     Components passed directly are not in the run directory's ``config.toml``:
     :meth:`resume` then needs them again.
     """
 
     def __init__(self, config: SimulationConfig | str | Path, run_dir: str | Path | None = None,
-                 write: bool = True, *, clouds=None, forcing=None, sgs=None, _wisdom: bytes | None = None):
+                 write: bool = True, *, clouds=None, forcing=None, sgs=None, overwrite: bool = False,
+                 _wisdom: bytes | None = None, _resume: bool = False):
         if not isinstance(config, SimulationConfig):
             config = load_config(config)
+        self.preflight = preflight(config)
+        if self.preflight.errors:  # before any work: what cannot run
+            raise ConfigError("configuration cannot run:\n" + "\n".join(f"  {e}" for e in self.preflight.errors))
         self.config = config
         self.write = write
         n = config.numerics
@@ -211,11 +246,16 @@ class Simulation:
         self.timers = Timers()
         self.run_dir = None
         if write:
-            if run_dir is None:
-                stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S")
-                run_dir = Path(config.run.output_dir) / f"{config.name}-{stamp}"
-            self.run_dir = Path(run_dir)
-        self._stop_requested = False
+            if _resume:
+                self.run_dir = Path(run_dir)
+            elif run_dir is None:
+                self.run_dir = default_run_directory(config.run.output_dir, config.name)
+            else:
+                self.run_dir = claim_run_directory(run_dir, overwrite)
+        self.snapshots = (Snapshots(self.run_dir / "snapshots", config.output.snapshot_format, self.box.spacing)
+                          if write else None)
+        self._stop_requested = 0  # the signal that asked the run to stop, or 0
+        self._checkpoint_step: int | None = None  # the step of the last checkpoint written
 
     def _flow_timescales(self) -> FlowTimescales | None:
         """The estimator of the fluid time scales for the collision models that need them (one Eulerian
@@ -225,19 +265,12 @@ class Simulation:
         ft, dt, out = self.config.numerics.flow_timescales, self.config.numerics.time_step, self.config.output
         ac = self.autocorrelation
         same = (ac is not None and out.autocorrelation.interval(dt) == ft.autocorrelation_every
-                and out.autocorrelation.first_step(dt) == self.timescales_first_sample(ft, dt)
+                and out.autocorrelation.first_step(dt) == FlowTimescales.first_sample(ft, dt)
                 and out.autocorrelation_window == ft.autocorrelation_window
                 and out.autocorrelation_points == ft.autocorrelation_points)
         if not same:
-            lags = int(round(ft.autocorrelation_window / (ft.autocorrelation_every * dt))) + 1
-            ac = EulerianAutocorrelation(self.box.points, ft.autocorrelation_points, ft.autocorrelation_every, lags,
-                                         dt)
-        return FlowTimescales(ft, ac, self.timescales_first_sample(ft, dt))
-
-    @staticmethod
-    def timescales_first_sample(settings, dt: float) -> int:
-        """First step at which the flow time scales' autocorrelation samples (as :meth:`Schedule.first_step`)."""
-        return int(np.ceil(settings.autocorrelation_start_time / dt - 1e-9))
+            ac = FlowTimescales.separate_autocorrelation(ft, self.box.points, dt)
+        return FlowTimescales(ft, ac, FlowTimescales.first_sample(ft, dt))
 
     # ------------------------------------------------------------------ info
     def __repr__(self) -> str:
@@ -276,9 +309,23 @@ class Simulation:
         if not cfg_path.is_file():
             raise FileNotFoundError(f"{run_dir} is not a run directory: no {CONFIG_NAME}")
         state = load_checkpoint(run_dir / CHECKPOINT_NAME)
+        config = load_config(cfg_path)
+        saved = state.get("run", {}).get("config")
+        previous = validate_toml(saved, f"the configuration saved in {run_dir / CHECKPOINT_NAME}") if saved else config
+        changed = physics_differences(previous, config)
+        if changed:
+            raise ResumeError(
+                f"{cfg_path} differs from the configuration its checkpoint was computed with, in physics settings: "
+                + "; ".join(f"{k} = {b!r} (checkpoint: {a!r})" for k, a, b in changed[:8])
+                + (f"; and {len(changed) - 8} more" if len(changed) > 8 else "")
+                + ". A resumed run may change only execution settings (numerics.threads, fft_parallelism, "
+                  "particle_sort_every, cfl_warn, cfl_abort; [output]; [run]): restore these keys, or start a new "
+                  "run with them")
+        for key, a, b in config_differences(previous, config):
+            log.info("resume: %s = %r (was %r)", key, b, a)
         wisdom = state.get("run", {}).get("fft_wisdom") or None
-        sim = cls(load_config(cfg_path), run_dir=run_dir, _wisdom=wisdom, **components)
-        sim.load_state(state)
+        sim = cls(config, run_dir=run_dir, _wisdom=wisdom, _resume=True, **components)
+        sim.load_state(state, previous)
         return sim
 
     def state(self) -> dict:
@@ -302,7 +349,9 @@ class Simulation:
             d["particles"] = p
         return d
 
-    def load_state(self, state: dict) -> None:
+    def load_state(self, state: dict, previous: SimulationConfig | None = None) -> None:
+        """Restore :meth:`state`; ``previous`` the configuration it was written with (for the output
+        settings that may have changed since)."""
         fl = state["fluid"]
         self.fluid.c[...] = fl["c"]
         self.fluid.time = float(fl["time"])
@@ -311,10 +360,7 @@ class Simulation:
         self.fluid.forcing.load_state(state.get("forcing", {}))
         self.series.load_state(state["series"])
         self.cfl_warned = bool(state["run"]["cfl_warned"])
-        if self.autocorrelation is not None:
-            self.autocorrelation.load_state(state["autocorrelation"])
-        if self.timescales is not None and self.timescales.autocorrelation is not self.autocorrelation:
-            self.timescales.autocorrelation.load_state(state["timescale_autocorrelation"])
+        self._load_autocorrelations(state, previous or self.config)
         if self.particles is not None:
             p = state["particles"]
             self.particles.load_state(p)
@@ -322,11 +368,33 @@ class Simulation:
             for cloud in self.particles:
                 cloud.recorder.load_state(p[cloud.name])
 
+    def _load_autocorrelations(self, state: dict, previous: SimulationConfig) -> None:
+        """The Eulerian autocorrelations of a checkpoint. The flow time scales' one is physics and always
+        continues; the output's restarts (logged) when its settings changed since the checkpoint."""
+        o, p = self.config.output, previous.output
+        same_output = (o.autocorrelation == p.autocorrelation and o.autocorrelation_window == p.autocorrelation_window
+                       and o.autocorrelation_points == p.autocorrelation_points)
+        ts = self.timescales
+        if ts is not None:
+            saved = state.get("timescale_autocorrelation", state.get("autocorrelation"))
+            if ts.autocorrelation is self.autocorrelation and not same_output:
+                ts.autocorrelation = ts.separate_autocorrelation(self.config.numerics.flow_timescales,
+                                                                 self.box.points, self.fluid.dt)
+            ts.autocorrelation.load_state(saved)
+        if self.autocorrelation is None or (ts is not None and ts.autocorrelation is self.autocorrelation):
+            return
+        if same_output and "autocorrelation" in state:
+            self.autocorrelation.load_state(state["autocorrelation"])
+        else:
+            log.info("resume: the output's Eulerian autocorrelation (T_E in statistics.nc) restarts: its settings "
+                     "changed since the checkpoint")
+
     def save_checkpoint(self) -> None:
         if not self.write:
             return
         t0 = _time.perf_counter()
         save_checkpoint(self.run_dir / CHECKPOINT_NAME, self.state())
+        self._checkpoint_step = self.fluid.step_index
         self.flush()
         self.timers.checkpoint += _time.perf_counter() - t0
 
@@ -336,7 +404,7 @@ class Simulation:
             "title": f"stocoll statistics: {self.config.name}",
             "source": f"stocoll {__version__}",
             "config_toml": config_to_toml(self.config),
-            "conventions": "CF-1.8 (partial)",
+            "Conventions": "CF-1.8",
         }
 
     def flush(self) -> None:
@@ -359,8 +427,7 @@ class Simulation:
             with atomic_write(d / CONFIG_NAME) as tmp:
                 tmp.write_text(f"# resolved configuration written by stocoll {__version__}\n"
                                + config_to_toml(self.config))
-            with atomic_write(d / "run.json") as tmp:
-                tmp.write_text(json.dumps(machine_info(), indent=2))
+            write_json(d / "run.json", machine_info())
 
     def record(self, step: int) -> None:
         """Statistics, spectra and snapshots due at ``step``."""
@@ -378,12 +445,11 @@ class Simulation:
         t1 = _time.perf_counter()
         self.timers.statistics += t1 - t0
         if self.write and o.snapshots.due(step, dt):
-            write_velocity_snapshot(self.run_dir / "snapshots" / f"velocity_{step:08d}.nc", self.fluid.velocity(),
-                                    self.grid.physical_coordinates(), self.fluid.time, step, self.attributes())
+            self.snapshots.velocity(self.fluid.velocity(), self.grid.physical_coordinates(), self.fluid.time, step,
+                                    self.attributes())
         if self.write and self.particles is not None and o.particle_snapshots.due(step, dt):
             for cloud in self.particles:
-                write_particle_snapshot(self.run_dir / "snapshots" / f"particles_{cloud.name}_{step:08d}.nc", cloud,
-                                        self.fluid.time, step, self.attributes())
+                self.snapshots.particles(cloud, self.fluid.time, step, self.attributes())
         self.timers.output += _time.perf_counter() - t1
 
     def _record_particles(self, step: int, time: float) -> None:
@@ -456,6 +522,8 @@ class Simulation:
         if self.write:
             self._prepare_run_dir()
             log.info("%s", self.summary())
+        for w in self.preflight.warnings:
+            log.warning("%s", w)
         if fluid.step_index >= end:
             log.info("nothing to do: the run is at step %d of %d", fluid.step_index, end)
             return self.finish(0, 0.0)
@@ -464,12 +532,16 @@ class Simulation:
             self.record(0)
             self._sample_autocorrelations(0)
         bar = _progress_bar(end, fluid.step_index, progress)
-        previous = signal.getsignal(signal.SIGINT)
+        previous = {s: signal.getsignal(s) for s in SIGNALS}
         if self.write:
-            signal.signal(signal.SIGINT, self._request_stop)
+            for s in SIGNALS:
+                signal.signal(s, self._request_stop)
         start_wall, start_step = _time.perf_counter(), fluid.step_index
         last_wall, last_step = start_wall, start_step
+        # log lines above the progress bar, not through it
+        console = _logging_above(bar)
         try:
+            console.__enter__()
             if o.nan_check.interval(dt):
                 self._check_finite()  # the state we start from (a resumed or hand-edited one)
             while fluid.step_index < end and not self._stop_requested:
@@ -498,20 +570,47 @@ class Simulation:
                     log.info(msg)
                 if o.checkpoint.due(step, dt) and step < end:
                     self.save_checkpoint()
+            wall = _time.perf_counter() - start_wall
+            self.save_checkpoint()
+        except OSError as err:
+            raise RunError(self._write_failure(err)) from err
+        except Exception:
+            self._flush_after_failure()
+            raise
         finally:
+            console.__exit__(None, None, None)
             if bar is not None:
                 bar.close()
             if self.write:
-                signal.signal(signal.SIGINT, previous)
-        wall = _time.perf_counter() - start_wall
-        self.save_checkpoint()
+                for sig, handler in previous.items():
+                    signal.signal(sig, handler)
         if self._stop_requested:
-            log.warning("interrupted at step %d; checkpoint written. Continue with: stocoll run --resume %s",
-                        fluid.step_index, self.run_dir)
+            log.warning("interrupted (%s) at step %d of %d; checkpoint written. Continue with: stocoll run --resume %s",
+                        signal.Signals(self._stop_requested).name, fluid.step_index, end, self.run_dir)
         return self.finish(fluid.step_index - start_step, wall)
 
+    @property
+    def interrupted(self) -> int:
+        """The signal that stopped the last :meth:`run` early, or 0."""
+        return int(self._stop_requested)
+
     def _request_stop(self, signum, frame):
-        self._stop_requested = True
+        self._stop_requested = signum
+
+    def _flush_after_failure(self) -> None:
+        """Write the statistics computed so far (the run is failing; a write failure here is logged only)."""
+        try:
+            self.flush()
+        except OSError as err:  # pragma: no cover - the disk failed too
+            log.error("the statistics since the last checkpoint could not be written: %s", err)
+
+    def _write_failure(self, err: OSError) -> str:
+        where = f" {err.filename}" if err.filename else ""
+        last = (f"the last checkpoint (step {self._checkpoint_step}) is intact"
+                if self._checkpoint_step is not None else "no checkpoint was written yet")
+        return (f"writing{where} failed at step {self.fluid.step_index}: {err.strerror or err}. Free space or fix "
+                f"the permissions of {self.run_dir}, then continue with: stocoll run --resume {self.run_dir} ({last}; "
+                f"statistics after it are lost)")
 
     def _check_cfl(self) -> None:
         cfl = self.fluid.cfl
@@ -531,8 +630,7 @@ class Simulation:
     def finish(self, steps: int, wall: float) -> dict:
         summary = self.run_summary(steps, wall)
         if self.write:
-            with atomic_write(self.run_dir / "summary.json") as tmp:
-                tmp.write_text(json.dumps(summary, indent=2))
+            write_json(self.run_dir / "summary.json", summary)
             log.info("%s", format_summary(summary))
             log.info("output in %s", self.run_dir.resolve())
         return summary
@@ -569,6 +667,7 @@ class Simulation:
                 clouds[cloud.name] = a
         return {
             "particles": clouds,
+            "interrupted": signal.Signals(self._stop_requested).name if self._stop_requested else None,
             "steps": int(steps),
             "wall_seconds": float(wall),
             "steps_per_second": float(steps / wall) if wall > 0 else None,
@@ -591,7 +690,8 @@ def _finite_mean(a: np.ndarray) -> float | None:
 
 
 def format_summary(s: dict) -> str:
-    lines = [f"run finished: {s['steps']} steps in {s['wall_seconds']:.1f} s"
+    state = f"run interrupted ({s['interrupted']})" if s.get("interrupted") else "run finished"
+    lines = [f"{state}: {s['steps']} steps in {s['wall_seconds']:.1f} s"
              + (f" ({s['steps_per_second']:.1f} steps/s, {s['ms_per_step']:.1f} ms/step)" if s["steps"] else "")]
     t = s["timers"]
     lines.append("  wall time: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items()))
@@ -669,6 +769,15 @@ def _cpu_name() -> str:
     except OSError:  # pragma: no cover
         pass
     return platform.processor()
+
+
+def _logging_above(bar):
+    """A context in which the stocoll logger writes above the progress bar ``bar`` (tqdm), if there is one."""
+    if bar is None:
+        return contextlib.nullcontext()
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
+    return logging_redirect_tqdm(loggers=[log])
 
 
 def _progress_bar(total: int, initial: int, progress: bool | None):

@@ -144,9 +144,11 @@ def test_snapshots_open_in_xarray(tmp_path):
     files = sorted((out / "snapshots").glob("velocity_*.nc"))
     assert [f.name for f in files] == ["velocity_00000000.nc", "velocity_00000012.nc"]
     ds = xr.open_dataset(files[-1], engine="h5netcdf")
-    assert ds["u_x"].dims == ("x", "y", "z") and ds["u_x"].attrs["units"] == "m/s"
-    assert ds.attrs["step"] == 12
+    # CF order (z, y, x), the order CF readers (VTK's, ParaView's) map to their axes; time a scalar coordinate
+    assert ds["u_x"].dims == ("z", "y", "x") and ds["u_x"].attrs["units"] == "m/s"
+    assert ds.attrs["step"] == 12 and ds.attrs["Conventions"] == "CF-1.8" and ds["time"].attrs["units"] == "s"
     ds.close()
+    assert (out / "snapshots" / "velocity.xdmf").is_file() and (out / "snapshots" / "particles_heavy.xdmf").is_file()
 
 
 def test_non_finite_state_stops_the_run():

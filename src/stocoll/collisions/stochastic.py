@@ -430,6 +430,24 @@ class StochasticCollisions(CollisionModel):
         return cls(cloud_config.stochastic, restitution=cloud_config.restitution, seed=cloud_config.seed,
                    stream=cloud_config.name)
 
+    @classmethod
+    def check_config(cls, cloud_config) -> None:
+        """Refuse, from the settings alone, an ``R_fp`` and ``R_pp`` given as numbers that break Eq. 26 (the
+        covariance bound), unless ``covariance = 'project'``."""
+        s = cloud_config.stochastic
+        if isinstance(s.r_fp, str) or s.covariance == "project":
+            return
+        st_t = s.st_t if not isinstance(s.st_t, str) else math.nan
+        z = s.zaichik_z if not isinstance(s.zaichik_z, str) else math.nan
+        r_pp = RPP_MODELS[s.rpp_model](st_t, s.r_fp, z, s.rpp)
+        if not math.isfinite(r_pp):
+            return  # known only at run time
+        try:
+            PARTNER_MODELS[cls.partner](s.r_fp, r_pp, 1.0, 1.0, s.covariance)
+        except CovarianceError as err:
+            raise ValueError(f"cloud {cloud_config.name!r}: stochastic.r_fp = {s.r_fp:g} with R_pp = {r_pp:.4g} "
+                             f"(rpp_model {s.rpp_model!r}): {err}") from None
+
     def describe(self) -> str:
         s = self.settings
         return (f"{self.name.upper()}-{self.frequency.describe()}, R_pp {s.rpp_model}, g0 {s.g0}, "

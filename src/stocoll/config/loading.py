@@ -60,6 +60,15 @@ def load_config(source: str | Path | Mapping[str, Any], overrides: Iterable[str]
     return validate(data)
 
 
+def validate_toml(text: str, where: str) -> SimulationConfig:
+    """A configuration from TOML ``text`` (``where`` names it in errors)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{where}: not valid TOML: {err}") from None
+    return validate(_resolve_extends(data, where))
+
+
 def validate(data: Mapping[str, Any]) -> SimulationConfig:
     try:
         return SimulationConfig.model_validate(data)

@@ -21,7 +21,10 @@ from ..fields import Section
 from ..fields import setting as _field
 from ..fluid import FORCINGS, INITIAL_CONDITIONS, SCHEMES, SGS_MODELS
 from ..kernels import KERNEL_BACKENDS
-from ..particles.motion import DRAG_LAWS, INTEGRATORS, INTERPOLATIONS, particle_count
+from ..particles.motion import DRAG_LAWS, INTEGRATORS, INTERPOLATIONS, particle_count, volume_fraction
+
+#: random sequential addition of non-overlapping spheres jams near this volume fraction
+MAX_VOLUME_FRACTION = 0.3
 
 
 def _registered(*fields_and_registries):
@@ -40,7 +43,8 @@ def _registered(*fields_and_registries):
 class BoxConfig(Section):
     """The periodic cube."""
 
-    length: float = _field(0.128, "m", "side L of the periodic cube (paper: 0.128 m)", gt=0, allow_inf_nan=False)
+    length: float = _field(0.128, "m", "side L of the periodic cube (paper: 0.128 m)", gt=0, le=1e6,
+                           allow_inf_nan=False)
 
 
 class FluidConfig(Section):
@@ -217,6 +221,9 @@ class ParticleCloudConfig(Section):
         if self.tracer and self.collisions != "none":
             raise ValueError(f"cloud {self.name!r}: tracers do not collide (collisions = {self.collisions!r}; "
                              f"allowed for tracers: 'none')")
+        check = getattr(COLLISION_MODELS[self.collisions], "check_config", None)
+        if check is not None:  # what the collision model can refuse from the settings alone
+            check(self)
         return self
 
     def particle_count(self, box_length: float) -> int:
@@ -280,6 +287,9 @@ class OutputConfig(Section):
                                          ge=1, le=10_000_000)
     particle_statistics: Schedule = _schedule(10)
     particle_snapshots: Schedule = _schedule(0)
+    snapshot_format: Literal["xdmf", "netcdf", "both"] = _field(
+        "both", "-", "snapshots as HDF5 with an XDMF index (ParaView opens the series over time), as CF netCDF "
+        "files (xarray), or both")
     particle_autocorrelation: Schedule = _schedule(2)
     particle_autocorrelation_window: float = _field(0.2, "s", "longest time lag of the Lagrangian "
                                                     "autocorrelation of the fluid velocity seen", gt=0,
@@ -331,6 +341,17 @@ class SimulationConfig(Section):
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise ValueError(f"particle cloud names must be unique: {', '.join(dup)} repeated")
+        L = self.box.length
+        for c in self.particles:
+            if c.diameter * 3 > L:
+                raise ValueError(f"cloud {c.name!r}: diameter = {c.diameter:g} m is more than a third of the box "
+                                 f"(box.length = {L:g} m); allowed: diameter < {L / 3:.4g} m")
+            alpha = volume_fraction(c.particle_count(L), L, c.diameter)
+            if alpha > MAX_VOLUME_FRACTION:
+                raise ValueError(f"cloud {c.name!r}: count = {c.count} particles of d_p = {c.diameter:g} m fill a "
+                                 f"volume fraction {alpha:.4g} of the box; random non-overlapping placement reaches "
+                                 f"at most {MAX_VOLUME_FRACTION} (allowed: count <= "
+                                 f"{int(MAX_VOLUME_FRACTION * L**3 / (math.pi * c.diameter**3 / 6))})")
         return self
 
     @property

@@ -8,6 +8,7 @@ an interrupted write leaves the previous checkpoint in place.
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,10 @@ import numpy as np
 from .atomic import atomic_write
 
 FORMAT_VERSION = 1
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be read (truncated, corrupt, or of another format)."""
 
 
 def _flatten(tree: dict, prefix: str = "") -> dict[str, np.ndarray]:
@@ -60,9 +65,15 @@ def load_checkpoint(path: str | Path) -> dict:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {path}")
-    with np.load(path, allow_pickle=False) as flat:
-        tree = _unflatten(flat)
+    try:
+        with np.load(path, allow_pickle=False) as flat:
+            tree = _unflatten(flat)
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as err:
+        raise CheckpointError(
+            f"checkpoint {path} cannot be read ({type(err).__name__}: {err}): it is truncated or corrupt. stocoll "
+            f"writes checkpoints atomically, so it was damaged afterwards (a copy, a full disk, another program); "
+            f"restore it from a copy, or start the run again") from None
     if tree.get("format_version") != FORMAT_VERSION:
-        raise ValueError(f"checkpoint {path}: format version {tree.get('format_version')} "
-                         f"is not {FORMAT_VERSION}")
+        raise CheckpointError(f"checkpoint {path}: format version {tree.get('format_version')!r} "
+                              f"is not {FORMAT_VERSION} (written by another version of stocoll)")
     return tree
