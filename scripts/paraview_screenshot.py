@@ -55,17 +55,10 @@ def render(run: Path, png: Path, size=(1000, 800)) -> None:
     cut.SetCutFunction(plane)
     cut.Update()
     lo, hi = cut.GetOutput().GetPointData().GetArray("|u|").GetRange()
-    slice_map = vtk.vtkPolyDataMapper()
-    slice_map.SetInputConnection(cut.GetOutputPort())
-    slice_map.SetScalarModeToUsePointFieldData()
-    slice_map.SelectColorArray("|u|")
-    slice_map.SetScalarRange(lo, hi)
     lut = vtk.vtkLookupTable()
     lut.SetHueRange(0.66, 0.0)
     lut.Build()
-    slice_map.SetLookupTable(lut)
-    slice_actor = vtk.vtkActor()
-    slice_actor.SetMapper(slice_map)
+    slice_map, slice_actor = _coloured(vtk, cut, "|u|", (lo, hi), lut)
 
     clouds = sorted(snap.glob("particles_*.xdmf"))
     reader = vtkXdmfReader()
@@ -85,18 +78,11 @@ def render(run: Path, png: Path, size=(1000, 800)) -> None:
     speed.SetResultArrayName("|v|")
     glyph = vtk.vtkVertexGlyphFilter()
     glyph.SetInputConnection(speed.GetOutputPort())
-    point_map = vtk.vtkPolyDataMapper()
-    point_map.SetInputConnection(glyph.GetOutputPort())
-    point_map.SetScalarModeToUsePointFieldData()
-    point_map.SelectColorArray("|v|")
-    point_map.SetScalarRange(lo, hi)
     gray = vtk.vtkLookupTable()
     gray.SetSaturationRange(0, 0)
     gray.SetValueRange(0.2, 1.0)
     gray.Build()
-    point_map.SetLookupTable(gray)
-    point_actor = vtk.vtkActor()
-    point_actor.SetMapper(point_map)
+    _, point_actor = _coloured(vtk, glyph, "|v|", (lo, hi), gray)
     point_actor.GetProperty().SetPointSize(4)
     point_actor.SetPosition(0, 0, 1e-3 * (z1 - z0))  # just above the slice
 
@@ -133,6 +119,19 @@ def render(run: Path, png: Path, size=(1000, 800)) -> None:
     writer.Write()
     print(f"written: {png} ({points.GetNumberOfPoints()} particles in the file, "
           f"{slab.GetOutput().GetNumberOfPoints()} drawn; |u| in {lo:.3g}..{hi:.3g} m/s)")
+
+
+def _coloured(vtk, source, array: str, scalar_range, lut):
+    """A mapper and actor drawing ``source`` coloured by its point array ``array``."""
+    mapper = vtk.vtkPolyDataMapper()
+    mapper.SetInputConnection(source.GetOutputPort())
+    mapper.SetScalarModeToUsePointFieldData()
+    mapper.SelectColorArray(array)
+    mapper.SetScalarRange(*scalar_range)
+    mapper.SetLookupTable(lut)
+    actor = vtk.vtkActor()
+    actor.SetMapper(mapper)
+    return mapper, actor
 
 
 def main(argv=None):

@@ -46,7 +46,7 @@ STYLE = {"dps": ("k", "-", "o"), "sop-lfa": ("tab:blue", "--", "s"), "sop-gfa": 
          "csop-lfa": ("tab:red", "--", "^"), "csop-gfa": ("tab:orange", ":", "v")}
 CASE_MARK = {"caseI": "o", "caseII": "s", "caseIII": "^", "caseIV": "D"}
 FIGURES = ("fig02_velocity_pdfs", "fig04_impact_points", "fig06_cost", "fig07_qfp", "fig08_slip", "fig09_qp2",
-           "fig10_rpp", "fig11_relative_velocity", "fig12_collision_angle", "fig13_frequency")
+           "fig10_rpp", "fig11_relative_velocity", "fig12_collision_angle", "fig13_frequency", "pair_statistics")
 
 
 def load_run(run_dir: Path, sweep: Path | None = None) -> dict:
@@ -217,10 +217,44 @@ def table_rows(run: dict) -> list[dict]:
             "R_pp coll": a.get("r_pp"), "mean angle [rad]": a.get("mean_collision_angle"),
             "mean |w| [m/s]": a.get("mean_relative_velocity"),
             "cost / DPS": (own / dps_wall) if own and dps_wall else math.nan,
+            # pair statistics (running estimates: their last value) and ghost collisions
+            "g(d)": _last(ds, "g_contact"), "n Gamma [1/s]": _last(ds, "collision_frequency_kernel"),
+            "Eq. 45 g(d) [1/s]": a.get("collision_frequency_eq45_g"),
+            "ghost f [1/s]": a.get("ghost_collision_frequency"),
         })
     order = {m: i for i, m in enumerate(MODELS)}
     rows.sort(key=lambda r: (list(CASES.values()).index(r["case"]), order[r["model"]]))
     return rows
+
+
+def _last(ds, name: str) -> float:
+    """The last finite value of a running estimate in a cloud's file (NaN if it has none)."""
+    if name not in ds:
+        return math.nan
+    v = ds[name].values
+    v = v[np.isfinite(v)]
+    return float(v[-1]) if v.size else math.nan
+
+
+def fig_pairs(run, out):
+    """g(r) and <|w_r|>(r) of each case's DPS and CSOP clouds, with the collision rate the kernel gives."""
+    plt = _plt()
+    fig, axes = _per_case_axes(plt, run["cases"], rows=2, height=3.2)
+    for col, case in enumerate(run["cases"]):
+        for model in (REFERENCE, "csop-lfa", "csop-gfa"):
+            ds = run["clouds"].get((case, model))
+            if ds is None or "g_r" not in ds:
+                continue
+            c, ls, _ = STYLE[model]
+            axes[0][col].plot(ds.r_bin, ds.g_r, color=c, ls=ls, label=LABEL[model])
+            axes[1][col].plot(ds.r_bin, ds.mean_abs_wr, color=c, ls=ls, label=LABEL[model])
+        axes[0][col].axhline(1, color="0.6", lw=1)
+        axes[0][col].axvline(1, color="0.6", lw=1, ls=":")
+        axes[0][col].set(xlabel="$r/d_p$", ylabel="$g(r)$", title=f"{case}: radial distribution")
+        axes[1][col].set(xlabel="$r/d_p$", ylabel=r"$\langle|w_r|\rangle(r)$ [m/s]",
+                         title=f"{case}: radial relative velocity")
+    axes[0][0].legend(fontsize=7)
+    return _save(fig, out, "pair_statistics")
 
 
 #: quantities of the table compared with the DPS cloud of the same case
@@ -583,7 +617,7 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
                         "relative velocity (Fig. 11)", "fig11_relative_velocity", (0, 1.2)),
             _pdf_figure(run, out, "pdf_collision_angle", "angle_bin", "angle between $v_1$ and $v_2$ [rad]",
                         "collision angle (Fig. 12)", "fig12_collision_angle"),
-            fig13(run, out)]
+            fig13(run, out), fig_pairs(run, out)]
     rows = table_rows(run)
     cfg = run["config"]
     sources = ", ".join(f"`{d}`" for d in run["dirs"])
@@ -602,6 +636,14 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
           "`Eq. 45`: with `g0 = 1` (the paper's); `Eq. 45 CS g0`: times the Carnahan-Starling `g0` at the "
           "cloud's volume fraction. `cost / DPS`: wall time spent advancing the cloud (push and collisions) over "
           "the DPS cloud of the same case, in the same run.", "",
+          "## Pair statistics: the collision kernel", "",
+          markdown_table(rows, ["case", "model", "f_c [1/s]", "n Gamma [1/s]", "g(d)", "Eq. 45 [1/s]",
+                                "Eq. 45 g(d) [1/s]", "ghost f [1/s]"]), "",
+          "`g(d)`: the radial distribution function in [d_p, 1.05 d_p); `n Gamma`: the collision frequency of the "
+          "kinetic kernel `Gamma = 2 pi d_p^2 g(d) <|w_r|>(d)` (Sundaram & Collins 1997; Wang et al. 2000); "
+          "`Eq. 45 g(d)`: Eq. 45 with the measured `g(d)` for `g0`; `ghost f`: contacts per particle and second "
+          "the straight paths would have had without collisions (DPS). Running estimates from the pair "
+          "statistics' samples (`output.pair_statistics`).", "",
           "## The stochastic models against DPS", "",
           "Difference from the DPS cloud of the same case (the same particles on the same flow):", "",
           markdown_table(versus_dps_rows(rows), ["case", "model", *VERSUS_DPS, "cost / DPS"]), "",

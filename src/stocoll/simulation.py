@@ -224,7 +224,7 @@ class Simulation:
                                            sort_every=n.particle_sort_every, kernels=self.kernels)
             self.particles.initialize(self.fluid.velocity())
             for cloud in self.particles:
-                cloud.recorder = CloudRecorder(cloud, config.output, n.time_step)
+                cloud.recorder = CloudRecorder(cloud, config.output, n.time_step, self.box.length)
         self._last_particle_sample = 0
         self.total_steps = config.total_steps
         bound = cfl_bound(self.fluid.tableau, self.grid)
@@ -459,6 +459,9 @@ class Simulation:
         if o.particle_autocorrelation.due(step, dt):
             for cloud in clouds:
                 cloud.recorder.sample_autocorrelation(cloud)
+        if o.pair_statistics.due(step, dt):
+            for cloud in clouds:
+                cloud.recorder.sample_pairs(cloud, time)
         if not o.particle_statistics.due(step, dt):
             return
         values = [cloud.recorder.compute(cloud) for cloud in clouds]

@@ -26,10 +26,13 @@ def test_smoke_reproduction_writes_every_figure_and_table(tmp_path):
     assert {(r["case"], r["model"]) for r in rows} == {
         (c, m) for c in ("caseI", "caseII", "caseIII", "caseIV")
         for m in ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")}
-    # every number the same as before the cloud objects and registries, bit for bit (wall-time ratios aside)
+    # every number the same as before the cloud objects and registries, bit for bit (wall-time ratios aside;
+    # columns added since are not in the committed file)
     before = json.loads((DATA / "smoke_table_before.json").read_text())
-    assert [{k: v for k, v in r.items() if k != "cost / DPS"} for r in rows] == \
-        [{k: v for k, v in r.items() if k != "cost / DPS"} for r in before]
+    assert [{k: r[k] for k in b if k != "cost / DPS"} for r, b in zip(rows, before)] == \
+        [{k: v for k, v in b.items() if k != "cost / DPS"} for b in before]
+    dps = [r for r in rows if r["model"] == "dps"]
+    assert all(r["g(d)"] is None or r["g(d)"] >= 0 for r in dps) and "ghost f [1/s]" in dps[0]
     assert "R_fp Table 3" in text and "## Wall time" in text and "## Configuration" in text
     # the collision part of the wall time: DPS contact search and resolution, a part of the cloud's time
     clouds = json.loads((out / "summary.json").read_text())["particles"]

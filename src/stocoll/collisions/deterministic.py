@@ -55,10 +55,11 @@ class DeterministicCollisions(CollisionModel):
             t0 = _time.perf_counter()
             rec = k.collide_substep(x0, cloud.x, cloud.v, cloud.diameter, ctx.length, ctx.dt, self.restitution,
                                     workspace=ws)
-            if rec["collisions"]:
+            if rec["candidates"]:  # contacts along the straight paths: collisions, or ghosts of them
                 p, q = rec["p"], rec["q"]
                 records.append(CollisionRecords(rec["v1"], rec["v2"], rec["k"], cloud.uf[:, p], cloud.uf[:, q],
-                                                rec["collisions"], ctx.time))
+                                                rec["collisions"], ctx.time, ghosts=rec["candidates"]))
+            if rec["collisions"]:
                 moved = np.unique(np.concatenate([p, q]))
                 k.interpolate_subset(ctx.velocity, cloud.x, moved, ctx.inv_dx, interpolation, cloud.uf)
             self.collision_seconds += _time.perf_counter() - t0

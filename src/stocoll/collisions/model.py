@@ -42,7 +42,9 @@ class CollisionRecords:
 
     ``v1``, ``v2`` pre-collision velocities of the two partners [m/s], ``k`` the normal from 1 to 2,
     ``f1``, ``f2`` the fluid velocity each partner sees [m/s]; ``count`` collisions that happened
-    (``>= m`` when some were not recorded); ``time`` [s] of the batch.
+    (``>= m`` when some were not recorded); ``time`` [s] of the batch; ``ghosts``: for pairs of the cloud,
+    the pairs that would have come into contact had no collision been resolved (ghost collisions,
+    Voßkuhle et al. 2014).
     """
 
     v1: np.ndarray
@@ -52,6 +54,7 @@ class CollisionRecords:
     f2: np.ndarray
     count: int
     time: float
+    ghosts: int = 0
 
 
 class CollisionModel(FreeMotion):

@@ -125,6 +125,20 @@ def _collide(v0, v1, v2, p0, p1, p2, f0, f1, f2, w0, w1, w2, wabs, beta, alpha, 
 
 
 @njit(cache=True, inline="always")
+def _store(x, v, uf, p, x0, x1, x2, v0, v1, v2, f0, f1, f2):
+    """Particle ``p``'s new position, velocity and fluid velocity seen."""
+    x[0, p] = x0
+    x[1, p] = x1
+    x[2, p] = x2
+    v[0, p] = v0
+    v[1, p] = v1
+    v[2, p] = v2
+    uf[0, p] = f0
+    uf[1, p] = f1
+    uf[2, p] = f2
+
+
+@njit(cache=True, inline="always")
 def _chunk_sums(v, uf, re_coef, inv_tau_stokes, law, lo, hi, sums, ch):
     """Chunk sums of ``v.v, u_f.u_f, v.u_f, 1/tau_p`` for the on-line estimates."""
     svv = 0.0
@@ -253,15 +267,7 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_su
                                                      m < capacity)
                     if hit:
                         m += 1
-                x[0, p] = x0
-                x[1, p] = x1
-                x[2, p] = x2
-                v[0, p] = v0
-                v[1, p] = v1
-                v[2, p] = v2
-                uf[0, p] = f0
-                uf[1, p] = f1
-                uf[2, p] = f2
+                _store(x, v, uf, p, x0, x1, x2, v0, v1, v2, f0, f1, f2)
         record_count[ch] = m
         _chunk_sums(v, uf, re_coef, inv_tau_stokes, law, lo, hi, sums, ch)
 
@@ -303,15 +309,7 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_su
                                                      m < capacity, inv_dx, n, density, counts, local)
                     if hit:
                         m += 1
-                x[0, p] = x0
-                x[1, p] = x1
-                x[2, p] = x2
-                v[0, p] = v0
-                v[1, p] = v1
-                v[2, p] = v2
-                uf[0, p] = f0
-                uf[1, p] = f1
-                uf[2, p] = f2
+                _store(x, v, uf, p, x0, x1, x2, v0, v1, v2, f0, f1, f2)
         record_count[ch] = m
         _chunk_sums(v, uf, re_coef, inv_tau_stokes, law, lo, hi, sums, ch)
 

@@ -296,6 +296,9 @@ class OutputConfig(Section):
                                                     allow_inf_nan=False)
     particle_autocorrelation_samples: int = _field(2048, "-", "particles per cloud followed for the Lagrangian "
                                                    "autocorrelation", ge=1, le=10_000_000)
+    pair_statistics: Schedule = _schedule(50)
+    pair_reference_particles: int = _field(20_000, "-", "particles per cloud (the lowest ids) taken as centres for "
+                                           "g(r), <|w_r|>(r) and the collision kernel", ge=1, le=100_000_000)
     pdf_start_time: float = _field(0.25, "s", "particle PDFs, collision PDFs and running collision means are "
                                    "accumulated after this time", ge=0,
                                    allow_inf_nan=False)

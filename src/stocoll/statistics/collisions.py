@@ -48,6 +48,9 @@ COLLISION_VARIABLES: dict[str, tuple[str, str]] = {
     "collision_frequency_normalised": ("1", "f_c / (4 sqrt(pi) d^2 n sigma_f@p), Eq. 55 left side"),
     "collision_frequency_eq55": ("1", "sqrt(eta_r) / (1 + eta_r), Eq. 55 right side"),
     "max_overlap": ("1", "largest overlap between two spheres at the sampling time, in d_p"),
+    "ghost_collision_frequency": ("1/s", "contacts per particle per second the straight paths would have had with "
+                                  "no collision resolved (ghost collisions), pairs of the cloud only"),
+    "collision_frequency_eq45_g": ("1/s", "Eq. 45 times the measured g(d_p) (pair statistics) instead of g0"),
 }
 
 #: overlaps above this (in d_p) at a sampling time are reported as warnings
@@ -67,6 +70,8 @@ class CollisionStatistics:
         self.start_time = float(start_time)
         self.total = 0
         self.interval_count = 0
+        self.ghosts = 0  # contacts of straight paths (ghost collisions), pairs of the cloud only
+        self.interval_ghosts = 0
         self.sums = np.zeros(9)  # |w|, angle, v1.v2, v1^2, v2^2, v.uf, v^2, uf^2 (both partners), pairs
         self.h_w = np.zeros(W_EDGES.size - 1, dtype=np.int64)
         self.h_angle = np.zeros(ANGLE_EDGES.size - 1, dtype=np.int64)
@@ -77,15 +82,19 @@ class CollisionStatistics:
 
     def add(self, rec: dict, uf: np.ndarray, time: float = np.inf) -> None:
         """Add the DPS records of one sub-step; ``uf`` (3, n) the fluid velocity seen at the end of the push."""
-        self.add_records(rec["v1"], rec["v2"], rec["k"], uf[:, rec["p"]], uf[:, rec["q"]], rec["collisions"], time)
+        self.add_records(rec["v1"], rec["v2"], rec["k"], uf[:, rec["p"]], uf[:, rec["q"]], rec["collisions"], time,
+                         rec["candidates"])
 
-    def add_records(self, v1, v2, k, f1, f2, collisions: int, time: float = np.inf) -> None:
+    def add_records(self, v1, v2, k, f1, f2, collisions: int, time: float = np.inf, ghosts: int = 0) -> None:
         """Add recorded collisions: pre-collision velocities ``v1, v2``, normals ``k`` (1 to 2), fluid seen
         ``f1, f2``, all (3, m); ``collisions`` the number that happened (>= m if some were not recorded);
-        ``time`` [s] of the records (before ``start_time`` only the count is kept)."""
+        ``time`` [s] of the records (before ``start_time`` only the count is kept); ``ghosts`` the contacts
+        the straight paths would have had without collisions."""
         m = v1.shape[1]
         self.total += int(collisions)
         self.interval_count += int(collisions)
+        self.ghosts += int(ghosts)
+        self.interval_ghosts += int(ghosts)
         if m == 0 or time < self.start_time:
             return
         w = v1 - v2
@@ -106,6 +115,13 @@ class CollisionStatistics:
         self.h_b2 += np.histogram(b2, B2_EDGES)[0]
         self.h_impact += np.histogram2d(np.sum(k * t1, axis=0), np.sum(k * t2, axis=0),
                                         [IMPACT_EDGES, IMPACT_EDGES])[0].astype(np.int64)
+        if self.participants == 2:
+            # a pair of the cloud is labelled (1, 2) by the contact search, which puts 2 preferentially on one
+            # side; the tangent frame of -w is not that of w turned over, so one labelling alone biases the map
+            # (a gradient along t1): both labellings, (k, w) and (-k, -w), make it symmetric
+            s1, s2 = _tangent_frames(-what)
+            self.h_impact += np.histogram2d(-np.sum(k * s1, axis=0), -np.sum(k * s2, axis=0),
+                                            [IMPACT_EDGES, IMPACT_EDGES])[0].astype(np.int64)
         self.h_slip1 += np.histogram(np.sqrt(np.sum((v1 - f1) ** 2, axis=0)), SLIP_EDGES)[0]
         self.h_slip2 += np.histogram(np.sqrt(np.sum((v2 - f2) ** 2, axis=0)), SLIP_EDGES)[0]
 
@@ -131,6 +147,10 @@ class CollisionStatistics:
             "r_fp_coll": s[5] / np.sqrt(s[6] * s[7]) if pairs and s[6] * s[7] > 0 else np.nan,
             "collisions_total": float(self.total),
         }
+        if self.participants == 2:
+            out["ghost_collision_frequency"] = (2 * self.interval_ghosts / (count * interval_time)
+                                                if interval_time > 0 else np.nan)
+            self.interval_ghosts = 0
         sigma_f = np.sqrt(2.0 * q_fatp2 / 3.0)
         norm = 4.0 * np.sqrt(np.pi) * diameter**2 * n * sigma_f
         out["collision_frequency_normalised"] = out["collision_frequency"] / norm if norm > 0 else np.nan
@@ -167,16 +187,20 @@ class CollisionStatistics:
             "impact_bin_2": (("impact_bin_2",), mid(IMPACT_EDGES), {"long_name": "impact point / d_p, second "
                                                                                  "tangent"}),
             "impact_points": (("impact_bin", "impact_bin_2"), self.h_impact.astype(float),
-                              {"long_name": "2-D histogram of the impact points (k.t1, k.t2) (Fig. 4)"}),
+                              {"long_name": "2-D histogram of the impact points (k.t1, k.t2) (Fig. 4); pairs of the cloud "
+                                            "counted with both labellings"}),
         }
 
     def state(self) -> dict:
         return {"total": self.total, "interval_count": self.interval_count, "sums": self.sums.copy(),
+                "ghosts": self.ghosts, "interval_ghosts": self.interval_ghosts,
                 **{k: getattr(self, k).copy() for k in _HISTOGRAMS}}
 
     def load_state(self, d: dict) -> None:
         self.total = int(d["total"])
         self.interval_count = int(d["interval_count"])
+        self.ghosts = int(d.get("ghosts", 0))  # absent in checkpoints of earlier versions
+        self.interval_ghosts = int(d.get("interval_ghosts", 0))
         for k in ("sums", *_HISTOGRAMS):
             getattr(self, k)[...] = d[k]
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..io import TimeSeries
 from .collisions import COLLISION_VARIABLES, OVERLAP_TOLERANCE, CollisionStatistics
+from .pairs import PAIR_VARIABLES, PairStatistics
 from .particles import PARTICLE_VARIABLES, ParticleStatistics
 
 log = logging.getLogger("stocoll")
@@ -27,10 +28,10 @@ class CloudRecorder:
     """Statistics and output of one cloud.
 
     ``cloud`` the cloud; ``output`` the output settings
-    (:class:`~stocoll.config.schema.OutputConfig`); ``dt`` the fluid time step [s].
+    (:class:`~stocoll.config.schema.OutputConfig`); ``dt`` the fluid time step [s]; ``length`` the box side [m].
     """
 
-    def __init__(self, cloud, output, dt: float):
+    def __init__(self, cloud, output, dt: float, length: float):
         ac = output.particle_autocorrelation
         interval = ac.interval(dt)
         lags = int(round(output.particle_autocorrelation_window / (max(interval, 1) * dt))) + 1
@@ -39,13 +40,20 @@ class CloudRecorder:
         model = cloud.collisions
         self.collisions = (CollisionStatistics(model.participants, output.pdf_start_time)
                            if model.participants else None)
+        self.pairs = (PairStatistics(cloud.diameter, length, output.pair_reference_particles, output.pdf_start_time)
+                      if output.pair_statistics.interval(dt) and not cloud.mover.tracer else None)
         self.series = TimeSeries({**PARTICLE_VARIABLES, **(COLLISION_VARIABLES if self.collisions else {}),
-                                  **model.output_variables})
+                                  **(PAIR_VARIABLES if self.pairs else {}), **model.output_variables})
 
     def add_collisions(self, records) -> None:
         """Hand a step's :class:`~stocoll.collisions.CollisionRecords` to the collision statistics, in order."""
         for r in records:
-            self.collisions.add_records(r.v1, r.v2, r.k, r.f1, r.f2, r.count, r.time)
+            self.collisions.add_records(r.v1, r.v2, r.k, r.f1, r.f2, r.count, r.time, r.ghosts)
+
+    def sample_pairs(self, cloud, time: float) -> None:
+        """A sample of the pair statistics (``output.pair_statistics``), if the cloud keeps them."""
+        if self.pairs is not None:
+            self.pairs.sample(cloud, time)
 
     def compute(self, cloud) -> dict[str, float]:
         return self.statistics.compute(cloud)
@@ -59,9 +67,13 @@ class CloudRecorder:
         tl = lagrangian_time
         v["st_t"] = v["tau_fp_f"] / tl if np.isfinite(tl) and tl > 0 else np.nan
         v.update(cloud.collisions.inputs())
+        if self.pairs is not None:
+            v.update(self.pairs.compute(cloud.count))
         if self.collisions is not None:
             v.update(self.collisions.compute(cloud.count, interval, length**3, cloud.diameter, v["q_p2"], v["r_fp"],
                                              v["q_fatp2"], v["eta_r"]))
+            if self.pairs is not None:
+                v["collision_frequency_eq45_g"] = v["collision_frequency_eq45"] * v["g_contact"]
         if getattr(cloud.collisions, "hard_spheres", False):
             v["max_overlap"] = kernels.worst_overlap(cloud.x, cloud.diameter, length)
             if v["max_overlap"] > OVERLAP_TOLERANCE:
@@ -82,6 +94,8 @@ class CloudRecorder:
              "density_kg_m3": cloud.density, "tracer": int(cloud.mover.tracer),
              "stokes_response_time_s": cloud.stokes_time(fluid_viscosity)}
         extra = self.statistics.pdf_variables()
+        if self.pairs is not None:
+            extra.update(self.pairs.pdf_variables())
         if self.collisions is not None:
             extra.update(self.collisions.pdf_variables())
             a["collisions"] = cloud.collisions.name
@@ -92,6 +106,8 @@ class CloudRecorder:
         d = {"statistics": self.statistics.state(), "series": self.series.state()}
         if self.collisions is not None:
             d["collisions"] = self.collisions.state()
+        if self.pairs is not None:
+            d["pairs"] = self.pairs.state()
         return d
 
     def load_state(self, d: dict) -> None:
@@ -99,3 +115,5 @@ class CloudRecorder:
             self.collisions.load_state(d["collisions"])
         self.statistics.load_state(d["statistics"])
         self.series.load_state(d["series"])
+        if self.pairs is not None:
+            self.pairs.load_state(d.get("pairs", {}))
