@@ -25,6 +25,8 @@ from stocoll.collisions.dps import collide_substep
 from stocoll.particles import kernels as K
 from stocoll.particles import volume_fraction
 
+from limits import report as limits_report  # noqa: E402  (same directory)
+from limits import triad_bandwidth  # noqa: E402
 from particles import DT, D, L, case_cloud, field  # noqa: E402  (same directory)
 
 
@@ -43,6 +45,7 @@ def main(argv=None):
     from stocoll.simulation import _cpu_name
 
     print(f"machine: {_cpu_name()}, numba {numba.__version__}, {numba.get_num_threads()} threads")
+    print(limits_report(triad_bandwidth()))
     u = field(64)
     if args.flatness:
         for count in (50_000, 200_000, 625_000, 2_000_000):

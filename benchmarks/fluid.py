@@ -29,6 +29,8 @@ import time
 
 import numpy as np
 
+from limits import fft_time, triad_bandwidth  # noqa: E402  (same directory)
+
 
 def machine() -> str:
     import numba
@@ -51,22 +53,6 @@ def timeit(fn, repeats: int, warmup: int = 2) -> tuple[float, float]:
         fn()
         ts.append(time.perf_counter() - t0)
     return statistics.median(ts), min(ts)
-
-
-def fft_time(n: int, threads: int, repeats: int) -> float:
-    """Best time of one forward and one inverse 3-D real FFT (FFTW_MEASURE, ``threads`` threads), averaged."""
-    import pyfftw
-
-    r = pyfftw.empty_aligned((n, n, n), dtype=np.float64)
-    c = pyfftw.empty_aligned((n, n, n // 2 + 1), dtype=np.complex128)
-    r[...] = np.random.default_rng(0).standard_normal(r.shape)
-    fwd = pyfftw.FFTW(r, c, axes=(0, 1, 2), flags=("FFTW_MEASURE",), threads=threads)
-    inv = pyfftw.FFTW(c, r, axes=(0, 1, 2), direction="FFTW_BACKWARD", flags=("FFTW_MEASURE", "FFTW_DESTROY_INPUT"),
-                      threads=threads)
-    fwd.execute()
-    _, tf = timeit(fwd.execute, 5 * repeats)
-    _, ti = timeit(inv.execute, 5 * repeats)
-    return 0.5 * (tf + ti)
 
 
 def our_solver(n: int, threads: int, dns: bool):
@@ -118,7 +104,7 @@ def main(argv=None):
 
     threads = args.threads or available_cores()
     print(machine())
-    print(f"threads: {threads}\n")
+    print(f"threads: {threads}; triad bandwidth measured in this run {triad_bandwidth() / 1e9:.1f} GB/s\n")
     for n in args.sizes:
         reps = args.repeats if n <= 64 else max(5, args.repeats // 4)
         t_fft = fft_time(n, threads, reps)

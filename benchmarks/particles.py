@@ -25,6 +25,9 @@ from stocoll.grid import PeriodicBox, SpectralGrid
 from stocoll.particles import INTEGRATORS, INTERPOLATIONS, make_cloud
 from stocoll.particles import kernels as K
 
+from limits import particle_roofline, triad_bandwidth  # noqa: E402  (same directory)
+from limits import report as limits_report  # noqa: E402
+
 L, D, RHO_P, RHO_F, MU = 0.128, 6.56e-4, 25.0, 1.17, 1.72e-5
 DT = 6.75e-4 / 10
 
@@ -87,21 +90,24 @@ def main(argv=None):
     from stocoll.simulation import _cpu_name
 
     print(f"machine: {_cpu_name()}, numba {numba.__version__}, {numba.get_num_threads()} threads")
+    bandwidth = triad_bandwidth()
+    roof = particle_roofline(bandwidth)
+    print(limits_report(bandwidth))
     u = field(args.grid)
     cloud = make_cloud(args.count, L, D, RHO_P, seed=2)
     cloud.set_fluid(RHO_F, MU)
     print(f"{cloud.count} particles (case I), {args.grid}^3 field, 10 sub-steps, Schiller-Naumann drag")
     print(f"memory per particle: {cloud.nbytes() / cloud.count:.0f} bytes")
     unsorted = {}
-    for iname, icode in INTERPOLATIONS.items():
-        for gname, gcode in INTEGRATORS.items():
-            unsorted[(iname, gname)] = rate(cloud, u, icode, gcode)
+    for iname, interp in INTERPOLATIONS.items():
+        for gname, integ in INTEGRATORS.items():
+            unsorted[(iname, gname)] = rate(cloud, u, interp.code, integ.code)
     t_sort = best_time(lambda: cloud.sort_by_cell(args.grid, L), 3)
-    for iname, icode in INTERPOLATIONS.items():
-        for gname, gcode in INTEGRATORS.items():
-            r = rate(cloud, u, icode, gcode)
-            print(f"  {iname:9s} {gname:11s} sorted {r / 1e6:6.1f} M sub-steps/s   unsorted "
-                  f"{unsorted[(iname, gname)] / 1e6:6.1f} M/s")
+    for iname, interp in INTERPOLATIONS.items():
+        for gname, integ in INTEGRATORS.items():
+            r = rate(cloud, u, interp.code, integ.code)
+            print(f"  {iname:9s} {gname:11s} sorted {r / 1e6:6.1f} M sub-steps/s ({r / roof:5.1%} of the roofline)"
+                  f"   unsorted {unsorted[(iname, gname)] / 1e6:6.1f} M/s")
     print(f"  re-sort by cell: {t_sort * 1e3:.1f} ms ({t_sort / (cloud.count * 10) * 1e9:.2f} ns per particle "
           f"sub-step if done every fluid step)")
     if args.scaling:
