@@ -29,10 +29,11 @@ log = logging.getLogger("stocoll")
 def _run_errors() -> tuple[type, ...]:
     """Failures of a run that have a clear message of their own (no traceback)."""
     from .collisions import CovarianceError
+    from .collisions.dps import InelasticCollapse
     from .fluid import SimulationDiverged
     from .simulation import RunError
 
-    return SimulationDiverged, CovarianceError, RunError
+    return SimulationDiverged, CovarianceError, RunError, InelasticCollapse
 
 
 def _setup_errors() -> tuple[type, ...]:

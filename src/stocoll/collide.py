@@ -13,7 +13,7 @@ each sub-step and returns the post-collision velocities and the records:
   order of the particles, the thread count or the process.
 
 Shapes: positions, velocities ``(3, n)`` [m], [m/s]; positions in ``[0, L)^3``
-of the periodic cube of side ``box_length`` [m]. See ``docs/examples/collisions_from_numpy.py``.
+of the periodic cube of side ``box_length`` [m]. See ``examples/collisions_from_numpy.py``.
 """
 
 from __future__ import annotations

@@ -197,3 +197,18 @@ def test_contact_search_finds_every_pair_once_against_brute_force(n, length, spe
     assert nc >= 3 and len(expected) > 5
     assert found.keys() == expected.keys()
     assert all(found[k] == pytest.approx(expected[k], abs=1e-15) for k in expected)
+
+
+def test_inelastic_collapse_stops_with_a_clear_error():
+    """Perfectly inelastic spheres in a turbulent cloud cluster and collide without end within one sub-step: the
+    engine stops with a message instead of hanging; the config refuses such restitutions before any work."""
+    from stocoll.collisions.dps import InelasticCollapse
+    from stocoll.config import ConfigError, load_config
+    from stocoll.simulation import Simulation
+
+    sim = Simulation(load_config("smoke", ["run.stop_steps=12"]), write=False)
+    sim.particles["colliding"].collisions.restitution = 0.0  # past the config's check, from Python
+    with pytest.raises(InelasticCollapse, match="inelastic collapse"):
+        sim.run(progress=False)
+    with pytest.raises(ConfigError, match=r"restitution = 0.05 with deterministic collisions.*inelastic collapse"):
+        load_config("smoke", ["particles.2.restitution=0.05"])

@@ -12,7 +12,7 @@ import time as _time
 
 import numpy as np
 
-from .dps import Workspace
+from .dps import MIN_RESTITUTION, Workspace
 from .model import COLLISION_MODELS, CollisionModel, CollisionRecords
 
 
@@ -34,6 +34,16 @@ class DeterministicCollisions(CollisionModel):
     @classmethod
     def from_config(cls, cloud_config) -> "DeterministicCollisions":
         return cls(cloud_config.restitution)
+
+    @classmethod
+    def check_config(cls, cloud_config) -> None:
+        """Refuse a restitution below :data:`~stocoll.collisions.dps.MIN_RESTITUTION` (inelastic collapse)."""
+        if cloud_config.restitution < MIN_RESTITUTION:
+            raise ValueError(
+                f"cloud {cloud_config.name!r}: restitution = {cloud_config.restitution:g} with deterministic "
+                f"collisions: below {MIN_RESTITUTION:g} touching spheres undergo an inelastic collapse (an "
+                f"endless chain of collisions; three in a row already below 0.072) that an event-driven engine "
+                f"cannot resolve; allowed: restitution in [{MIN_RESTITUTION:g}, 1] for collisions = 'dps'")
 
     def describe(self) -> str:
         return f"DPS hard spheres, e_c = {self.restitution:g}"

@@ -43,6 +43,17 @@ from .hard_sphere import collide_pair, contact_time
 
 #: cells are sized for displacements up to this multiple of the largest one before collisions
 DISPLACEMENT_MARGIN = 2.0
+#: more collisions than this many per particle in one sub-step means an inelastic collapse
+COLLAPSE_FACTOR = 64
+
+
+#: below this restitution clusters of touching spheres collapse (three in a row already below 0.072: Bernu &
+#: Mazighi 1990; McNamara & Young 1994); the engine refuses lower values
+MIN_RESTITUTION = 0.1
+
+
+class InelasticCollapse(RuntimeError):
+    """A sub-step whose collisions do not end (inelastic collapse of touching spheres)."""
 
 
 def cells_per_side(length: float, diameter: float, max_displacement: float, count: int | None = None) -> int:
@@ -220,7 +231,10 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, dist, dt, mass, restitution
     cap = rec_t.size
     ncoll = 0
     touched = []
+    limit = COLLAPSE_FACTOR * x0.shape[1] + 1024
     while len(heap) > 0:
+        if ncoll > limit:
+            return -1  # an endless chain of collisions (inelastic collapse): the caller stops the run
         t, p, q, vp, vq = heapq.heappop(heap)
         if vp != version[p] or vq != version[q]:
             continue  # stale: one of them collided since
@@ -363,6 +377,11 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
     ncoll = _resolve(x0, x1, v, ws.u, ev_t, ev_p, ev_q, length, diameter, dt, 1.0, restitution, nc, ws.start,
                      ws.order, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"], rec["v2"],
                      rec["k"])
+    if ncoll < 0:
+        raise InelasticCollapse(
+            f"the hard-sphere collisions of a sub-step did not end (more than {COLLAPSE_FACTOR} per particle): an "
+            f"inelastic collapse of touching spheres (restitution = {restitution:g}), which an event-driven engine "
+            f"cannot resolve; use a restitution of at least {MIN_RESTITUTION:g}")
     kept = min(ncoll, cap)
     out = {key: (a[..., :kept] if a.ndim > 1 else a[:kept]) for key, a in rec.items()}
     out["collisions"] = int(ncoll)

@@ -38,6 +38,10 @@ def collide_pair(v1, v2, k, m1, m2, restitution):
             (v2[0] + b * k[0], v2[1] + b * k[1], v2[2] + b * k[2]))
 
 
+#: approach directions within this cosine of tangential count as tangential (no contact)
+TANGENTIAL = 1e-9
+
+
 @njit(cache=True, inline="always")
 def contact_time(r, w, distance, horizon):
     """Time in ``[0, horizon]`` at which two spheres moving apart by ``r + w t`` first touch, or -1.
@@ -51,10 +55,15 @@ def contact_time(r, w, distance, horizon):
     b = r[0] * w[0] + r[1] * w[1] + r[2] * w[2]  # half the linear coefficient
     if b >= 0.0:
         return -1.0  # receding (or tangential): no future contact
-    c = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] - distance * distance
+    rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    a = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    if b * b <= TANGENTIAL**2 * a * rr:
+        # tangential to round-off: after a perfectly inelastic collision (e_c = 0) the normal relative
+        # velocity is zero up to round-off, and its sign must not start an endless chain of collisions
+        return -1.0
+    c = rr - distance * distance
     if c <= 0.0:
         return 0.0  # overlapping and approaching
-    a = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
     disc = b * b - a * c
     if disc < 0.0:
         return -1.0  # passes by
