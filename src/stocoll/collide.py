@@ -39,6 +39,8 @@ def dps_substep(x0: np.ndarray, x1: np.ndarray, v: np.ndarray, *, diameter: floa
     """
     x0, x1, v = (np.ascontiguousarray(a, dtype=float) for a in (x0, x1, v))
     _check_shapes(x0=x0, x1=x1, v=v)
+    _check_box(x0, box_length)
+    _check_box(x1, box_length)
     x1 = x1.copy()
     v = v.copy()
     rec = collide_substep(x0, x1, v, diameter, box_length, dt, restitution)
@@ -105,6 +107,7 @@ class StochasticCollider:
         """
         x, v, uf = (np.ascontiguousarray(a, dtype=float) for a in (x, v, uf))
         _check_shapes(x=x, v=v, uf=uf)
+        _check_box(x, self.box_length)
         n = x.shape[1]
         ids = np.arange(n, dtype=np.int64) if ids is None else np.ascontiguousarray(ids, dtype=np.int64)
         if ids.shape != (n,):
@@ -124,6 +127,12 @@ class StochasticCollider:
     def inputs(self) -> dict[str, float]:
         """The model's inputs at the last call (``R_fp``, ``R_pp``, ``St_t``, ``q_p^2``, the GFA frequency)."""
         return self.model.inputs()
+
+
+def _check_box(x: np.ndarray, box_length: float) -> None:
+    if x.size and not (x.min() >= 0.0 and x.max() < box_length):
+        raise ValueError(f"positions must lie in [0, box_length) = [0, {box_length:g}) m (periodic: wrap them with "
+                         f"x % box_length); found {x.min():.6g} .. {x.max():.6g} m")
 
 
 def _check_shapes(**arrays) -> None:

@@ -93,6 +93,8 @@ def flow_estimate(cfg: SimulationConfig) -> tuple[float, float, float]:
     urms = math.sqrt(2.0 * q / 3.0)
     ratio = math.sqrt(q / q_ref)
     k = cfg.forcing.kappa_min / k_ref
+    if ratio == 0.0:  # a fluid at rest
+        return 0.0, 0.0, math.inf
     return urms, eps_ref * ratio**3 * k, te_ref / (ratio * k)
 
 
@@ -130,7 +132,7 @@ def preflight(cfg: SimulationConfig) -> Preflight:
                           f"{abort:.3g}, so the run would stop in its first steps; allowed: time_step below "
                           f"{dt * abort / cfl:.3g} s")
     lines.append(f"viscous factor nu kmax^2 dt    {nu * 3 * grid.kmax_dealiased**2 * dt:.3g} (integrated exactly)")
-    tau_eta = math.sqrt(nu / eps) if nu > 0 else math.nan
+    tau_eta = math.sqrt(nu / eps) if nu > 0 and eps > 0 else math.inf
     lines.append(f"flow estimate                  eps ~ {eps:.3g} m^2/s^3, tau_eta ~ {tau_eta:.3g} s, T_E ~ "
                  f"{t_e:.3g} s (scaled from the paper's flow as measured)")
     for cc in cfg.particles:

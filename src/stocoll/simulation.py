@@ -35,6 +35,7 @@ import platform
 import signal
 import socket
 import sys
+import threading
 import time as _time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -105,8 +106,8 @@ def build_cloud(cc, config: SimulationConfig) -> ParticleCloud:
     try:
         cloud = make_cloud(cc.particle_count(config.box.length), config.box.length, cc.diameter, cc.density, cc.seed,
                            name=cc.name, mover=mover, collisions=model)
-    except ValueError as err:
-        raise ValueError(f"particles {cc.name!r}: {err}") from None
+    except ValueError as err:  # the placement failed: the config asks for what cannot be placed
+        raise ConfigError(f"particles {cc.name!r}: {err}") from None
     cloud.initial_velocity = cc.initial_velocity
     cloud.set_fluid(config.fluid.density, config.fluid.viscosity)
     return cloud
@@ -380,7 +381,11 @@ class Simulation:
             if ts.autocorrelation is self.autocorrelation and not same_output:
                 ts.autocorrelation = ts.separate_autocorrelation(self.config.numerics.flow_timescales,
                                                                  self.box.points, self.fluid.dt)
-            ts.autocorrelation.load_state(saved)
+            if saved is not None and np.shape(saved["buffer"]) == ts.autocorrelation.buffer.shape:
+                ts.autocorrelation.load_state(saved)
+            else:  # a checkpoint of a version whose models read the output's autocorrelation, of other settings
+                log.warning("resume: the collision models' Eulerian autocorrelation (T_E) restarts: the checkpoint "
+                            "holds none of the settings of numerics.flow_timescales")
         if self.autocorrelation is None or (ts is not None and ts.autocorrelation is self.autocorrelation):
             return
         if same_output and "autocorrelation" in state:
@@ -534,11 +539,13 @@ class Simulation:
             self._update_timescales(0)
             self.record(0)
             self._sample_autocorrelations(0)
+        self._stop_requested = 0
         bar = _progress_bar(end, fluid.step_index, progress)
-        previous = {s: signal.getsignal(s) for s in SIGNALS}
-        if self.write:
-            for s in SIGNALS:
-                signal.signal(s, self._request_stop)
+        # Ctrl-C and SIGTERM stop at the end of a step (only the main thread may install handlers)
+        handle = self.write and threading.current_thread() is threading.main_thread()
+        previous = {s: signal.getsignal(s) for s in SIGNALS} if handle else {}
+        for s in previous:
+            signal.signal(s, self._request_stop)
         start_wall, start_step = _time.perf_counter(), fluid.step_index
         last_wall, last_step = start_wall, start_step
         # log lines above the progress bar, not through it
@@ -584,9 +591,8 @@ class Simulation:
             console.__exit__(None, None, None)
             if bar is not None:
                 bar.close()
-            if self.write:
-                for sig, handler in previous.items():
-                    signal.signal(sig, handler)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
         if self._stop_requested:
             log.warning("interrupted (%s) at step %d of %d; checkpoint written. Continue with: stocoll run --resume %s",
                         signal.Signals(self._stop_requested).name, fluid.step_index, end, self.run_dir)

@@ -280,3 +280,44 @@ def test_velocity_and_particles_for_paraview(tmp_path):
     order = np.argsort(heavy.ids)
     np.testing.assert_array_equal(ids, np.arange(2000))
     np.testing.assert_array_equal(pos, heavy.x[:, order].T)
+
+
+# ------------------------------------------------------------------ what a review found
+def test_a_variable_the_checkpoint_lacks_starts_missing():
+    from stocoll.io import TimeSeries
+
+    old = TimeSeries({"a": ("1", "a")})
+    old.append(0, 0.0, {"a": 1.0})
+    new = TimeSeries({"a": ("1", "a"), "b": ("1", "new since")})
+    new.load_state(old.state())
+    assert new.column("a").tolist() == [1.0] and np.isnan(new.column("b")).all()
+
+
+def test_a_cloud_without_drag_coefficients_is_refused():
+    from stocoll.particles import make_cloud
+
+    cloud = make_cloud(100, 0.128, 1e-3, 25.0, seed=1, name="raw")
+    with pytest.raises(ValueError, match="set_fluid"):
+        Simulation(load_config("smoke"), write=False, clouds=[cloud])
+
+
+def test_reserved_cloud_names_and_positions_outside_the_box():
+    from stocoll.collide import StochasticCollider
+
+    with pytest.raises(ConfigError, match="'seconds' is reserved"):
+        load_config("smoke", ['particles.0.name="seconds"'])
+    c = StochasticCollider("sop", frequency="gfa", diameter=1e-3, box_length=1.0, cell_size=0.1, dt=1e-3,
+                           rpp_model="constant", rpp=0.0, lagrangian_time=1.0)
+    x = np.random.default_rng(0).uniform(0, 1, (3, 10))
+    x[0, 0] = -0.5
+    with pytest.raises(ValueError, match=r"positions must lie in \[0, box_length\)"):
+        c(x, np.zeros((3, 10)), np.zeros((3, 10)), step=0)
+
+
+def test_a_fluid_at_rest_passes_the_checks():
+    from stocoll.derived import preflight
+
+    cfg = load_config("smoke", ['forcing.scheme="none"', "initial.energy=0.0", "run.stop_steps=2"])
+    assert preflight(cfg).errors == []
+    assert "tau_p/T_E ~ 0" in invoke("check", "smoke", "--set", 'forcing.scheme="none"', "--set",
+                                     "initial.energy=0.0").output

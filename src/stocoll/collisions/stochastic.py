@@ -564,7 +564,8 @@ class StochasticCollisions(CollisionModel):
 
     def advance(self, cloud, ctx) -> list[CollisionRecords]:
         """One fluid step of the cloud: ``substeps`` pushes, each followed by the stochastic collisions."""
-        self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
+        if self._bound is None:  # used without a phase: meet the cloud now (dt_sub x substeps is dt to round-off)
+            self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
         s = self.settings
         step, time = ctx.step, ctx.time
         active = step >= s.start_step and time >= s.start_time - 1e-12

@@ -21,6 +21,7 @@ from ..fields import Section
 from ..fields import setting as _field
 from ..fluid import FORCINGS, INITIAL_CONDITIONS, SCHEMES, SGS_MODELS
 from ..kernels import KERNEL_BACKENDS
+from ..particles.phase import RESERVED_NAMES
 from ..particles.motion import DRAG_LAWS, INTEGRATORS, INTERPOLATIONS, particle_count, volume_fraction
 
 #: random sequential addition of non-overlapping spheres jams near this volume fraction
@@ -344,6 +345,9 @@ class SimulationConfig(Section):
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise ValueError(f"particle cloud names must be unique: {', '.join(dup)} repeated")
+        reserved = sorted(set(names) & RESERVED_NAMES)
+        if reserved:
+            raise ValueError(f"particle cloud name {reserved[0]!r} is reserved; choose another")
         L = self.box.length
         for c in self.particles:
             if c.diameter * 3 > L:

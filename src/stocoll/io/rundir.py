@@ -37,6 +37,8 @@ def default_run_directory(parent: str | Path, name: str) -> Path:
             return path
         except FileExistsError:
             continue
+        except OSError as err:
+            raise RunDirectoryError(f"cannot create a run directory in {parent}: {err.strerror or err}") from None
     raise RunDirectoryError(f"no free run directory name for {name!r} in {parent}")  # pragma: no cover
 
 
@@ -44,6 +46,13 @@ def claim_run_directory(path: str | Path, overwrite: bool = False) -> Path:
     """Make ``path`` the directory of a new run: created if missing; refused if it holds anything, unless
     ``overwrite``, which renames the old directory to ``<path>.replaced-<UTC time>`` first."""
     path = Path(path)
+    try:
+        return _claim(path, overwrite)
+    except OSError as err:
+        raise RunDirectoryError(f"cannot use {path} as a run directory: {err.strerror or err}") from None
+
+
+def _claim(path: Path, overwrite: bool) -> Path:
     if path.exists() and not path.is_dir():
         raise RunDirectoryError(f"run directory {path} is a file, not a directory; choose another --output")
     if path.is_dir() and any(path.iterdir()):

@@ -61,8 +61,9 @@ class TimeSeries:
     def load_state(self, d) -> None:
         self.step = [int(x) for x in d["step"]]
         self.time = [float(x) for x in d["time"]]
-        for k in self.variables:
-            self.values[k] = [float(x) for x in d[f"v_{k}"]]
+        for k in self.variables:  # a variable the checkpoint's run did not record: missing (NaN) until now
+            saved = d.get(f"v_{k}")
+            self.values[k] = [float(x) for x in saved] if saved is not None else [float("nan")] * len(self.step)
         self.spectrum_step = [int(x) for x in d["spectrum_step"]]
         self.spectrum_time = [float(x) for x in d["spectrum_time"]]
         self.spectra = [np.asarray(x) for x in d["spectra"]] if len(d["spectrum_step"]) else []

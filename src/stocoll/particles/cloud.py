@@ -144,8 +144,8 @@ class ParticleCloud:
         for a, nm in ((self.x, "x"), (self.v, "v"), (self.uf, "uf")):
             if a.shape != (3, n):
                 raise ValueError(f"particle array {nm} has shape {a.shape}, expected (3, {n})")
-        self.inv_tau_stokes = np.empty(n)
-        self.re_coef = np.empty(n)
+        self.inv_tau_stokes = np.full(n, np.nan)  # set by set_fluid
+        self.re_coef = np.full(n, np.nan)
 
     def __repr__(self) -> str:
         return (f"ParticleCloud({self.name!r}: {self.count} x d_p = {self.diameter:g} m, rho_p = {self.density:g} "

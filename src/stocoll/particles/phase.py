@@ -18,6 +18,9 @@ import numpy as np
 
 from .cloud import ParticleCloud, StepContext
 
+#: names the phase's checkpoint uses beside the clouds' (a cloud may not take them)
+RESERVED_NAMES = frozenset({"seconds", "contact_seconds", "last_sample_step"})
+
 
 class ParticlePhase:
     """Clouds advanced together on one frozen velocity field.
@@ -47,6 +50,14 @@ class ParticlePhase:
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise ValueError(f"particle cloud names must be unique: {', '.join(dup)} repeated")
+        reserved = sorted(set(names) & RESERVED_NAMES)
+        if reserved:
+            raise ValueError(f"particle cloud name {reserved[0]!r} is reserved (checkpoint keys: "
+                             f"{', '.join(sorted(RESERVED_NAMES))}); choose another")
+        for c in self.clouds:
+            if not (np.all(np.isfinite(c.inv_tau_stokes)) and np.all(np.isfinite(c.re_coef))):
+                raise ValueError(f"cloud {c.name!r} has no drag coefficients: call its set_fluid(fluid density "
+                                 f"[kg/m^3], viscosity [Pa s]) before passing it to a simulation")
         self.length = length
         self.n = grid_points
         self.dt = dt
