@@ -21,7 +21,7 @@ from ..fields import Section
 from ..fields import setting as _field
 from ..fluid import FORCINGS, INITIAL_CONDITIONS, SCHEMES, SGS_MODELS
 from ..kernels import KERNEL_BACKENDS
-from ..particles.phase import RESERVED_NAMES
+from ..particles.phase import check_cloud_names
 from ..particles.motion import DRAG_LAWS, INTEGRATORS, INTERPOLATIONS, particle_count, volume_fraction
 
 #: random sequential addition of non-overlapping spheres jams near this volume fraction
@@ -341,13 +341,7 @@ class SimulationConfig(Section):
 
     @model_validator(mode="after")
     def _unique_clouds(self):
-        names = [c.name for c in self.particles]
-        dup = sorted({n for n in names if names.count(n) > 1})
-        if dup:
-            raise ValueError(f"particle cloud names must be unique: {', '.join(dup)} repeated")
-        reserved = sorted(set(names) & RESERVED_NAMES)
-        if reserved:
-            raise ValueError(f"particle cloud name {reserved[0]!r} is reserved; choose another")
+        check_cloud_names(c.name for c in self.particles)
         L = self.box.length
         for c in self.particles:
             if c.diameter * 3 > L:

@@ -22,6 +22,18 @@ from .cloud import ParticleCloud, StepContext
 RESERVED_NAMES = frozenset({"seconds", "contact_seconds", "last_sample_step"})
 
 
+def check_cloud_names(names) -> None:
+    """Refuse repeated cloud names and names the checkpoint reserves (``ValueError`` naming them)."""
+    names = list(names)
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"particle cloud names must be unique: {', '.join(dup)} repeated")
+    reserved = sorted(set(names) & RESERVED_NAMES)
+    if reserved:
+        raise ValueError(f"particle cloud name {reserved[0]!r} is reserved (checkpoint keys: "
+                         f"{', '.join(sorted(RESERVED_NAMES))}); choose another")
+
+
 class ParticlePhase:
     """Clouds advanced together on one frozen velocity field.
 
@@ -46,14 +58,7 @@ class ParticlePhase:
     def __init__(self, clouds, *, length: float, grid_points: int, dt: float, substeps: int, sort_every: int,
                  kernels):
         self.clouds: list[ParticleCloud] = list(clouds)
-        names = [c.name for c in self.clouds]
-        dup = sorted({n for n in names if names.count(n) > 1})
-        if dup:
-            raise ValueError(f"particle cloud names must be unique: {', '.join(dup)} repeated")
-        reserved = sorted(set(names) & RESERVED_NAMES)
-        if reserved:
-            raise ValueError(f"particle cloud name {reserved[0]!r} is reserved (checkpoint keys: "
-                             f"{', '.join(sorted(RESERVED_NAMES))}); choose another")
+        check_cloud_names(c.name for c in self.clouds)
         for c in self.clouds:
             if not (np.all(np.isfinite(c.inv_tau_stokes)) and np.all(np.isfinite(c.re_coef))):
                 raise ValueError(f"cloud {c.name!r} has no drag coefficients: call its set_fluid(fluid density "
