@@ -20,7 +20,7 @@ discrete nonlinear term conserve energy to round-off.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -67,10 +67,63 @@ class PeriodicBox:
 class SpectralGrid:
     """Wavenumbers, masks and weights of the half (rfft) layout of a box.
 
-    All arrays broadcast to the spectral shape ``(N, N, N//2 + 1)``.
+    All arrays broadcast to the spectral shape ``(N, N, N//2 + 1)``, or, on a
+    grid made by :meth:`local` (one rank's block of a distributed field), to
+    :attr:`local_spectral_shape`: every wavenumber array then holds the
+    block's modes only, and the whole-grid operations (:meth:`enforce_hermitian`)
+    are the backend's.
+
+    Parameters
+    ----------
+    box : PeriodicBox
+    spectral_block, physical_block : tuple of three ``(start, stop)`` or None
+        The global index ranges of this rank's spectral and physical arrays;
+        ``None`` for the whole grid.
     """
 
     box: PeriodicBox
+    spectral_block: tuple[tuple[int, int], ...] | None = None
+    physical_block: tuple[tuple[int, int], ...] | None = None
+
+    def local(self, spectral_block, physical_block) -> "SpectralGrid":
+        """The same grid restricted to one rank's blocks (global index ranges per axis)."""
+        return replace(self, spectral_block=tuple(tuple(map(int, b)) for b in spectral_block),
+                       physical_block=tuple(tuple(map(int, b)) for b in physical_block))
+
+    @property
+    def whole(self) -> "SpectralGrid":
+        """The grid of the whole box (``self`` when it is not a block)."""
+        return self if self.spectral_block is None else SpectralGrid(self.box)
+
+    @property
+    def is_block(self) -> bool:
+        return self.spectral_block is not None
+
+    @property
+    def spectral_slices(self) -> tuple[slice, slice, slice]:
+        """This grid's part of the global spectral array."""
+        if self.spectral_block is None:
+            return (slice(None),) * 3
+        return tuple(slice(a, b) for a, b in self.spectral_block)
+
+    @property
+    def physical_slices(self) -> tuple[slice, slice, slice]:
+        """This grid's part of the global physical array."""
+        if self.physical_block is None:
+            return (slice(None),) * 3
+        return tuple(slice(a, b) for a, b in self.physical_block)
+
+    @property
+    def local_spectral_shape(self) -> tuple[int, int, int]:
+        if self.spectral_block is None:
+            return self.spectral_shape
+        return tuple(b - a for a, b in self.spectral_block)
+
+    @property
+    def local_physical_shape(self) -> tuple[int, int, int]:
+        if self.physical_block is None:
+            return self.physical_shape
+        return tuple(b - a for a, b in self.physical_block)
 
     @property
     def n(self) -> int:
@@ -90,7 +143,8 @@ class SpectralGrid:
         n = self.n
         nx = np.fft.fftfreq(n, 1.0 / n).astype(np.int64)
         nz = np.arange(n // 2 + 1, dtype=np.int64)
-        return nx[:, None, None], nx[None, :, None], nz[None, None, :]
+        s0, s1, s2 = self.spectral_slices
+        return nx[s0, None, None], nx[None, s1, None], nz[None, None, s2]
 
     @cached_property
     def wavevector(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -146,7 +200,7 @@ class SpectralGrid:
         w = np.full(self.n // 2 + 1, 2.0)
         w[0] = 1.0
         w[-1] = 1.0  # n_z = N/2 (Nyquist) plane: its own conjugate
-        return w[None, None, :]
+        return w[None, None, self.spectral_slices[2]]
 
     @cached_property
     def shell_index(self) -> np.ndarray:
@@ -172,6 +226,11 @@ class SpectralGrid:
     def physical_coordinates(self) -> np.ndarray:
         """Grid-point coordinates ``x_j = j L / N`` [m], shape ``(N,)``."""
         return np.arange(self.n) * self.box.spacing
+
+    def physical_axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """This grid's grid-point coordinates along each axis [m] (the block's part of :meth:`physical_coordinates`)."""
+        x = self.physical_coordinates()
+        return tuple(x[s] for s in self.physical_slices)
 
     def shell_spectrum(self, density: np.ndarray) -> np.ndarray:
         """Sum a spectral-shape energy density over shells.
@@ -199,6 +258,8 @@ class SpectralGrid:
         ``field_hat`` has shape ``(..., N, N, N//2+1)``. The plane is replaced by
         ``(c + conj(c_mirror)) / 2``, which is what a real field would hold.
         """
+        if self.is_block:
+            raise ValueError("enforce_hermitian needs the whole grid: on a block, use the backend's")
         mi, mj = self.hermitian_mirror
         for plane in (0, self.n // 2):
             p = field_hat[..., plane]

@@ -487,10 +487,10 @@ class Simulation:
         t0 = _time.perf_counter()
         ac = self.autocorrelation
         if ac is not None and self.config.output.autocorrelation.due(step, dt):
-            ac.sample(self.fluid.velocity())
+            ac.sample(self.fluid.velocity(), self.backend)
         ts = self.timescales
         if ts is not None and ts.autocorrelation is not ac and ts.sample_due(step):
-            ts.autocorrelation.sample(self.fluid.velocity())
+            ts.autocorrelation.sample(self.fluid.velocity(), self.backend)
         self.timers.statistics += _time.perf_counter() - t0
 
     def _update_timescales(self, step: int) -> None:

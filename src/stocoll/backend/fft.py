@@ -219,6 +219,38 @@ class SerialBackend:
     def global_max(a: np.ndarray) -> float:
         return float(np.max(a))
 
+    @staticmethod
+    def sum_over_ranks(a: np.ndarray) -> np.ndarray:
+        """Element-wise sum of per-rank partial arrays (a spectrum, histogram counts): here the array itself."""
+        return a
+
+    # ------------------------------------------------------ whole-grid work
+    def enforce_hermitian(self, c: np.ndarray) -> None:
+        """Make the ``n_z = 0`` and Nyquist planes Hermitian, in place (:meth:`SpectralGrid.enforce_hermitian`)."""
+        self.grid.enforce_hermitian(c)
+
+    @staticmethod
+    def sublattice(field: np.ndarray, stride: int) -> np.ndarray:
+        """Every ``stride``-th grid point per direction of a physical field ``(m, N, N, N)``, as ``(m, points)``.
+
+        Points in global C order, the same on every rank count.
+        """
+        return field[:, ::stride, ::stride, ::stride].reshape(field.shape[0], -1)
+
+    @staticmethod
+    def gather_physical(field: np.ndarray) -> np.ndarray:
+        """The whole physical field (here: the field itself)."""
+        return field
+
+    @staticmethod
+    def gather_spectral(c: np.ndarray) -> np.ndarray:
+        """The whole spectral field in global order (here: the field itself)."""
+        return c
+
+    def scatter_spectral(self, c_global: np.ndarray) -> np.ndarray:
+        """This rank's block of a whole spectral field (here: the field itself)."""
+        return c_global
+
     def describe(self) -> str:
         how = "one thread per transform" if self.parallelism == "components" else "threads inside each transform"
         return f"{self.library} ({self.planner} plans, {self.threads} worker{'s' if self.threads > 1 else ''}, {how})"

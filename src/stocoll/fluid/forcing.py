@@ -66,6 +66,27 @@ class NoForcing(Forcing):
     name = "none"
 
 
+def band_modes(grid, kappa_min: float, kappa_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Global indices ``(i, j, l)`` of the resolved half-layout modes with ``kappa_min <= |k| <= kappa_max``.
+
+    Sorted by flat index (the order of ``np.flatnonzero`` on the whole grid),
+    found on the cube of integer wavenumbers up to ``kappa_max`` only, with
+    ``|k|`` computed as :attr:`SpectralGrid.kmag` computes it.
+    """
+    n = grid.n
+    m = min(int(np.floor(kappa_max / grid.box.kappa0)) + 1, grid.dealias_cutoff)
+    if m < 0:
+        return (np.zeros(0, dtype=np.int64),) * 3
+    ints = np.arange(-m, m + 1)
+    ii = np.sort(ints % n)
+    ll = np.arange(0, m + 1)
+    kx, ky, kz = grid.wavevector
+    kmag = np.sqrt(kx[ii, None, None] ** 2 + ky[None, ii, None] ** 2 + kz[None, None, ll] ** 2)
+    band = (kmag >= kappa_min) & (kmag <= kappa_max)
+    a, b, c = np.nonzero(band)
+    return ii[a].astype(np.int64), ii[b].astype(np.int64), ll[c].astype(np.int64)
+
+
 class TriggeredForcing(Forcing):
     """The paper's triggered forcing (Eq. 4, after Mallouppas et al. 2013).
 
@@ -119,36 +140,42 @@ class TriggeredForcing(Forcing):
 
     def prepare(self, solver) -> None:
         grid = solver.grid
-        kmag = grid.kmag
-        band = (kmag >= self.kappa_min) & (kmag <= self.kappa_max) & (grid.dealias_mask > 0)
-        if not band.any():
+        whole = grid.whole
+        i, j, l = band_modes(whole, self.kappa_min, self.kappa_max)
+        if i.size == 0:
             raise ValueError(
                 f"forcing band {self.kappa_min}..{self.kappa_max} 1/m holds no resolved mode "
-                f"(resolved wavenumbers are multiples of {grid.box.kappa0:.4g} 1/m up to "
-                f"{grid.kmax_dealiased:.4g} 1/m)")
-        self.flat = np.flatnonzero(band.ravel())
-        self.modes = self.flat.size
-        kx, ky, kz = grid.wavevector
-        i, j, l = np.unravel_index(self.flat, grid.spectral_shape)
+                f"(resolved wavenumbers are multiples of {whole.box.kappa0:.4g} 1/m up to "
+                f"{whole.kmax_dealiased:.4g} 1/m)")
+        self.modes = i.size
+        kx, ky, kz = whole.wavevector
         self.kvec = np.stack([kx[i], ky[j], kz[l]])  # (3, M)
         self.k2 = np.sum(self.kvec**2, axis=0)
-        self.weight = grid.weight.ravel()[l]
+        self.weight = whole.weight.ravel()[l]
         # per-mode standard deviation for E(k) ∝ k^p: modes per shell ∝ k^2
         self.sigma = np.sqrt(self.k2) ** ((self.spectrum_exponent - 2.0) / 2.0)
-        # Hermitian pairs on the k_z = 0 plane: position of (-kx, -ky, 0) in the band list
-        lookup = -np.ones(np.prod(grid.spectral_shape), dtype=np.int64)
-        lookup[self.flat] = np.arange(self.modes)
-        mi, mj = grid.hermitian_mirror
+        # Hermitian pairs on the k_z = 0 plane: position of (-kx, -ky, 0) in the band list (sorted by flat index)
+        flat = np.ravel_multi_index((i, j, l), whole.spectral_shape)
+        n = whole.n
         plane0 = l == 0
-        mirror_flat = np.ravel_multi_index((mi.ravel()[i[plane0]], mj.ravel()[j[plane0]], l[plane0]),
-                                           grid.spectral_shape)
         self.plane0 = np.flatnonzero(plane0)
-        self.mirror = lookup[mirror_flat]
+        self.mirror = np.searchsorted(flat, np.ravel_multi_index(((-i[plane0]) % n, (-j[plane0]) % n, l[plane0]),
+                                                                 whole.spectral_shape))
+        # the band modes in this grid's block, and where they sit in its arrays
+        (a0, b0), (a1, b1), (a2, b2) = grid.spectral_block or ((0, n), (0, n), (0, n // 2 + 1))
+        mine = (i >= a0) & (i < b0) & (j >= a1) & (j < b1) & (l >= a2) & (l < b2)
+        self.owned = None if mine.all() else np.flatnonzero(mine)
+        self.flat = np.ravel_multi_index((i[mine] - a0, j[mine] - a1, l[mine] - a2), grid.local_spectral_shape)
+        self._owned_weight = self.weight if self.owned is None else self.weight[self.owned]
         self.rng = philox(self.seed)
         self.z = self._draw()  # start from the stationary distribution
         self.v = np.empty_like(self.z)
         self._shape_velocity()
         self._rate_view_shape = (3, -1)
+
+    def _owned(self, a: np.ndarray) -> np.ndarray:
+        """The columns of a band array (3, M) for the modes of this rank's block."""
+        return a if self.owned is None else a[:, self.owned]
 
     def _draw(self) -> np.ndarray:
         xi = self.rng.standard_normal((2, 3, self.modes))
@@ -173,20 +200,20 @@ class TriggeredForcing(Forcing):
         q = solver.kinetic_energy(c)
         qw = self.target_energy
         self.gain = (np.sqrt(qw) - np.sqrt(q)) / (np.sqrt(qw) * dt)
-        self._work_start = self._band_dot(c)
+        self._work_start = self._band_dot(solver, c)
 
-    def _band_dot(self, c) -> float:
+    def _band_dot(self, solver, c) -> float:
         """``<v_trig . u>`` from the band modes of the coefficients ``c``."""
         cf = c.reshape(3, -1)[:, self.flat]
-        return float(np.sum(self.weight * (np.conj(cf) * self.v).real))
+        return solver.backend.global_sum(self._owned_weight * (np.conj(cf) * self._owned(self.v)).real)
 
     def end_step(self, solver, c, dt) -> None:
         # the force is constant over the step: its work is g <v_trig . (u_n + u_n+1)/2> (trapezoid)
-        self.injection = self.gain * 0.5 * (self._work_start + self._band_dot(c))
+        self.injection = self.gain * 0.5 * (self._work_start + self._band_dot(solver, c))
 
     def add(self, solver, c_stage, rate) -> None:
         r = rate.reshape(3, -1)
-        r[:, self.flat] += self.gain * self.v
+        r[:, self.flat] += self.gain * self._owned(self.v)
 
     def state(self) -> dict:
         return {"rng": generator_state_to_json(self.rng), "z": self.z.copy(),

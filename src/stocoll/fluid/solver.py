@@ -49,7 +49,8 @@ class FluidSolver:
     Parameters
     ----------
     grid : SpectralGrid
-    backend : SerialBackend
+        The backend's grid (on MPI ranks, this rank's block: every array below is the block's).
+    backend : SerialBackend or DistributedBackend
         Transforms and reductions.
     viscosity : float
         Kinematic viscosity ``nu = mu_f / rho_f`` [m^2/s], >= 0.
@@ -105,7 +106,9 @@ class FluidSolver:
         self._phys = b.empty_physical(8)
         self._rates = b.zeros_spectral(s, 3)
         self._stage = b.zeros_spectral(3)
-        self._planes = np.empty(grid.n)
+        # per-plane partial sums of the first index of the (local) physical and spectral arrays
+        self._planes = np.empty(grid.local_spectral_shape[0])
+        self._planes_physical = np.empty(grid.local_physical_shape[0])
         self._velocity_valid = False
         forcing.prepare(self)
 
@@ -122,7 +125,7 @@ class FluidSolver:
         """In place: remove the divergence and everything outside the dealiasing mask."""
         self.grid.project(c)
         c *= self.mask
-        self.grid.enforce_hermitian(c)
+        self.backend.enforce_hermitian(c)
 
     # ------------------------------------------------------------ physics
     def velocity(self) -> np.ndarray:
@@ -193,7 +196,7 @@ class FluidSolver:
             if i == 0:
                 # the velocity transforms join the strain ones unless velocity() already did them
                 self.rhs(c0, self._rates[0], reuse_velocity=self._velocity_valid)
-                u, planes = self._phys[:3], self._planes
+                u, planes = self._phys[:3], self._planes_physical
                 b.map_slabs(lambda w, sl: kernels.plane_max_abs_sum(u[:, sl], planes[sl]))
                 self.cfl = self.dt * b.global_max(planes) / self.grid.box.spacing
             else:
@@ -240,9 +243,9 @@ class FluidSolver:
     def strain_physical(self) -> np.ndarray:
         """Resolved strain rate [1/s] on the grid, (6, N, N, N), order (11, 22, 33, 12, 13, 23).
 
-        A new array; the cached velocity is kept.
+        A new array (this rank's block of it); the cached velocity is kept.
         """
-        out = np.empty((6,) + self.grid.physical_shape)
+        out = self.backend.empty_physical(6)
         order = (0, 1, 3, 4, 5)  # output slots of the inputs 3..7 (S_11, S_22, S_12, S_13, S_23)
         b, c = self.backend, self.c
 
@@ -262,14 +265,14 @@ class FluidSolver:
         s = self.strain_physical()
         ss = s[0] ** 2 + s[1] ** 2 + s[2] ** 2 + 2.0 * (s[3] ** 2 + s[4] ** 2 + s[5] ** 2)
         nu_t = self.cdelta2 * np.sqrt(2.0 * ss)
-        return 2.0 * self.backend.global_sum(nu_t * ss) / ss.size
+        return 2.0 * self.backend.global_sum(nu_t * ss) / self.grid.n**3
 
     def max_divergence(self) -> float:
         """``max |div u|`` on the grid [1/s]."""
         d = self.backend.scratch(0)
         d[...] = 1j * (self.kx[:, None, None] * self.c[0] + self.ky[None, :, None] * self.c[1]
                        + self.kz[None, None, :] * self.c[2])
-        out = np.empty(self.grid.physical_shape)
+        out = self.backend.empty_physical()
         self.backend.inverse(d, out)
         return self.backend.global_max(np.abs(out))
 

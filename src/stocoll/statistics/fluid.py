@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..backend import SerialBackend
+
 #: name -> (units, long name) of every scalar statistic written to the time series
 FLUID_VARIABLES: dict[str, tuple[str, str]] = {
     "q_f2": ("m^2/s^2", "resolved turbulence kinetic energy q_f^2 = <u.u>/2"),
@@ -55,7 +57,7 @@ def energy_spectrum(solver) -> np.ndarray:
     grid = solver.grid
     c = solver.c
     density = 0.5 * grid.weight * np.sum(c.real**2 + c.imag**2, axis=0)
-    return grid.shell_spectrum(density) / grid.box.kappa0
+    return solver.backend.sum_over_ranks(grid.shell_spectrum(density)) / grid.box.kappa0
 
 
 class FluidStatistics:
@@ -188,7 +190,6 @@ class EulerianAutocorrelation(RunningAutocorrelation):
         n = len(range(0, grid_points, self.stride)) ** 3
         super().__init__(n, interval, lags, dt)
 
-    def sample(self, velocity: np.ndarray) -> None:
-        """Add one sample from the physical velocity (3, N, N, N)."""
-        s = self.stride
-        self.add(velocity[:, ::s, ::s, ::s].reshape(3, -1))
+    def sample(self, velocity: np.ndarray, backend=None) -> None:
+        """Add one sample from the physical velocity (3, N, N, N) (this rank's block of it with its ``backend``)."""
+        self.add((backend or SerialBackend).sublattice(velocity, self.stride))

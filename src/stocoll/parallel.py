@@ -1,0 +1,157 @@
+"""Ranks and their communicator: one object for a serial run and an MPI run alike.
+
+:func:`world` gives :class:`SerialComm` (one rank, every collective the
+identity) unless the process was started by ``mpiexec`` with more than one
+rank, in which case it gives :class:`MPIComm` around ``mpi4py``'s
+``COMM_WORLD``. Everything above this module speaks to the communicator only:
+the physics and the output never import ``mpi4py``.
+
+Reductions are the one place results can depend on the rank count: a sum of
+per-rank partial sums rounds differently from one sum. Everything that decides
+what happens to a particle (positions, random draws, collision tests) is
+computed per particle, so only statistics and the fluid's round-off differ.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+#: environment variables set by the MPI launchers (MPICH/Hydra, Open MPI, Slurm's PMI)
+LAUNCHER_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS")
+INSTALL_HINT = ('install the MPI extra: apt-get install -y libfftw3-dev && pip install -e ".[mpi]" '
+                "(mpi4py, mpich and mpi4py-fft)")
+
+
+class MPIUnavailable(RuntimeError):
+    """Started under ``mpiexec`` without the MPI extra installed."""
+
+
+def launched_size() -> int:
+    """Number of ranks the launcher says it started (1 when not started by a launcher)."""
+    for name in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE"):
+        v = os.environ.get(name)
+        if v and v.isdigit():
+            return int(v)
+    return 1
+
+
+class SerialComm:
+    """The communicator of a run on one rank: every collective is the identity."""
+
+    rank = 0
+    size = 1
+    is_root = True
+    comm = None
+
+    def allreduce_sum(self, x):
+        return x
+
+    def allreduce_max(self, x):
+        return x
+
+    def allreduce_min(self, x):
+        return x
+
+    def bcast(self, x, root: int = 0):
+        return x
+
+    def allgather(self, x) -> list:
+        return [x]
+
+    def gather(self, x, root: int = 0) -> list | None:
+        return [x]
+
+    def alltoall(self, items: list) -> list:
+        return list(items)
+
+    def barrier(self) -> None:
+        pass
+
+    def any(self, flag: bool) -> bool:
+        return bool(flag)
+
+    def __repr__(self) -> str:
+        return "SerialComm()"
+
+
+class MPIComm:
+    """``mpi4py`` communicator behind the same methods as :class:`SerialComm`.
+
+    Array reductions use the buffer interface (no pickling); the rest pickles
+    small Python objects.
+    """
+
+    def __init__(self, comm):
+        from mpi4py import MPI
+
+        self._MPI = MPI
+        self.comm = comm
+        self.rank = comm.Get_rank()
+        self.size = comm.Get_size()
+        self.is_root = self.rank == 0
+
+    def _reduce(self, x, op):
+        if isinstance(x, np.ndarray):
+            out = np.empty_like(x)
+            self.comm.Allreduce(np.ascontiguousarray(x), out, op=op)
+            return out
+        return self.comm.allreduce(x, op=op)
+
+    def allreduce_sum(self, x):
+        return self._reduce(x, self._MPI.SUM)
+
+    def allreduce_max(self, x):
+        return self._reduce(x, self._MPI.MAX)
+
+    def allreduce_min(self, x):
+        return self._reduce(x, self._MPI.MIN)
+
+    def bcast(self, x, root: int = 0):
+        return self.comm.bcast(x, root=root)
+
+    def allgather(self, x) -> list:
+        return self.comm.allgather(x)
+
+    def gather(self, x, root: int = 0) -> list | None:
+        return self.comm.gather(x, root=root)
+
+    def alltoall(self, items: list) -> list:
+        """``items[r]`` goes to rank ``r``; returns what each rank sent here, by sender."""
+        return self.comm.alltoall(items)
+
+    def barrier(self) -> None:
+        self.comm.Barrier()
+
+    def any(self, flag: bool) -> bool:
+        return bool(self.comm.allreduce(bool(flag), op=self._MPI.LOR))
+
+    def __repr__(self) -> str:
+        return f"MPIComm(rank={self.rank}, size={self.size})"
+
+
+_WORLD = None
+
+
+def world():
+    """The communicator of this process: :class:`MPIComm` under ``mpiexec -n N`` (N > 1), else :class:`SerialComm`.
+
+    Raises :class:`MPIUnavailable` when a launcher started several ranks but
+    ``mpi4py`` is not installed (each rank would otherwise run the whole case
+    on its own and write the same files).
+    """
+    global _WORLD
+    if _WORLD is not None:
+        return _WORLD
+    size = launched_size()
+    if size <= 1:
+        _WORLD = SerialComm()
+        return _WORLD
+    try:
+        from mpi4py import MPI
+    except ImportError:
+        raise MPIUnavailable(f"started by mpiexec with {size} ranks, but mpi4py is not installed: {INSTALL_HINT}") \
+            from None
+    _WORLD = MPIComm(MPI.COMM_WORLD) if MPI.COMM_WORLD.Get_size() > 1 else SerialComm()
+    return _WORLD
