@@ -29,7 +29,7 @@ class CountingCollisions(CollisionModel):
     def advance(self, cloud, ctx):
         records = []
         for _ in range(ctx.substeps):
-            cloud.mover.advance(cloud, ctx.velocity, ctx.inv_dx, ctx.length, ctx.dt, 1, ctx.kernels)
+            cloud.mover.advance(cloud, ctx, substeps=1)
             self.calls += 1
             k = np.array([[1.0], [0.0], [0.0]])
             records.append(CollisionRecords(cloud.v[:, :1].copy(), cloud.v[:, 1:2].copy(), k, cloud.uf[:, :1].copy(),

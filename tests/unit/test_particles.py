@@ -22,8 +22,8 @@ def uniform_field(n, value):
 def run(u, x, v, inv_tau, re_coef, dt, substeps, scheme=0, law=0, integrator=0):
     n = u.shape[1]
     uf = np.empty_like(x)
-    K.interpolate(u, x, n / L, scheme, uf)
-    K.advance(x, v, uf, u, n / L, L, inv_tau, re_coef, dt, substeps, scheme, law, integrator)
+    K.interpolate(u, K.whole_frame(n), x, n / L, scheme, uf)
+    K.advance(x, v, uf, u, K.whole_frame(n), n / L, L, inv_tau, re_coef, dt, substeps, scheme, law, integrator)
     return uf
 
 
@@ -95,7 +95,7 @@ def test_interpolation_order(scheme, order):
     for n in (16, 32, 64):
         u, f = smooth_field(n)
         out = np.empty_like(pts)
-        K.interpolate(u, pts, n / L, scheme, out)
+        K.interpolate(u, K.whole_frame(n), pts, n / L, scheme, out)
         errs.append(np.abs(out - f(*pts)).max())
     rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(rates > order - 0.25), rates
@@ -107,7 +107,7 @@ def test_interpolation_is_exact_at_nodes_and_periodic():
     pts = np.array([[0.0, L / n * 3, L - 1e-17], [0.0, L / n * 5, 0.0], [L / n, 0.0, L - 1e-17]])
     for scheme in (K.TRILINEAR, K.TRICUBIC):
         out = np.empty_like(pts)
-        K.interpolate(u, pts, n / L, scheme, out)
+        K.interpolate(u, K.whole_frame(n), pts, n / L, scheme, out)
         np.testing.assert_allclose(out, f(*pts), atol=1e-9)
 
 
@@ -138,9 +138,10 @@ def test_tracers_follow_abc_pathlines_at_the_interpolation_order(scheme, order):
         u = vel(*np.meshgrid(g, g, g, indexing="ij"))
         x = x0.copy()
         uf = np.empty_like(x)
-        K.interpolate(u, x, n / L, scheme, uf)
+        K.interpolate(u, K.whole_frame(n), x, n / L, scheme, uf)
         v = uf.copy()
-        K.advance(x, v, uf, u, n / L, L, np.full(50, 1e9), np.zeros(50), dt, steps, scheme, 0, K.EXPONENTIAL)
+        K.advance(x, v, uf, u, K.whole_frame(n), n / L, L, np.full(50, 1e9), np.zeros(50), dt, steps, scheme, 0,
+                  K.EXPONENTIAL)
         errs.append(np.abs((x - ref + L / 2) % L - L / 2).max())
     assert errs[1] < 0.05 * L * (2.0 ** -order) ** 2  # small in absolute terms, too
     assert np.log2(errs[0] / errs[1]) > order - 0.3, errs
@@ -223,7 +224,7 @@ def test_interpolation_of_a_spectral_field_against_exact_evaluation(scheme, orde
         c[:, ix[:, None, None] % n, iy[None, :, None] % n, iz[None, None, :]] = c16
         u = np.fft.irfftn(c * n**3, s=(n, n, n), axes=(1, 2, 3))
         out = np.empty_like(pts)
-        K.interpolate(np.ascontiguousarray(u), pts, n / L, scheme, out)
+        K.interpolate(np.ascontiguousarray(u), K.whole_frame(n), pts, n / L, scheme, out)
         errs.append(np.abs(out - exact).max())
     rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert rates[-1] > order - 0.3, rates

@@ -61,7 +61,7 @@ class DeterministicCollisions(CollisionModel):
             ws = self.workspace.ensure(cloud.count)
             x0 = ws.x0
             np.copyto(x0, cloud.x)  # no allocation per sub-step
-            cloud.mover.advance(cloud, ctx.velocity, ctx.inv_dx, ctx.length, ctx.dt, 1, k)
+            cloud.mover.advance(cloud, ctx, substeps=1)
             t0 = _time.perf_counter()
             rec = k.collide_substep(x0, cloud.x, cloud.v, cloud.diameter, ctx.length, ctx.dt, self.restitution,
                                     workspace=ws)
@@ -71,7 +71,7 @@ class DeterministicCollisions(CollisionModel):
                                                 rec["collisions"], ctx.time, ghosts=rec["candidates"]))
             if rec["collisions"]:
                 moved = np.unique(np.concatenate([p, q]))
-                k.interpolate_subset(ctx.velocity, cloud.x, moved, ctx.inv_dx, interpolation, cloud.uf)
+                k.interpolate_subset(ctx.velocity, ctx.frame, cloud.x, moved, ctx.inv_dx, interpolation, cloud.uf)
             self.collision_seconds += _time.perf_counter() - t0
         return records
 

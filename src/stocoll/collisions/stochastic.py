@@ -227,14 +227,14 @@ def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, coefs, est_
 
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
-def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_sub, substeps, motion, active, coefs,
+def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion, active, coefs,
                 est_side, restitution, key, step, zig, records, record_count, sums, capacity):
     """Push every particle ``substeps`` sub-steps of ``dt_sub`` [s] and, if ``active``, try a GFA collision after
     each push.
 
     The cloud's arrays ``x, v, uf`` (3, n) and ``inv_tau_stokes, re_coef, ids`` (n,); push as
     :func:`stocoll.particles.kernels.advance` with ``motion = (interpolation, drag law, integrator)``
-    codes on the frozen ``u``. ``coefs`` (est_side^3, 4): per estimate cell (one for global
+    codes on the frozen ``u`` (the grid points ``frame`` says, :func:`stocoll.particles.kernels.trilinear`). ``coefs`` (est_side^3, 4): per estimate cell (one for global
     estimates) the partner coefficients ``(a, b', c')`` and ``P = 1 - exp(-f_c dt)`` of Eq. 45;
     ``restitution`` ``e_c``; Philox ``key = (k0, k1)``, fluid ``step``; ziggurat tables
     ``zig = (kn, wn, fn)``. A uniform draw below ``P`` accepts a collision; only then is the
@@ -245,7 +245,6 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_su
     """
     interpolation, law, integrator = motion
     kn, wn, fn = zig
-    n = u.shape[1]
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
     half = 0.5 * (1.0 + restitution)
@@ -260,7 +259,7 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_su
             for p in range(lo, hi):
                 x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
                     x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                    u, inv_dx, n, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator)
+                    u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator)
                 if active:
                     v0, v1, v2, hit = _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s, coefs,
                                                      est_side, length, half, k0, k1, kn, wn, fn, records, base + m,
@@ -273,7 +272,7 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_su
 
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
-def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_sub, substeps, motion, active, coefs,
+def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion, active, coefs,
                 est_side, restitution, key, step, zig, records, record_count, sums, capacity, density, counts):
     """Push every particle ``substeps`` sub-steps of ``dt_sub`` [s] and, if ``active``, try an LFA collision after
     each push.
@@ -286,7 +285,7 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_su
     """
     interpolation, law, integrator = motion
     kn, wn, fn = zig
-    n = u.shape[1]
+    n = frame[0]
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
     half = 0.5 * (1.0 + restitution)
@@ -302,7 +301,7 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, inv_dx, length, dt_su
             for p in range(lo, hi):
                 x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
                     x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                    u, inv_dx, n, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator)
+                    u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator)
                 if active:
                     v0, v1, v2, hit = _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s, coefs,
                                                      est_side, length, half, k0, k1, kn, wn, fn, records, base + m,
@@ -580,8 +579,8 @@ class StochasticCollisions(CollisionModel):
         else:
             self.coefs[:] = 0.0
             self._ensure_capacity(0.0)
-        common = (cloud.x, cloud.v, cloud.uf, cloud.inv_tau_stokes, cloud.re_coef, cloud.ids, ctx.velocity, ctx.inv_dx,
-                  self.length, self.dtp, self.substeps, cloud.mover.codes, active, self.coefs,
+        common = (cloud.x, cloud.v, cloud.uf, cloud.inv_tau_stokes, cloud.re_coef, cloud.ids, ctx.velocity, ctx.frame,
+                  ctx.inv_dx, self.length, self.dtp, self.substeps, cloud.mover.codes, active, self.coefs,
                   1 if self.cells is None else self.cells.side, self.restitution, self.key, step,
                   (ZIG_K, ZIG_W, ZIG_F), self.records, self.record_count, self.sums, self.capacity)
         kernel = getattr(ctx.kernels, self.frequency.kernel)

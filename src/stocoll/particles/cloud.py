@@ -29,8 +29,9 @@ BYTES_PER_PARTICLE = 9 * 8 + 8 + 2 * 8
 class StepContext:
     """What a cloud needs to advance over one fluid step.
 
-    ``velocity`` (3, N, N, N) the frozen fluid velocity at ``t_n`` [m/s];
-    ``inv_dx = N / L`` [1/m]; ``length`` ``L`` [m]; ``dt`` the particle sub-step
+    ``velocity`` (3, N, N, N) the frozen fluid velocity at ``t_n`` [m/s] (on MPI ranks, the rank's
+    block with its ghost layer); ``frame`` the grid points it holds, ``(N, origin_0, origin_1, origin_2)``
+    (:func:`stocoll.particles.kernels.trilinear`; ``None``: the whole field); ``inv_dx = N / L`` [1/m]; ``length`` ``L`` [m]; ``dt`` the particle sub-step
     [s] and ``substeps`` their number; ``step`` the fluid step index ``n`` and
     ``time`` ``t_n`` [s]; ``kernels`` the kernel backend (:mod:`stocoll.kernels`).
     """
@@ -43,10 +44,15 @@ class StepContext:
     step: int
     time: float
     kernels: Any
+    frame: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.frame is None:
+            object.__setattr__(self, "frame", numba_kernels.whole_frame(self.velocity.shape[1]))
 
     @property
     def grid_points(self) -> int:
-        return int(self.velocity.shape[1])
+        return int(self.frame[0])
 
 
 class FreeMotion:
@@ -75,7 +81,7 @@ class FreeMotion:
         """Start from the cloud's initial state (after :meth:`bind`)."""
 
     def advance(self, cloud, ctx: StepContext) -> list:
-        cloud.mover.advance(cloud, ctx.velocity, ctx.inv_dx, ctx.length, ctx.dt, ctx.substeps, ctx.kernels)
+        cloud.mover.advance(cloud, ctx)
         return []
 
     def set_flow(self, lagrangian_time: float, taylor_time: float) -> None:
@@ -167,10 +173,12 @@ class ParticleCloud:
         """``tau_St`` for ``f_D = 1`` [s] (0 for tracers)."""
         return 0.0 if self.mover.tracer else stokes_time(self.density, self.diameter, viscosity)
 
-    def initialize(self, velocity: np.ndarray, inv_dx: float, kernels=numba_kernels) -> None:
+    def initialize(self, velocity: np.ndarray, inv_dx: float, kernels=numba_kernels, frame=None) -> None:
         """Fluid velocity seen at the positions; velocity the fluid's (``initial_velocity = 'fluid'``, always
-        for tracers) or ``'zero'``; the collision model's start (its on-line estimates)."""
-        kernels.interpolate(velocity, self.x, inv_dx, self.mover.codes[0], self.uf)
+        for tracers) or ``'zero'``; the collision model's start (its on-line estimates). ``frame``: the grid
+        points ``velocity`` holds (default: the whole field)."""
+        frame = numba_kernels.whole_frame(velocity.shape[1]) if frame is None else frame
+        kernels.interpolate(velocity, frame, self.x, inv_dx, self.mover.codes[0], self.uf)
         self.v[...] = self.uf if (self.initial_velocity == "fluid" or self.mover.tracer) else 0.0
         self.collisions.initialize(self, kernels)
 
@@ -189,6 +197,27 @@ class ParticleCloud:
         self.ids = self.ids[order]
         self.inv_tau_stokes = self.inv_tau_stokes[order]
         self.re_coef = self.re_coef[order]
+
+    #: the per-particle arrays, moved together by :meth:`take` and :meth:`extend`
+    PARTICLE_ARRAYS = ("x", "v", "uf", "ids", "inv_tau_stokes", "re_coef")
+
+    def take(self, mask: np.ndarray) -> dict[str, np.ndarray]:
+        """Remove the particles where ``mask`` is true and return their arrays (name -> array, last axis particles)."""
+        out = {}
+        for name in self.PARTICLE_ARRAYS:
+            a = getattr(self, name)
+            out[name] = a[..., mask]
+            setattr(self, name, np.ascontiguousarray(a[..., ~mask]))
+        return out
+
+    def extend(self, parts) -> None:
+        """Append particles given as dicts of arrays (from :meth:`take`, here or on another rank), in order."""
+        parts = list(parts)
+        if not parts:
+            return
+        for name in self.PARTICLE_ARRAYS:
+            a = getattr(self, name)
+            setattr(self, name, np.ascontiguousarray(np.concatenate([a] + [p[name] for p in parts], axis=-1)))
 
     def nbytes(self) -> int:
         return sum(a.nbytes for a in (self.x, self.v, self.uf, self.ids, self.inv_tau_stokes, self.re_coef))

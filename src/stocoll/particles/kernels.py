@@ -36,24 +36,46 @@ def _cell(x, inv_dx, n):
     return i, t
 
 
-@njit(**_INL)
-def _wrap(i, n):
-    if i >= n:
-        return i - n
-    if i < 0:
-        return i + n
-    return i
+def whole_frame(n: int) -> np.ndarray:
+    """The frame of a whole periodic field of ``n`` points per side (see :func:`_local`)."""
+    return np.array([n, 0, 0, 0], dtype=np.int64)
 
 
 @njit(**_INL)
-def trilinear(u, x0, x1, x2, inv_dx, n):
-    """Trilinear interpolation of the three components of ``u`` at a point in [0, L)^3."""
+def _local(i, origin, m, n):
+    """Index in an array holding the grid points ``origin .. origin + m - 1`` of a periodic axis of ``n`` points.
+
+    The whole axis (``origin = 0``, ``m = n``) wraps periodically; a rank's block
+    with its ghost layer (``origin`` = first ghost point, which may be negative)
+    holds every point a stencil of one of its particles touches, periodic
+    images included, which the same two comparisons reach.
+    """
+    li = i - origin
+    if li >= m:
+        li -= n
+    elif li < 0:
+        li += n
+    return li
+
+
+@njit(**_INL)
+def trilinear(u, x0, x1, x2, inv_dx, frame):
+    """Trilinear interpolation of the three components of ``u`` at a point in [0, L)^3.
+
+    ``frame = (N, origin_0, origin_1, origin_2)``: ``u`` holds the grid points from
+    the origins on (:func:`_local`); ``(N, 0, 0, 0)`` for the whole field.
+    """
+    n = frame[0]
     i, tx = _cell(x0, inv_dx, n)
     j, ty = _cell(x1, inv_dx, n)
     k, tz = _cell(x2, inv_dx, n)
-    i1 = _wrap(i + 1, n)
-    j1 = _wrap(j + 1, n)
-    k1 = _wrap(k + 1, n)
+    m0, m1, m2 = u.shape[1], u.shape[2], u.shape[3]
+    i1 = _local(i + 1, frame[1], m0, n)
+    j1 = _local(j + 1, frame[2], m1, n)
+    k1 = _local(k + 1, frame[3], m2, n)
+    i = _local(i, frame[1], m0, n)
+    j = _local(j, frame[2], m1, n)
+    k = _local(k, frame[3], m2, n)
     wx0, wy0, wz0 = 1.0 - tx, 1.0 - ty, 1.0 - tz
     r0 = 0.0
     r1 = 0.0
@@ -83,8 +105,13 @@ def _lagrange4(t):
 
 
 @njit(**_INL)
-def tricubic(u, x0, x1, x2, inv_dx, n):
-    """Third-order (tricubic Lagrange, 4x4x4 stencil) periodic interpolation, as in the paper's DPS."""
+def tricubic(u, x0, x1, x2, inv_dx, frame):
+    """Third-order (tricubic Lagrange, 4x4x4 stencil) periodic interpolation, as in the paper's DPS.
+
+    ``frame`` as for :func:`trilinear`.
+    """
+    n = frame[0]
+    m0, m1, m2 = u.shape[1], u.shape[2], u.shape[3]
     i, tx = _cell(x0, inv_dx, n)
     j, ty = _cell(x1, inv_dx, n)
     k, tz = _cell(x2, inv_dx, n)
@@ -95,12 +122,12 @@ def tricubic(u, x0, x1, x2, inv_dx, n):
     r1 = 0.0
     r2 = 0.0
     for a in range(4):
-        ia = _wrap(i + a - 1, n)
+        ia = _local(i + a - 1, frame[1], m0, n)
         for b in range(4):
-            jb = _wrap(j + b - 1, n)
+            jb = _local(j + b - 1, frame[2], m1, n)
             wab = wx[a] * wy[b]
             for c in range(4):
-                kc = _wrap(k + c - 1, n)
+                kc = _local(k + c - 1, frame[3], m2, n)
                 w = wab * wz[c]
                 r0 += w * u[0, ia, jb, kc]
                 r1 += w * u[1, ia, jb, kc]
@@ -109,10 +136,10 @@ def tricubic(u, x0, x1, x2, inv_dx, n):
 
 
 @njit(**_INL)
-def interpolate_one(u, x0, x1, x2, inv_dx, n, interpolation):
+def interpolate_one(u, frame, x0, x1, x2, inv_dx, interpolation):
     if interpolation == TRICUBIC:
-        return tricubic(u, x0, x1, x2, inv_dx, n)
-    return trilinear(u, x0, x1, x2, inv_dx, n)
+        return tricubic(u, x0, x1, x2, inv_dx, frame)
+    return trilinear(u, x0, x1, x2, inv_dx, frame)
 
 
 #: Schiller–Naumann correction ``0.15 Re^0.687`` tabulated on ``Re = j / SN_TABLE_RESOLUTION``
@@ -165,30 +192,28 @@ def _periodic(x, length):
 
 
 @njit(cache=True, nogil=True)
-def interpolate_subset(u, x, idx, inv_dx, interpolation, out):
+def interpolate_subset(u, frame, x, idx, inv_dx, interpolation, out):
     """``out[:, p] = u(x[:, p])`` for the particles ``p`` in ``idx`` (after collisions moved them)."""
-    n = u.shape[1]
     for m in range(idx.size):
         p = idx[m]
-        r0, r1, r2 = interpolate_one(u, x[0, p], x[1, p], x[2, p], inv_dx, n, interpolation)
+        r0, r1, r2 = interpolate_one(u, frame, x[0, p], x[1, p], x[2, p], inv_dx, interpolation)
         out[0, p] = r0
         out[1, p] = r1
         out[2, p] = r2
 
 
 @njit(**_PAR)
-def interpolate(u, x, inv_dx, interpolation, out):
-    """Fluid velocity at every particle: ``out[:, p] = u(x[:, p])``."""
-    n = u.shape[1]
+def interpolate(u, frame, x, inv_dx, interpolation, out):
+    """Fluid velocity at every particle: ``out[:, p] = u(x[:, p])`` (``frame`` as for :func:`trilinear`)."""
     for p in prange(x.shape[1]):
-        r0, r1, r2 = interpolate_one(u, x[0, p], x[1, p], x[2, p], inv_dx, n, interpolation)
+        r0, r1, r2 = interpolate_one(u, frame, x[0, p], x[1, p], x[2, p], inv_dx, interpolation)
         out[0, p] = r0
         out[1, p] = r1
         out[2, p] = r2
 
 
 @njit(**_INL)
-def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, inv_dx, n, length, inv_tau_stokes, re_coef, dt, interpolation, law,
+def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, interpolation, law,
              integrator):
     """One sub-step of one particle (see :func:`advance`): returns ``(x', v', u_f(x'))`` as nine floats."""
     w0 = f0 - v0
@@ -205,14 +230,14 @@ def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, inv_dx, n, length, inv_tau_s
         v0 = f0 - w0 * e
         v1 = f1 - w1 * e
         v2 = f2 - w2 * e
-        f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, interpolation)
+        f0, f1, f2 = interpolate_one(u, frame, x0, x1, x2, inv_dx, interpolation)
     else:
         c = 0.5 * dt * inv_tau
         h = c * dt
         x0 = _periodic(x0 + v0 * dt + h * w0, length)
         x1 = _periodic(x1 + v1 * dt + h * w1, length)
         x2 = _periodic(x2 + v2 * dt + h * w2, length)
-        f0, f1, f2 = interpolate_one(u, x0, x1, x2, inv_dx, n, interpolation)
+        f0, f1, f2 = interpolate_one(u, frame, x0, x1, x2, inv_dx, interpolation)
         den = 1.0 / (1.0 + c)
         v0 = (v0 + c * (w0 + f0)) * den
         v1 = (v1 + c * (w1 + f1)) * den
@@ -227,7 +252,7 @@ CHUNK = 256
 
 
 @njit(**_PAR)
-def advance(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, interpolation, law, integrator):
+def advance(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, interpolation, law, integrator):
     """Advance every particle by ``substeps`` sub-steps of ``dt`` on the frozen grid velocity ``u``.
 
     Equation of motion (paper Eqs. 6–10): ``dx/dt = v``, ``dv/dt = (u_f - v) / tau_p``,
@@ -246,9 +271,9 @@ def advance(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, 
 
     ``uf`` must hold the fluid velocity at ``x`` on entry (see :func:`interpolate`);
     on return it holds it at the final position, so the statistics see ``v`` and
-    ``u_f`` at the same point, and ``x`` is in [0, L)^3.
+    ``u_f`` at the same point, and ``x`` is in [0, L)^3. ``frame`` says which grid
+    points ``u`` holds (:func:`trilinear`).
     """
-    n = u.shape[1]
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
     for ch in prange(nchunks):
@@ -257,7 +282,7 @@ def advance(x, v, uf, u, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, 
         for _ in range(substeps):
             for p in range(lo, hi):
                 r = push_one(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                             u, inv_dx, n, length, inv_tau_stokes[p], re_coef[p], dt, interpolation, law, integrator)
+                             u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt, interpolation, law, integrator)
                 x[0, p] = r[0]
                 x[1, p] = r[1]
                 x[2, p] = r[2]

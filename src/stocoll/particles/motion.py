@@ -146,12 +146,13 @@ class Mover:
         re_coef = fluid_density * diameter / fluid_viscosity if fluid_viscosity > 0 else 0.0
         return np.full(count, inv_tau), np.full(count, re_coef)
 
-    def advance(self, cloud, velocity: np.ndarray, inv_dx: float, length: float, dt: float, substeps: int,
-                kernels) -> None:
-        """``substeps`` sub-steps of ``dt`` [s] of every particle on the frozen ``velocity`` (3, N, N, N)."""
+    def advance(self, cloud, ctx, substeps: int | None = None) -> None:
+        """``substeps`` (default: the step's ``ctx.substeps``) sub-steps of ``ctx.dt`` [s] of every particle on
+        the frozen ``ctx.velocity`` (a :class:`~stocoll.particles.cloud.StepContext`)."""
         interpolation, law, integrator = self.codes
-        kernels.advance(cloud.x, cloud.v, cloud.uf, velocity, inv_dx, length, cloud.inv_tau_stokes, cloud.re_coef,
-                        dt, substeps, interpolation, law, integrator)
+        ctx.kernels.advance(cloud.x, cloud.v, cloud.uf, ctx.velocity, ctx.frame, ctx.inv_dx, ctx.length,
+                            cloud.inv_tau_stokes, cloud.re_coef, ctx.dt, ctx.substeps if substeps is None else substeps,
+                            interpolation, law, integrator)
 
     def end_step(self, cloud) -> None:
         """After a fluid step: a tracer's velocity is the fluid's where it is now, not one sub-step ago."""

@@ -16,7 +16,8 @@ import time as _time
 
 import numpy as np
 
-from .cloud import ParticleCloud, StepContext
+from .cloud import FreeMotion, ParticleCloud, StepContext
+from .domain import WholeDomain
 
 #: names the phase's checkpoint uses beside the clouds' (a cloud may not take them)
 RESERVED_NAMES = frozenset({"seconds", "contact_seconds", "last_sample_step"})
@@ -53,10 +54,13 @@ class ParticlePhase:
         Re-sort by grid cell every this many steps (0: never).
     kernels
         The kernel backend (:mod:`stocoll.kernels`).
+    domain : WholeDomain or BlockDomain
+        Which particles this rank owns (:mod:`stocoll.particles.domain`); on MPI ranks each cloud keeps
+        its share of the particles it was built with, and particles migrate after every step.
     """
 
     def __init__(self, clouds, *, length: float, grid_points: int, dt: float, substeps: int, sort_every: int,
-                 kernels):
+                 kernels, domain=None):
         self.clouds: list[ParticleCloud] = list(clouds)
         check_cloud_names(c.name for c in self.clouds)
         for c in self.clouds:
@@ -69,6 +73,15 @@ class ParticlePhase:
         self.substeps = substeps
         self.sort_every = sort_every
         self.kernels = kernels
+        self.domain = domain if domain is not None else WholeDomain()
+        if self.domain.ranks > 1:
+            for c in self.clouds:
+                if not isinstance(c.collisions, FreeMotion):
+                    raise ValueError(
+                        f"cloud {c.name!r}: collision model {c.collisions.name!r} does not run across MPI ranks "
+                        f"yet; on {self.domain.ranks} ranks only clouds without collisions (collisions = 'none') "
+                        f"run; run this case on one rank")
+                self.domain.keep_owned(c)
         #: wall seconds spent advancing each cloud (push and collisions), for the cost of each model
         self.seconds: dict[str, float] = {c.name: 0.0 for c in self.clouds}
         #: clouds whose collision time is unknown (resumed from a checkpoint that did not keep it)
@@ -102,8 +115,9 @@ class ParticlePhase:
 
     def initialize(self, velocity: np.ndarray) -> None:
         """Fluid velocity seen at the initial positions; initial velocities; the collision models' start."""
+        u, frame = self.domain.field(velocity)
         for cloud in self.clouds:
-            cloud.initialize(velocity, self.inv_dx, self.kernels)
+            cloud.initialize(u, self.inv_dx, self.kernels, frame)
 
     def set_flow(self, lagrangian_time: float, taylor_time: float) -> None:
         """The fluid's time scales [s] for the collision models that use them."""
@@ -112,17 +126,21 @@ class ParticlePhase:
                 cloud.collisions.set_flow(lagrangian_time, taylor_time)
 
     def advance(self, velocity: np.ndarray, step: int) -> dict[str, list]:
-        """Advance every cloud over one fluid step on the frozen ``velocity`` (3, N, N, N).
+        """Advance every cloud over one fluid step on the frozen ``velocity`` (3, N, N, N; on MPI ranks the
+        rank's physical block), then migrate the particles that left the rank's block.
 
         Returns each cloud's collision records of the step (name -> list of
         :class:`~stocoll.collisions.CollisionRecords`).
         """
-        ctx = StepContext(velocity, self.inv_dx, self.length, self.dt / self.substeps, self.substeps, step,
-                          step * self.dt, self.kernels)
+        u, frame = self.domain.field(velocity)
+        ctx = StepContext(u, self.inv_dx, self.length, self.dt / self.substeps, self.substeps, step,
+                          step * self.dt, self.kernels, frame)
         records = {}
         for cloud in self.clouds:
             t0 = _time.perf_counter()
             records[cloud.name] = cloud.advance(ctx)
+            self.domain.check_reach(cloud)
+            self.domain.migrate(cloud)
             if self.sort_every and (step + 1) % self.sort_every == 0:
                 cloud.sort_by_cell(self.n, self.length, self.kernels)
             self.seconds[cloud.name] += _time.perf_counter() - t0

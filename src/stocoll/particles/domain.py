@@ -1,0 +1,246 @@
+"""Which rank owns which particles, and the part of the velocity field each rank reads.
+
+:class:`WholeDomain` is the serial case: every particle is here and the field is
+read whole, periodically. :class:`BlockDomain` splits the particles by the
+physical blocks of a distributed field (slabs or pencils):
+
+- a particle is owned by the rank whose block holds its grid cell
+  ``i = floor(x N / L)`` along every split axis (the cell the interpolation
+  kernels compute, so owner and stencil always agree);
+- each rank reads the velocity of its block plus a ghost layer on each side
+  of each split axis, ``below = s_below + margin`` and ``above = s_above + margin``
+  planes, with the stencil's reach ``(s_below, s_above)`` (trilinear ``(0, 1)``,
+  tricubic ``(1, 2)``) and ``margin`` = :data:`MARGIN` cells for the particles'
+  displacement within one fluid step (they migrate after each step);
+- after each fluid step :meth:`BlockDomain.migrate` sends every particle that
+  left the block to its new owner (one all-to-all exchange), with all its
+  arrays; :meth:`BlockDomain.check_reach` refuses a step in which a particle
+  went further than ``margin`` cells beyond its block (it would have read
+  outside the ghost layer).
+
+Ghost layers are filled with ``Sendrecv`` of boundary planes, one split axis
+after the other with the layers of the earlier axes included, so the corners
+of a pencil's layer are filled too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: cells a particle may move beyond its rank's block within one fluid step
+MARGIN = 1
+#: reach of each interpolation's stencil below and above the particle's cell, by kernel code
+STENCIL_REACH = {0: (0, 1), 1: (1, 2)}
+
+
+class GhostLayerError(RuntimeError):
+    """A particle moved further in one step than the ghost layer of the velocity field allows."""
+
+
+def cells(x: np.ndarray, inv_dx: float, n: int) -> np.ndarray:
+    """Grid cell of each coordinate as the interpolation kernels compute it (``_cell``), int64."""
+    i = (x * inv_dx).astype(np.int64)
+    i[i >= n] -= n
+    return i
+
+
+class WholeDomain:
+    """One rank: every particle is its own and the field is read whole."""
+
+    ranks = 1
+    rank = 0
+    migrated = 0
+
+    def field(self, velocity: np.ndarray):
+        """``(velocity, frame)`` the kernels read; here the field itself."""
+        return velocity, None
+
+    def keep_owned(self, cloud) -> None:
+        pass
+
+    def migrate(self, cloud) -> int:
+        return 0
+
+    def check_reach(self, cloud) -> None:
+        pass
+
+    def describe(self) -> str:
+        return "one rank"
+
+
+class BlockDomain:
+    """Particles split by the physical blocks of a distributed field (see the module docstring).
+
+    Parameters
+    ----------
+    comm : stocoll.parallel.MPIComm
+    blocks : list of ``((a0, b0), (a1, b1), (a2, b2))``
+        Every rank's physical block (global grid-point ranges), by rank.
+    grid_points : int
+        ``N``.
+    length : float
+        ``L`` [m].
+    interpolations : iterable of int
+        Kernel codes of the clouds' interpolations (the widest sets the ghost layer).
+    """
+
+    def __init__(self, comm, blocks, grid_points: int, length: float, interpolations=(1,)):
+        self.comm = comm
+        self.rank = comm.rank
+        self.ranks = comm.size
+        self.n = int(grid_points)
+        self.length = float(length)
+        self.inv_dx = self.n / self.length
+        self.blocks = [tuple(tuple(ab) for ab in b) for b in blocks]
+        reach = [STENCIL_REACH[int(c)] for c in interpolations] or [STENCIL_REACH[1]]
+        self.below = max(r[0] for r in reach) + MARGIN
+        self.above = max(r[1] for r in reach) + MARGIN
+        mine = self.blocks[self.rank]
+        self.split = [ax for ax in range(3) if any(b[ax] != (0, self.n) for b in self.blocks)]
+        for ax in self.split:
+            for r, b in enumerate(self.blocks):
+                thick = b[ax][1] - b[ax][0]
+                if thick < max(self.below, self.above):
+                    raise ValueError(
+                        f"rank {r} holds {thick} grid planes along axis {ax}, fewer than the ghost layer of "
+                        f"{max(self.below, self.above)} its particles read (stencil and {MARGIN} cell of "
+                        f"displacement): use fewer ranks or numerics.decomposition = 'pencil' for this grid")
+        # owner table: the rank of each (axis-0 cell, axis-1 cell, axis-2 cell) block index
+        self._cell_block = []
+        for ax in range(3):
+            starts = sorted({b[ax][0] for b in self.blocks})
+            table = np.searchsorted(starts, np.arange(self.n), side="right") - 1
+            self._cell_block.append((starts, table))
+        self._rank_of = {}
+        for r, b in enumerate(self.blocks):
+            key = tuple(self._cell_block[ax][0].index(b[ax][0]) for ax in range(3))
+            self._rank_of[key] = r
+        shape = tuple(len(self._cell_block[ax][0]) for ax in range(3))
+        self._rank_table = np.full(shape, -1, dtype=np.int64)
+        for key, r in self._rank_of.items():
+            self._rank_table[key] = r
+        # ghosted array: origin and extent per axis
+        self.origin = [mine[ax][0] - self.below if ax in self.split else 0 for ax in range(3)]
+        self.extent = [mine[ax][1] - mine[ax][0] + self.below + self.above if ax in self.split else self.n
+                       for ax in range(3)]
+        self.frame = np.array([self.n, *self.origin], dtype=np.int64)
+        self._neighbours = {ax: self._neighbour_ranks(ax) for ax in self.split}
+        self._buffer = None
+        #: particles this rank has sent to others so far
+        self.migrated = 0
+
+    def _neighbour_ranks(self, ax: int) -> tuple[int, int]:
+        """Ranks whose blocks lie just below and just above this one along ``ax`` (periodically)."""
+        mine = self.blocks[self.rank]
+        lo, hi = mine[ax]
+        below = above = None
+        for r, b in enumerate(self.blocks):
+            if any(b[o] != mine[o] for o in range(3) if o != ax):
+                continue
+            if b[ax][1] % self.n == lo:
+                below = r
+            if b[ax][0] == hi % self.n:
+                above = r
+        return below, above
+
+    # ------------------------------------------------------------ ownership
+    def owners(self, x: np.ndarray) -> np.ndarray:
+        """Rank owning each particle at positions ``x`` (3, n)."""
+        idx = []
+        for ax in range(3):
+            if ax in self.split:
+                idx.append(self._cell_block[ax][1][cells(x[ax], self.inv_dx, self.n)])
+            else:
+                idx.append(np.zeros(x.shape[1], dtype=np.int64))
+        return self._rank_table[idx[0], idx[1], idx[2]]
+
+    def keep_owned(self, cloud) -> None:
+        """Drop the particles another rank owns (a cloud placed whole on every rank keeps its share)."""
+        mine = self.owners(cloud.x) == self.rank
+        if not mine.all():
+            cloud.take(~mine)
+
+    def migrate(self, cloud) -> int:
+        """Send the particles that left this rank's block to their owners; returns how many left."""
+        owner = self.owners(cloud.x)
+        leaving = owner != self.rank
+        count = int(leaving.sum())
+        if self.comm.allreduce_sum(count) == 0:
+            return 0
+        outgoing = [None] * self.ranks
+        if count:
+            gone = cloud.take(leaving)
+            dest = owner[leaving]
+            for r in np.unique(dest):
+                sel = dest == r
+                outgoing[r] = {k: (a[..., sel]) for k, a in gone.items()}
+        self.migrated += count
+        incoming = self.comm.alltoall(outgoing)
+        cloud.extend([p for p in incoming if p is not None])
+        return count
+
+    def check_reach(self, cloud) -> None:
+        """Refuse a particle further than :data:`MARGIN` cells beyond this rank's block (raises GhostLayerError)."""
+        worst = 0
+        mine = self.blocks[self.rank]
+        for ax in self.split:
+            i = cells(cloud.x[ax], self.inv_dx, self.n)
+            lo, hi = mine[ax]
+            # periodic distance beyond [lo, hi) in cells
+            d_below = (lo - i) % self.n
+            d_above = (i - (hi - 1)) % self.n
+            out = np.minimum(d_below, d_above)
+            inside = (i >= lo) & (i < hi)
+            out[inside] = 0
+            if out.size:
+                worst = max(worst, int(out.max()))
+        worst = int(self.comm.allreduce_max(worst))
+        if worst > MARGIN:
+            raise GhostLayerError(
+                f"a particle of cloud {cloud.name!r} moved {worst} grid cells beyond its rank's block in one fluid "
+                f"step; the ghost layer of the velocity field allows {MARGIN}: lower numerics.time_step")
+
+    # ----------------------------------------------------------------- field
+    def field(self, velocity: np.ndarray):
+        """``(ghosted velocity, frame)``: this rank's block of ``velocity`` (3, n0, n1, n2) with its ghost layers."""
+        shape = (velocity.shape[0],) + tuple(self.extent)
+        if self._buffer is None or self._buffer.shape != shape:
+            self._buffer = np.empty(shape)
+        g = self._buffer
+        inner = tuple(slice(self.below, self.below + velocity.shape[1 + ax]) if ax in self.split else slice(None)
+                      for ax in range(3))
+        g[(slice(None),) + inner] = velocity
+        done = [slice(None)] * 3  # extent filled so far along each axis (ghosts of earlier axes included)
+        for ax in range(3):
+            done[ax] = inner[ax]
+        for ax in self.split:
+            self._exchange(g, ax, done)
+            done[ax] = slice(None)
+        return g, self.frame
+
+    def _exchange(self, g: np.ndarray, ax: int, done: list) -> None:
+        comm = self.comm.comm
+        below_rank, above_rank = self._neighbours[ax]
+        lo = self.below
+        hi = self.below + (self.blocks[self.rank][ax][1] - self.blocks[self.rank][ax][0])
+
+        def part(a, b):
+            sl = list(done)
+            sl[ax] = slice(a, b)
+            return (slice(None),) + tuple(sl)
+
+        # my top planes become the lower ghost of the rank above; mine come from the rank below
+        send = np.ascontiguousarray(g[part(hi - self.below, hi)])
+        recv = np.empty_like(send)
+        comm.Sendrecv(send, dest=above_rank, sendtag=10 + ax, recvbuf=recv, source=below_rank, recvtag=10 + ax)
+        g[part(0, lo)] = recv
+        # my bottom planes become the upper ghost of the rank below
+        send = np.ascontiguousarray(g[part(lo, lo + self.above)])
+        recv = np.empty_like(send)
+        comm.Sendrecv(send, dest=below_rank, sendtag=20 + ax, recvbuf=recv, source=above_rank, recvtag=20 + ax)
+        g[part(hi, hi + self.above)] = recv
+
+    def describe(self) -> str:
+        axes = ", ".join("xyz"[a] for a in self.split) or "none"
+        return (f"{self.ranks} ranks, particles split along {axes}; ghost layer {self.below} below, "
+                f"{self.above} above ({MARGIN} cell of displacement per step)")
