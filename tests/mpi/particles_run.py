@@ -25,7 +25,8 @@ def frozen_field():
     c = np.zeros((3, N, N, N // 2 + 1), complex)
     k = 4
     c[:, :k, :k, :k] = rng.standard_normal((3, k, k, k)) + 1j * rng.standard_normal((3, k, k, k))
-    return np.fft.irfftn(c, s=(N, N, N), axes=(1, 2, 3)) * 2.0  # |u| ~ 1 m/s: about 0.5 cell per step
+    u = np.fft.irfftn(c, s=(N, N, N), axes=(1, 2, 3))
+    return u / np.abs(u).max()  # |u_i| <= 1 m/s: at most half a cell per step
 
 
 def clouds():

@@ -1,0 +1,77 @@
+"""The distributed fluid and particles against serial runs of the same inputs, on 2, 3 and 4 ranks.
+
+Each case runs a script of this folder under ``mpiexec -n P`` (4 ranks
+oversubscribe a 2-core machine) and once without a launcher (the serial
+backend), and compares rank 0's gathered results. These tests need the MPI
+extra (``pip install -e ".[mpi]"``); without it they are skipped, unless
+``STOCOLL_REQUIRE_MPI=1`` (set by CI), which makes a missing extra a failure.
+"""
+
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).parent
+HAVE_MPI = (importlib.util.find_spec("mpi4py") is not None and importlib.util.find_spec("mpi4py_fft") is not None
+            and shutil.which("mpiexec") is not None)
+if not HAVE_MPI and os.environ.get("STOCOLL_REQUIRE_MPI") == "1":
+    raise RuntimeError("STOCOLL_REQUIRE_MPI=1 but the MPI extra is missing: pip install -e '.[mpi]'")
+needs_mpi = pytest.mark.skipif(not HAVE_MPI, reason="MPI extra not installed (pip install -e '.[mpi]')")
+
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+
+
+def run(script: str, out: Path, *args, ranks: int = 1) -> dict:
+    cmd = [sys.executable, str(HERE / script), str(out), *map(str, args)]
+    if ranks > 1:
+        cmd = ["mpiexec", "-n", str(ranks)] + cmd
+    proc = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return dict(np.load(out))
+
+
+@pytest.fixture(scope="module")
+def serial_fluid(tmp_path_factory):
+    return run("fluid_run.py", tmp_path_factory.mktemp("serial") / "fluid.npz", 50, "slab")
+
+
+@needs_mpi
+@pytest.mark.parametrize("ranks,layout", [(2, "slab"), (3, "slab"), (4, "pencil")])
+def test_distributed_fluid_matches_serial_over_50_steps(serial_fluid, tmp_path, ranks, layout):
+    """Forced Smagorinsky LES, 32^3, 50 RK3 steps: the same state to round-off (3 ranks: uneven slabs)."""
+    got = run("fluid_run.py", tmp_path / "fluid.npz", 50, layout, ranks=ranks)
+    assert got["ranks"] == ranks
+    assert tuple(got["layout"]) == ((ranks,) if layout == "slab" else (2, 2))
+    ref = serial_fluid
+    # round-off: the transforms differ (pyFFTW serial, mpi4py-fft's FFTW distributed) and sums are per rank;
+    # a chaotic flow amplifies 1e-16 by at most ~10 per eddy time, and 50 steps are half of one here
+    assert np.abs(got["c"] - ref["c"]).max() <= 1e-12 * np.abs(ref["c"]).max()
+    assert np.abs(got["u"] - ref["u"]).max() <= 1e-12 * np.abs(ref["u"]).max()
+    np.testing.assert_allclose(got["energy"], ref["energy"], rtol=1e-11, atol=1e-14)
+    np.testing.assert_allclose(got["spectrum"], ref["spectrum"], rtol=1e-11, atol=1e-16)
+
+
+@pytest.fixture(scope="module")
+def serial_particles(tmp_path_factory):
+    return run("particles_run.py", tmp_path_factory.mktemp("serial") / "particles.npz", 30)
+
+
+@needs_mpi
+@pytest.mark.parametrize("ranks,layout", [(2, "slab"), (3, "slab"), (4, "pencil")])
+def test_particles_in_a_frozen_field_are_bitwise_the_serial_ones(serial_particles, tmp_path, ranks, layout):
+    """Tracers (trilinear), inertial (tricubic, Schiller–Naumann) and heavy particles, 30 steps with migration:
+    every particle once, with the serial trajectory to the last bit (each particle's arithmetic is the same)."""
+    got = run("particles_run.py", tmp_path / "particles.npz", 30, layout, ranks=ranks)
+    assert got["migrated"] > 1000  # particles crossed rank boundaries (about 0.5 cell per step)
+    for cloud in ("tracers", "inertial", "heavy"):
+        ids = got[f"{cloud}_ids"]
+        np.testing.assert_array_equal(ids, np.arange(3000))  # none lost, none duplicated
+        assert got[f"{cloud}_counts"].size == ranks and got[f"{cloud}_counts"].min() > 0
+        for k in ("x", "v", "uf"):
+            np.testing.assert_array_equal(got[f"{cloud}_{k}"], serial_particles[f"{cloud}_{k}"])
