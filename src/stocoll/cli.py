@@ -74,6 +74,16 @@ def _setup_logging(run_dir: Path | None, verbose: bool) -> None:
     root.propagate = False
 
 
+def _one_rank() -> None:
+    """Refuse to run the driver on several MPI ranks (each would run the whole case and write the same files)."""
+    from .simulation import check_single_rank
+
+    try:
+        check_single_rank()
+    except RuntimeError as err:
+        raise click.ClickException(str(err)) from None
+
+
 def _load(config: str, overrides):
     from .config import ConfigError, load_config
 
@@ -104,6 +114,7 @@ def main():
 @click.option("-v", "--verbose", is_flag=True)
 def run(config, overrides, run_dir, resume_dir, progress, plot, verbose, overwrite):
     """Run CONFIG (a TOML file or a preset name; default: the 'demo' preset)."""
+    _one_rank()
     from .simulation import Simulation
 
     if resume_dir is not None:
@@ -185,6 +196,7 @@ def plot(run_dir):
 @click.option("-v", "--verbose", is_flag=True)
 def reproduce(scale, cases, run_dir, progress, verbose):
     """Run the paper's four cases with DPS, SOP and CSOP (LFA, GFA) on one flow, then write the report."""
+    _one_rank()
     from .config import load_config
     from .reproduction import build_config
     from .simulation import Simulation

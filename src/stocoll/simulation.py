@@ -59,6 +59,7 @@ from .io.jsonfile import write_json
 from .io.rundir import claim_run_directory, default_run_directory
 from .io.snapshots import Snapshots
 from .kernels import kernel_backend
+from .parallel import world
 from .particles import Mover, ParticleCloud, ParticlePhase, make_cloud
 from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidStatistics, energy_spectrum
 from .statistics.recorder import CloudRecorder
@@ -73,6 +74,21 @@ CONFIG_NAME = "config.toml"
 RUNNING_ESTIMATES = ("eulerian_integral_time",)
 #: exit status of a run stopped by a signal: 128 + the signal's number (130 for Ctrl-C)
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def check_single_rank() -> None:
+    """Raise ``RuntimeError`` when started on several MPI ranks (or under ``mpiexec`` without the MPI extra).
+
+    The distributed fluid (:class:`~stocoll.backend.distributed.DistributedBackend`) and particle phase
+    (:class:`~stocoll.particles.domain.BlockDomain`) run on many ranks from the Python API; this driver's
+    output, checkpoints and collision models run on one, and N copies of it would write the same files.
+    """
+    comm = world()
+    if comm.size > 1:
+        raise RuntimeError(
+            f"started on {comm.size} MPI ranks: the simulation driver (stocoll run, stocoll reproduce, Simulation) "
+            f"runs on one rank; the distributed fluid solver and particle phase run on many from the Python "
+            f"API (docs/mpi.md). Run without mpiexec.")
 
 
 class ResumeError(ValueError):
@@ -198,6 +214,7 @@ class Simulation:
     def __init__(self, config: SimulationConfig | str | Path, run_dir: str | Path | None = None,
                  write: bool = True, *, clouds=None, forcing=None, sgs=None, overwrite: bool = False,
                  _wisdom: bytes | None = None, _resume: bool = False):
+        check_single_rank()
         if not isinstance(config, SimulationConfig):
             config = load_config(config)
         self.preflight = preflight(config)

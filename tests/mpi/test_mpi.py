@@ -75,3 +75,14 @@ def test_particles_in_a_frozen_field_are_bitwise_the_serial_ones(serial_particle
         assert got[f"{cloud}_counts"].size == ranks and got[f"{cloud}_counts"].min() > 0
         for k in ("x", "v", "uf"):
             np.testing.assert_array_equal(got[f"{cloud}_{k}"], serial_particles[f"{cloud}_{k}"])
+
+
+@needs_mpi
+def test_the_driver_refuses_several_ranks_before_any_work(tmp_path):
+    """``mpiexec -n 2 stocoll run``: one clear error, exit 1, no run directory (N copies would write the same files)."""
+    exe = Path(sys.executable).parent / "stocoll"
+    proc = subprocess.run(["mpiexec", "-n", "2", str(exe), "run", "smoke", "--output", str(tmp_path / "run")],
+                          env=ENV, capture_output=True, text=True, timeout=300)
+    assert proc.returncode != 0
+    assert "started on 2 MPI ranks: the simulation driver" in proc.stderr
+    assert not (tmp_path / "run").exists()
