@@ -56,6 +56,16 @@ def process_grid(decomposition: str, ranks: int, n: int) -> tuple[int, ...]:
     return (p1, p2)
 
 
+def _each(transform, a: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``transform`` applied to one 3-D field or to each of a stack of them."""
+    if a.ndim == 3:
+        transform(a, out)
+    else:
+        for i in range(a.shape[0]):
+            transform(a[i], out[i])
+    return out
+
+
 class DistributedBackend:
     """Transforms and reductions of one rank's blocks of distributed fields.
 
@@ -127,20 +137,12 @@ class DistributedBackend:
         self.fft.backward(c, r, normalize=False)
 
     def forward(self, phys: np.ndarray, out: np.ndarray) -> np.ndarray:
-        if phys.ndim == 3:
-            self.forward_one(phys, out)
-        else:
-            for i in range(phys.shape[0]):
-                self.forward_one(phys[i], out[i])
-        return out
+        """Forward transforms of ``(m, ...)`` fields (or one field), one after the other."""
+        return _each(self.forward_one, phys, out)
 
     def inverse(self, spec: np.ndarray, out: np.ndarray) -> np.ndarray:
-        if spec.ndim == 3:
-            self.inverse_one(spec, out)
-        else:
-            for i in range(spec.shape[0]):
-                self.inverse_one(spec[i], out[i])
-        return out
+        """Inverse transforms of ``(m, ...)`` fields (or one field); may overwrite ``spec``."""
+        return _each(self.inverse_one, spec, out)
 
     def export_wisdom(self) -> bytes:
         return b""
