@@ -31,7 +31,7 @@ def run(script: str, out: Path, *args, ranks: int = 1) -> dict:
     cmd = [sys.executable, str(HERE / script), str(out), *map(str, args)]
     if ranks > 1:
         cmd = ["mpiexec", "-n", str(ranks)] + cmd
-    proc = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return dict(np.load(out))
 
@@ -82,7 +82,7 @@ def test_the_driver_refuses_several_ranks_before_any_work(tmp_path):
     """``mpiexec -n 2 stocoll run``: one clear error, exit 1, no run directory (N copies would write the same files)."""
     exe = Path(sys.executable).parent / "stocoll"
     proc = subprocess.run(["mpiexec", "-n", "2", str(exe), "run", "smoke", "--output", str(tmp_path / "run")],
-                          env=ENV, capture_output=True, text=True, timeout=300)
+                          env=ENV, capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode != 0
     assert "started on 2 MPI ranks: the simulation driver" in proc.stderr
     assert not (tmp_path / "run").exists()

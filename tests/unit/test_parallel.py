@@ -67,7 +67,7 @@ def test_mpiexec_without_the_extra_is_one_clear_error():
     code = ("import sys; sys.modules['mpi4py'] = None\n"
             "from stocoll.parallel import world\nworld()")
     proc = subprocess.run([sys.executable, "-c", code], env={**os.environ, "PMI_SIZE": "2"},
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, check=False)
     assert proc.returncode != 0
     assert "started by mpiexec with 2 ranks, but mpi4py is not installed" in proc.stderr
     assert 'pip install -e ".[mpi]"' in proc.stderr

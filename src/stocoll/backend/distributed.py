@@ -179,7 +179,7 @@ class DistributedBackend:
 
     def sublattice(self, field: np.ndarray, stride: int) -> np.ndarray:
         """Every ``stride``-th grid point of the whole field, in global C order, on every rank."""
-        (a0, b0), (a1, b1), (a2, b2) = self.grid.physical_block
+        (a0, _), (a1, _), (a2, _) = self.grid.physical_block
         first = [(-a) % stride for a in (a0, a1, a2)]
         part = field[:, first[0]::stride, first[1]::stride, first[2]::stride]
         origin = tuple((a + f) // stride for a, f in zip((a0, a1, a2), first))
