@@ -210,9 +210,7 @@ class BlockDomain:
         inner = tuple(slice(self.below, self.below + velocity.shape[1 + ax]) if ax in self.split else slice(None)
                       for ax in range(3))
         g[(slice(None),) + inner] = velocity
-        done = [slice(None)] * 3  # extent filled so far along each axis (ghosts of earlier axes included)
-        for ax in range(3):
-            done[ax] = inner[ax]
+        done = list(inner)  # extent filled so far along each axis (ghosts of earlier axes included)
         for ax in self.split:
             self._exchange(g, ax, done)
             done[ax] = slice(None)
