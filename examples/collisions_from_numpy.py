@@ -1,4 +1,8 @@
-"""stocoll's collision models inside your own Euler–Lagrange loop, on NumPy arrays.
+"""
+The collision models in your own code, on NumPy arrays
+======================================================
+
+stocoll's collision models inside your own Euler–Lagrange loop.
 
 Your code owns the particles and the flow; here a synthetic frozen flow (a
 few random Fourier modes, divergence-free) and a Stokes-drag push stand in
@@ -7,7 +11,9 @@ same particles: deterministic hard spheres (``dps_substep``) and CSOP with
 the global frequency algorithm (``StochasticCollider``). The script prints
 both collision frequencies beside kinetic theory (Eq. 45).
 
-    python docs/examples/collisions_from_numpy.py [--particles 20000] [--steps 40]
+Run it::
+
+    python examples/collisions_from_numpy.py [--particles 20000] [--steps 40]
 """
 
 from __future__ import annotations

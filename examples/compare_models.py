@@ -1,4 +1,10 @@
-"""Collision models compared on one flow: the same particles with DPS, SOP and CSOP, built as Python objects.
+"""
+Collision models compared on one flow
+=====================================
+
+The same particles with DPS, SOP and CSOP, built as Python objects.
+
+Run it::
 
     python examples/compare_models.py [--count 50000] [--stop-time 0.3]
 

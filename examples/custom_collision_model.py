@@ -1,4 +1,10 @@
-"""A collision model of your own, registered by name and run through the TOML configuration.
+"""
+A collision model of your own
+=============================
+
+Registered by name and run through the TOML configuration.
+
+Run it::
 
     python examples/custom_collision_model.py
 

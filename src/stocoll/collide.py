@@ -25,6 +25,8 @@ from .collisions.dps import collide_substep
 from .kernels import NUMBA
 from .particles import Mover, ParticleCloud
 
+__all__ = ["dps_substep", "StochasticCollider"]
+
 
 def dps_substep(x0: np.ndarray, x1: np.ndarray, v: np.ndarray, *, diameter: float, box_length: float, dt: float,
                 restitution: float = 1.0) -> tuple[np.ndarray, np.ndarray, dict]:

@@ -29,6 +29,8 @@ from .fluid import SCHEMES, cfl_bound
 from .grid import PeriodicBox, SpectralGrid
 from .particles import BYTES_PER_PARTICLE, stokes_time, volume_fraction
 
+__all__ = ["Preflight", "preflight", "derived_quantities", "memory_estimate", "runtime_estimate"]
+
 #: measured in the paper's flow (hit preset, 64^3): q_f^2 [m^2/s^2], eps [m^2/s^3], T_E [s], kappa_min [1/m]
 REFERENCE_FLOW = (0.1335, 2.255, 0.02993, 170.0)
 #: max(|u|+|v|+|w|) / u' in the paper's forced flow (measured: about 7.7)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field
 
+__all__ = ["Section", "setting"]
+
 
 class Section(BaseModel):
     """Base of all sections: unknown keys are errors, values are validated on assignment."""

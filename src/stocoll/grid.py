@@ -25,6 +25,8 @@ from functools import cached_property
 
 import numpy as np
 
+__all__ = ["PeriodicBox", "SpectralGrid"]
+
 
 @dataclass(frozen=True)
 class PeriodicBox:

@@ -31,6 +31,8 @@ from .collisions import dps, frequency, stochastic
 from .particles import kernels as particle_kernels
 from .registry import Registry
 
+__all__ = ["KERNEL_BACKENDS", "KernelBackend", "kernel_backend"]
+
 KERNEL_BACKENDS = Registry("kernel backend", "numerics.kernels")
 
 

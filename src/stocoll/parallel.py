@@ -18,6 +18,8 @@ import os
 
 import numpy as np
 
+__all__ = ["SerialComm", "MPIComm", "MPIUnavailable", "world"]
+
 #: environment variables set by the MPI launchers (MPICH/Hydra, Open MPI, Slurm's PMI)
 LAUNCHER_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS")
 INSTALL_HINT = ('install the MPI extra: apt-get install -y libfftw3-dev && pip install -e ".[mpi]" '

@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numba import njit
 
+__all__ = ["philox4x32", "philox_blocks", "uniform", "normal", "normals"]
+
 _INL = dict(cache=True, inline="always")
 
 _M0 = np.uint64(0xD2511F53)

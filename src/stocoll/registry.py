@@ -21,6 +21,8 @@ import difflib
 from collections.abc import Iterator, Mapping
 from typing import Any, Callable
 
+__all__ = ["Registry", "UnknownComponent"]
+
 
 class UnknownComponent(ValueError):
     """A name that is not in its registry (the message names the parameter, the value and the choices)."""

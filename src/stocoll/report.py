@@ -34,6 +34,8 @@ from .collisions import correlation
 from .config.changes import EXECUTION_ONLY
 from .reproduction import CASES, MODELS, split_name
 
+__all__ = ["write_report", "load_run", "load_runs"]
+
 #: the paper's Table 3 (LES-DPS): R_fp and R_fp of colliding particles
 TABLE3 = {"caseI": (0.82, 0.77), "caseII": (0.74, 0.69), "caseIII": (0.61, 0.56), "caseIV": (0.46, 0.42)}
 #: St_t of the paper's cases (caseI stated, the others from shared/paper/cases.md)

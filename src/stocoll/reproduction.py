@@ -22,6 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+__all__ = ["Scale", "build_config"]
+
 CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
 MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")
 

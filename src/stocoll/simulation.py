@@ -65,6 +65,8 @@ from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidSta
 from .statistics.recorder import CloudRecorder
 from .threads import set_threads
 
+__all__ = ["Simulation", "RunError", "ResumeError", "FlowTimescales", "build_cloud", "check_single_rank"]
+
 log = logging.getLogger("stocoll")
 
 CHECKPOINT_NAME = "checkpoint.npz"

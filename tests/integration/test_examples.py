@@ -2,6 +2,8 @@
 
 import importlib.util
 import math
+import runpy
+import sys
 from pathlib import Path
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -25,9 +27,16 @@ def test_collisions_from_numpy_arrays():
     assert 0.5 < out["rates"]["dps"] / out["eq45"] < 2.0
 
 
-def test_getting_started(tmp_path):
-    summary = load("getting_started").main(["--count", "3000", "--stop-time", "0.02", "--grid", "32", "--output",
-                                           str(tmp_path / "gs")])
+def run_script(name, argv, monkeypatch):
+    """Run a tutorial script (top-level code, as the docs build runs it) with ``argv``; its globals."""
+    monkeypatch.setattr(sys, "argv", [name, *argv])
+    return runpy.run_path(str(EXAMPLES / f"{name}.py"), run_name="__main__")
+
+
+def test_getting_started(tmp_path, monkeypatch):
+    done = run_script("getting_started", ["--count", "3000", "--stop-time", "0.02", "--grid", "32", "--output",
+                                          str(tmp_path / "gs")], monkeypatch)
+    summary = done["summary"]
     assert summary["final_step"] == 30 and (tmp_path / "gs" / "getting_started.png").stat().st_size > 5000
     assert summary["particles"]["caseI"]["model"] == "dps"
 

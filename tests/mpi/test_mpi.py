@@ -86,3 +86,21 @@ def test_the_driver_refuses_several_ranks_before_any_work(tmp_path):
     assert proc.returncode != 0
     assert "started on 2 MPI ranks: the simulation driver" in proc.stderr
     assert not (tmp_path / "run").exists()
+
+
+@needs_mpi
+def test_mpi_example_matches_one_process(tmp_path):
+    """examples/mpi_fluid_particles.py: the paper's flow with case-I particles and tracers, 1 process and 2 ranks."""
+    script = HERE.parents[1] / "examples" / "mpi_fluid_particles.py"
+    args = ["--grid", "32", "--count", "4000", "--steps", "20", "--every", "5"]
+    out = {}
+    for ranks in (1, 2):
+        cmd = [sys.executable, str(script), *args, "--out", str(tmp_path / f"h{ranks}.npz")]
+        cmd = (["mpiexec", "-n", str(ranks)] if ranks > 1 else []) + cmd
+        proc = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600, check=False)
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+        out[ranks] = dict(np.load(tmp_path / f"h{ranks}.npz"))
+    one, two = out[1], out[2]
+    assert one["history"].shape == (4, 5) and two["ranks"] == 2 and two["migrated"] > 100
+    # q_f^2, dissipation and each cloud's q_p^2: round-off apart (the transforms and sums differ per rank)
+    np.testing.assert_allclose(two["history"], one["history"], rtol=1e-11)

@@ -26,6 +26,8 @@ import numpy as np
 
 from ..grid import SpectralGrid
 
+__all__ = ["DistributedBackend", "DecompositionError", "process_grid"]
+
 DECOMPOSITIONS = ("auto", "slab", "pencil")
 #: ``auto`` uses slabs while every slab is at least this many planes thick
 AUTO_SLAB_MIN_PLANES = 4

@@ -36,12 +36,28 @@ def rfp2(r_fp: float) -> float:
     return r_fp * r_fp
 
 
-RPP_MODELS.register("sommerfeld", lambda st_t, r_fp, z, constant:
-                    sommerfeld(st_t) if math.isfinite(st_t) else math.nan)
-RPP_MODELS.register("zaichik", lambda st_t, r_fp, z, constant:
-                    zaichik(st_t, z) if math.isfinite(st_t) and math.isfinite(z) else math.nan)
-RPP_MODELS.register("rfp2", lambda st_t, r_fp, z, constant: rfp2(r_fp))
-RPP_MODELS.register("constant", lambda st_t, r_fp, z, constant: constant)
+@RPP_MODELS.register("sommerfeld")
+def rpp_sommerfeld(st_t: float, r_fp: float, z: float, constant: float) -> float:
+    """``R_pp = exp(-0.55 St_t^0.4)`` (Eq. 17); NaN while ``St_t`` is not known."""
+    return sommerfeld(st_t) if math.isfinite(st_t) else math.nan
+
+
+@RPP_MODELS.register("zaichik")
+def rpp_zaichik(st_t: float, r_fp: float, z: float, constant: float) -> float:
+    """``R_pp = (2 St_t + z^2) / (2 St_t + 2 St_t^2 + z^2)`` (Eqs. 52–53, ``f(d_p) = 1``); NaN while unknown."""
+    return zaichik(st_t, z) if math.isfinite(st_t) and math.isfinite(z) else math.nan
+
+
+@RPP_MODELS.register("rfp2")
+def rpp_rfp2(st_t: float, r_fp: float, z: float, constant: float) -> float:
+    """``R_pp = R_fp^2`` (Eq. 51, from the particle-pair distribution of Eq. 43)."""
+    return rfp2(r_fp)
+
+
+@RPP_MODELS.register("constant")
+def rpp_constant(st_t: float, r_fp: float, z: float, constant: float) -> float:
+    """``R_pp`` = the given ``constant`` (``rpp = ...`` in the configuration)."""
+    return constant
 
 
 def r_pp(model: str, *, st_t: float = math.nan, r_fp: float = math.nan, z: float = 0.4,

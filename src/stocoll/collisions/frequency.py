@@ -27,8 +27,19 @@ from ..registry import Registry
 
 #: radial distribution at contact: name -> function of the volume fraction ``alpha`` in [0, 1)
 G0_MODELS = Registry("g0 model", "stochastic.g0")
-G0_MODELS.register("one", lambda alpha: 1.0)
-G0_MODELS.register("carnahan_starling", lambda alpha: (1.0 - 0.5 * alpha) / (1.0 - alpha) ** 3)
+
+
+@G0_MODELS.register("one")
+def g0_one(alpha: float) -> float:
+    """``g0 = 1`` whatever the volume fraction ``alpha`` (the paper's choice: a dilute gas)."""
+    return 1.0
+
+
+@G0_MODELS.register("carnahan_starling")
+def g0_carnahan_starling(alpha: float) -> float:
+    """Carnahan–Starling ``g0 = (1 - alpha/2) / (1 - alpha)^3`` at the volume fraction ``alpha`` in [0, 1)."""
+    return (1.0 - 0.5 * alpha) / (1.0 - alpha) ** 3
+
 
 #: frequency algorithms: name -> class (:class:`LocalFrequency`, :class:`GlobalFrequency`)
 FREQUENCY_ALGORITHMS = Registry("collision frequency algorithm", "stochastic.frequency")

@@ -102,9 +102,25 @@ def _to_spectral(grid, u, backend):
     return np.array(c)
 
 
-INITIAL_CONDITIONS.register("random", lambda grid, ic, backend:
-                            random_isotropic(grid, ic.energy, ic.peak_wavenumber, ic.seed,
-                                             backend if grid.is_block else None))
-INITIAL_CONDITIONS.register("taylor_green", lambda grid, ic, backend: taylor_green(grid, ic.velocity, backend))
-INITIAL_CONDITIONS.register("taylor_green_2d", lambda grid, ic, backend: taylor_green_2d(grid, ic.velocity, backend))
-INITIAL_CONDITIONS.register("rest", lambda grid, ic, backend: rest(grid))
+@INITIAL_CONDITIONS.register("random")
+def random_from_config(grid: SpectralGrid, ic, backend) -> np.ndarray:
+    """:func:`random_isotropic` with the ``initial`` table's ``energy``, ``peak_wavenumber`` and ``seed``."""
+    return random_isotropic(grid, ic.energy, ic.peak_wavenumber, ic.seed, backend if grid.is_block else None)
+
+
+@INITIAL_CONDITIONS.register("taylor_green")
+def taylor_green_from_config(grid: SpectralGrid, ic, backend) -> np.ndarray:
+    """:func:`taylor_green` with the ``initial`` table's ``velocity``."""
+    return taylor_green(grid, ic.velocity, backend)
+
+
+@INITIAL_CONDITIONS.register("taylor_green_2d")
+def taylor_green_2d_from_config(grid: SpectralGrid, ic, backend) -> np.ndarray:
+    """:func:`taylor_green_2d` with the ``initial`` table's ``velocity``."""
+    return taylor_green_2d(grid, ic.velocity, backend)
+
+
+@INITIAL_CONDITIONS.register("rest")
+def rest_from_config(grid: SpectralGrid, ic, backend) -> np.ndarray:
+    """:func:`rest`: the fluid at rest."""
+    return rest(grid)

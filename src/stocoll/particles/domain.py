@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["BlockDomain", "WholeDomain", "GhostLayerError"]
+
 #: cells a particle may move beyond its rank's block within one fluid step
 MARGIN = 1
 #: reach of each interpolation's stencil below and above the particle's cell, by kernel code

@@ -1,0 +1,105 @@
+"""Sphinx extension of stocoll's docs: registry tables, and a warning for every public name without a docstring.
+
+``{registry-table} stocoll.collisions.COLLISION_MODELS`` renders the names a configuration accepts for one
+choice, each with the component that implements it (linked to its API page) and the first line of its
+docstring. Under ``sphinx -W`` an undocumented public object fails the build.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from pathlib import Path
+
+from docutils import nodes
+from docutils.statemachine import StringList
+from sphinx.util import logging
+from sphinx.util.docutils import SphinxDirective
+
+logger = logging.getLogger(__name__)
+
+DOCS = Path(__file__).resolve().parents[1]
+
+#: the examples' arguments in the docs build: CI sizes, each a few seconds to a minute on two cores
+EXAMPLE_ARGUMENTS = {
+    "getting_started.py": ["--count", "20000", "--stop-time", "0.1", "--grid", "32",
+                           "--output", str(DOCS / "_build" / "example-runs" / "getting-started")],
+    "compare_models.py": ["--count", "20000", "--stop-time", "0.1", "--grid", "32"],
+    "collisions_from_numpy.py": ["--particles", "20000", "--steps", "60"],
+    "custom_collision_model.py": [],
+}
+
+
+def example_arguments(gallery_conf, script_vars) -> list[str]:
+    """The command-line arguments an example runs with in the docs build (sphinx-gallery's ``reset_argv``)."""
+    return EXAMPLE_ARGUMENTS.get(Path(script_vars["src_file"]).name, [])
+
+
+def _resolve(dotted: str):
+    module, _, name = dotted.rpartition(".")
+    return getattr(importlib.import_module(module), name)
+
+
+def _summary(obj) -> str:
+    doc = inspect.getdoc(obj) or ""
+    return " ".join(doc.split("\n\n", 1)[0].split())
+
+
+def _target(obj) -> str | None:
+    """The public path of ``obj`` in the API reference (a package or module that lists it in ``__all__``)."""
+    module = getattr(obj, "__module__", "") or ""
+    name = getattr(obj, "__qualname__", getattr(obj, "__name__", ""))
+    parts = module.split(".")
+    for i in range(2, len(parts) + 1):
+        package = importlib.import_module(".".join(parts[:i]))
+        if name in getattr(package, "__all__", ()):
+            return f"{'.'.join(parts[:i])}.{name}"
+    return None
+
+
+def _component(obj) -> tuple[str, str]:
+    """(component cell, description cell) of one registry entry."""
+    if not (inspect.isclass(obj) or inspect.isfunction(obj)):  # an instance: a tableau, a kernel set
+        kind = type(obj)
+        target = _target(kind)
+        cell = f":py:class:`~{target}`" if target else f"``{kind.__qualname__}``"
+        return f"{cell} ``{getattr(obj, 'name', '')}``", getattr(obj, "reference", None) or _summary(kind)
+    target = _target(obj)
+    role = "py:class" if inspect.isclass(obj) else "py:func"
+    cell = f":{role}:`~{target}`" if target else f"``{obj.__module__}.{obj.__qualname__}``"
+    return cell, _summary(obj)
+
+
+class RegistryTable(SphinxDirective):
+    """A table of one registry: the configuration name, the component, what it is."""
+
+    required_arguments = 1
+    has_content = False
+
+    def run(self):
+        registry = _resolve(self.arguments[0])
+        lines = [".. list-table::", "   :header-rows: 1", "   :widths: 18 32 50", "",
+                 "   * - name", "     - component", "     - what it is"]
+        for name, obj in registry.items():
+            cell, what = _component(obj)
+            lines += [f"   * - ``{name}``", f"     - {cell}", f"     - {what}"]
+        para = nodes.paragraph()
+        para += [nodes.Text("configuration key: "), nodes.literal(text=registry.parameter)]
+        container = nodes.container()
+        self.state.nested_parse(StringList(lines, source=self.arguments[0]), self.content_offset, container)
+        return [para, *container.children]
+
+
+def _require_docstring(app, what, name, obj, options, lines):
+    """Warn (an error under -W) when a public object the reference documents has no docstring."""
+    short = name.rsplit(".", 1)[-1]
+    if short.startswith("_") or what in ("attribute", "data", "property"):
+        return
+    if not any(line.strip() for line in lines):
+        logger.warning("public %s %s has no docstring", what, name, type="stocoll", subtype="docstring")
+
+
+def setup(app):
+    app.add_directive("registry-table", RegistryTable)
+    app.connect("autodoc-process-docstring", _require_docstring)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
