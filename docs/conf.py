@@ -18,6 +18,13 @@ sys.path.insert(0, str(HERE / "_ext"))
 
 import stocoll  # noqa: E402
 
+# the configuration reference is generated from the schema, so it cannot fall behind it
+sys.path.insert(0, str(ROOT / "scripts"))
+import make_config_docs  # noqa: E402
+
+if (HERE / "configuration.md").read_text() != make_config_docs.render():
+    make_config_docs.main()
+
 project = "stocoll"
 author = "the stocoll developers"
 copyright = "2026, the stocoll developers"
@@ -70,6 +77,7 @@ autodoc_class_signature = "separated"
 napoleon_numpy_docstring = True
 napoleon_google_docstring = False
 napoleon_use_rtype = False
+napoleon_use_ivar = True  # "Attributes" sections as fields: no second description beside the autodoc one
 napoleon_preprocess_types = False
 
 html_theme = "pydata_sphinx_theme"

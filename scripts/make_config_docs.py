@@ -21,7 +21,11 @@ Generated from the schema by `scripts/make_config_docs.py`.
 """
 
 
-def main():
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def render() -> str:
+    """The text of docs/configuration.md, from the schema."""
     rows = []
     for line in describe_parameters().splitlines():
         head, desc = line.split(": ", 1)
@@ -29,7 +33,11 @@ def main():
         unit, rest = rest.split("] default=", 1)
         default, allowed = rest.rsplit(" allowed=", 1)
         rows.append(f"| `{name}` | {unit} | `{default}` | {allowed} | {desc} |")
-    Path("docs/configuration.md").write_text(HEADER + "\n".join(rows) + "\n")
+    return HEADER + "\n".join(rows) + "\n"
+
+
+def main():
+    (ROOT / "docs" / "configuration.md").write_text(render())
 
 
 if __name__ == "__main__":

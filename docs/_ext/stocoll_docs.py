@@ -90,6 +90,43 @@ class RegistryTable(SphinxDirective):
         return [para, *container.children]
 
 
+class PublicData(SphinxDirective):
+    """The data objects of a module's ``__all__`` (registries, tableaux, constants), which autodoc skips when
+    the module imports them: each as a ``py:data`` with its type and what it holds."""
+
+    required_arguments = 1
+    has_content = False
+
+    def run(self):
+        from stocoll.registry import Registry
+
+        module = importlib.import_module(self.arguments[0])
+        lines = []
+        for name in getattr(module, "__all__", ()):
+            obj = getattr(module, name)
+            if inspect.isclass(obj) or inspect.isroutine(obj) or inspect.ismodule(obj):
+                continue
+            kind = type(obj)
+            target = _target(kind)
+            lines += [f".. py:data:: {name}", f"   :module: {module.__name__}"]
+            if target:
+                lines += [f"   :type: {target}"]
+            lines += [""]
+            if isinstance(obj, Registry):
+                names = ", ".join(f"``{k}``" for k in obj)
+                lines += [f"   The {obj.kind}s by name, for the configuration key ``{obj.parameter}``: {names}.",
+                          "   Register a new one with ``register(name)``; see :doc:`/models`."]
+            else:
+                text = getattr(obj, "reference", None) or _summary(kind)
+                lines += [f"   ``{getattr(obj, 'name', name)}``: {text}"]
+            lines += [""]
+        if not lines:
+            return []
+        container = nodes.container()
+        self.state.nested_parse(StringList(lines, source=self.arguments[0]), self.content_offset, container)
+        return container.children
+
+
 def _require_docstring(app, what, name, obj, options, lines):
     """Warn (an error under -W) when a public object the reference documents has no docstring."""
     short = name.rsplit(".", 1)[-1]
@@ -101,5 +138,6 @@ def _require_docstring(app, what, name, obj, options, lines):
 
 def setup(app):
     app.add_directive("registry-table", RegistryTable)
+    app.add_directive("public-data", PublicData)
     app.connect("autodoc-process-docstring", _require_docstring)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -2,7 +2,7 @@
 
 A component that has settings of its own (a stochastic collision model, ...)
 declares them as a :class:`Section` beside its code; the configuration schema
-(:mod:`stocoll.config.schema`) composes the sections.
+(``stocoll.config.schema``, exposed as :mod:`stocoll.config`) composes the sections.
 """
 
 from __future__ import annotations

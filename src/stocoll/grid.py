@@ -99,6 +99,7 @@ class SpectralGrid:
 
     @property
     def is_block(self) -> bool:
+        """Whether this grid is one rank's block of a distributed field (made by :meth:`local`)."""
         return self.spectral_block is not None
 
     @property
@@ -117,26 +118,31 @@ class SpectralGrid:
 
     @property
     def local_spectral_shape(self) -> tuple[int, int, int]:
+        """Shape of this grid's spectral arrays (the block's, or ``(N, N, N//2+1)`` for the whole grid)."""
         if self.spectral_block is None:
             return self.spectral_shape
         return tuple(b - a for a, b in self.spectral_block)
 
     @property
     def local_physical_shape(self) -> tuple[int, int, int]:
+        """Shape of this grid's physical arrays (the block's, or ``(N, N, N)`` for the whole grid)."""
         if self.physical_block is None:
             return self.physical_shape
         return tuple(b - a for a, b in self.physical_block)
 
     @property
     def n(self) -> int:
+        """Grid points per side ``N``."""
         return self.box.points
 
     @property
     def physical_shape(self) -> tuple[int, int, int]:
+        """Shape ``(N, N, N)`` of a whole physical field."""
         return (self.n, self.n, self.n)
 
     @property
     def spectral_shape(self) -> tuple[int, int, int]:
+        """Shape ``(N, N, N//2+1)`` of a whole spectral field (half layout)."""
         return (self.n, self.n, self.n // 2 + 1)
 
     @cached_property

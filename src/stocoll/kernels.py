@@ -1,4 +1,4 @@
-"""The kernel seam: every Numba kernel of the particle side is reached through a :class:`KernelBackend`.
+"""The kernel seam: every particle-side Numba kernel is reached through a :class:`~stocoll.kernels.KernelBackend`.
 
 The physics (:mod:`stocoll.particles`, :mod:`stocoll.collisions`) never calls
 a particle kernel by import: it is handed a backend with each step
@@ -10,13 +10,13 @@ MPI- or GPU-resident backend is one more instance registered in
 
 Functions of a backend (shapes: particles ``(3, n)``, grid ``(3, N, N, N)``):
 
-- ``advance``: the push of :func:`stocoll.particles.kernels.advance`;
+- ``advance``: the push of ``stocoll.particles.kernels.advance``;
 - ``interpolate``, ``interpolate_subset``: the fluid velocity at all or some particles;
 - ``cell_order``: the permutation that sorts particles by grid cell;
-- ``collide_substep``: every hard-sphere contact of a sub-step (:func:`stocoll.collisions.dps.collide_substep`);
+- ``collide_substep``: every hard-sphere contact of a sub-step (``stocoll.collisions.dps.collide_substep``);
 - ``worst_overlap``: the largest overlap of a cloud, in diameters;
 - ``stochastic_lfa``, ``stochastic_gfa``: fused push and stochastic collisions
-  (:func:`stocoll.collisions.stochastic.advance_lfa`, :func:`~stocoll.collisions.stochastic.advance_gfa`);
+  (``stocoll.collisions.stochastic.advance_lfa``, ``stocoll.collisions.stochastic.advance_gfa``);
 - ``collide_lfa``, ``collide_gfa``: the stochastic collisions of one sub-step alone, on particles pushed
   by other code (:mod:`stocoll.collide`);
 - ``block_counts``: particles in the 3x3x3 grid-cell block around each cell (the LFA's local ``n_p``).

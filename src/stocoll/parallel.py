@@ -48,30 +48,38 @@ class SerialComm:
     comm = None
 
     def allreduce_sum(self, x):
+        """``x`` itself (one rank)."""
         return x
 
     def allreduce_max(self, x):
+        """``x`` itself (one rank)."""
         return x
 
     def allreduce_min(self, x):
+        """``x`` itself (one rank)."""
         return x
 
     def bcast(self, x, root: int = 0):
+        """``x`` itself (one rank)."""
         return x
 
     def allgather(self, x) -> list:
+        """``[x]``: the list of every rank's ``x``, on one rank."""
         return [x]
 
     def gather(self, x, root: int = 0) -> list | None:
+        """``[x]``: the list of every rank's ``x``, on one rank."""
         return [x]
 
     def alltoall(self, items: list) -> list:
+        """``items[r]`` goes to rank ``r``: here a copy of ``items`` (the one rank's own items)."""
         return list(items)
 
     def barrier(self) -> None:
-        pass
+        """Nothing to wait for (one rank)."""
 
     def any(self, flag: bool) -> bool:
+        """``flag`` as a bool (one rank)."""
         return bool(flag)
 
     def __repr__(self) -> str:
@@ -102,21 +110,27 @@ class MPIComm:
         return self.comm.allreduce(x, op=op)
 
     def allreduce_sum(self, x):
+        """Sum of ``x`` over all ranks, on every rank (element-wise for arrays)."""
         return self._reduce(x, self._MPI.SUM)
 
     def allreduce_max(self, x):
+        """Maximum of ``x`` over all ranks, on every rank (element-wise for arrays)."""
         return self._reduce(x, self._MPI.MAX)
 
     def allreduce_min(self, x):
+        """Minimum of ``x`` over all ranks, on every rank (element-wise for arrays)."""
         return self._reduce(x, self._MPI.MIN)
 
     def bcast(self, x, root: int = 0):
+        """Rank ``root``'s ``x``, on every rank."""
         return self.comm.bcast(x, root=root)
 
     def allgather(self, x) -> list:
+        """The list of every rank's ``x``, by rank, on every rank."""
         return self.comm.allgather(x)
 
     def gather(self, x, root: int = 0) -> list | None:
+        """The list of every rank's ``x``, by rank, on rank ``root`` (``None`` elsewhere)."""
         return self.comm.gather(x, root=root)
 
     def alltoall(self, items: list) -> list:
@@ -124,9 +138,11 @@ class MPIComm:
         return self.comm.alltoall(items)
 
     def barrier(self) -> None:
+        """Wait until every rank gets here."""
         self.comm.Barrier()
 
     def any(self, flag: bool) -> bool:
+        """Whether ``flag`` is true on at least one rank, on every rank."""
         return bool(self.comm.allreduce(bool(flag), op=self._MPI.LOR))
 
     def __repr__(self) -> str:

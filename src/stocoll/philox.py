@@ -9,7 +9,7 @@ particle's random numbers do not depend on the thread count, on the order of
 the particles in memory, or on which other particles exist, and nothing is
 saved in a checkpoint but the seed.
 
-Counter layout used by the collision kernels (:func:`counter`):
+Counter layout used by the collision kernels (``stocoll.philox.counter``):
 ``c0, c1`` = particle id (low, high 32 bits), ``c2`` = fluid step,
 ``c3`` = ``sub-step << 12 | draw`` (draw < 4096 per sub-step).
 

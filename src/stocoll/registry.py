@@ -61,6 +61,7 @@ class Registry(Mapping):
         return add if component is None else add(component)
 
     def unregister(self, name: str) -> None:
+        """Remove the entry ``name`` if there is one (no error otherwise)."""
         self._entries.pop(name, None)
 
     def resolve(self, name: str) -> Any:

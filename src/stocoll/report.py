@@ -136,7 +136,8 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
     A reproduction may be run in parts (``--cases I,II`` then ``--cases III,IV``):
     one-way coupling and a seeded flow make each part compute the same flow, so
     their clouds share one report. The runs must agree on every flow setting
-    (:data:`FLOW_SECTIONS`, less :data:`EXECUTION_ONLY`), the averaging times
+    (the sections of ``FLOW_SECTIONS``: ``box``, ``fluid``, ``sgs``, ``forcing``, ``initial``, ``numerics``;
+    less the execution settings of ``stocoll.config.changes.EXECUTION_ONLY``), the averaging times
     and the last step, hold disjoint clouds, and each case's clouds must come
     from one run (its cost ratios are then measured in one run); the report
     states how the runs' ``q_f^2(t)`` compare."""

@@ -9,7 +9,7 @@ the same particles, plus tracers; the paper's timing (statistics after
 the local ``n_p`` for cases I and II and the global one for III and IV,
 Sommerfeld's ``R_pp`` (Eq. 17), ``R_fp`` and the variances on-line.
 
-Scales (:data:`SCALES`):
+Scales (``SCALES``):
 
 - ``full``: the paper's particle counts (625 000 / 200 000 per cloud) and flow, 0.6 s;
 - ``reduced``: a fifth of the counts (the same for every model, so the
@@ -56,9 +56,10 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
                  name: str | None = None) -> dict:
     """The configuration (a dict for :func:`stocoll.config.load_config`) of a reproduction.
 
-    ``scale``: a name of :data:`SCALES` or a :class:`Scale` of one's own; ``cases``: subset of
-    'I'..'IV'; ``models``: subset of :data:`MODELS`; ``r_fp``: optional
-    constant R_fp per case name ('caseI', ...) for the stochastic clouds instead of the on-line estimate.
+    ``scale``: a name of ``SCALES`` (``'full'``, ``'reduced'``, ``'smoke'``) or a :class:`Scale` of one's own;
+    ``cases``: subset of 'I'..'IV'; ``models``: subset of ``MODELS`` (``'dps'``, ``'sop-lfa'``, ``'sop-gfa'``,
+    ``'csop-lfa'``, ``'csop-gfa'``); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
+    stochastic clouds instead of the on-line estimate.
     """
     from .config import load_config
     from .config.loading import config_to_dict

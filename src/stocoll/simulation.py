@@ -9,7 +9,7 @@ Order of work in :meth:`Simulation.run` (written once, here):
    to its recorder;
    then ``fluid.step()`` (forcing update, Runge–Kutta stages; records the CFL
    number; reuses the physical velocity of the particle step);
-2. CFL check: warning above ``cfl_warn``, :class:`SimulationDiverged` above ``cfl_abort``;
+2. CFL check: warning above ``cfl_warn``, :class:`~stocoll.fluid.SimulationDiverged` above ``cfl_abort``;
 3. NaN/Inf check (schedule ``nan_check``);
 4. Eulerian autocorrelation samples (``numerics.flow_timescales`` for the
    collision models, ``output.autocorrelation`` for the output; one sampler
@@ -159,9 +159,11 @@ class FlowTimescales:
                                        lags, dt)
 
     def due(self, step: int) -> bool:
+        """Whether the time scales are updated at ``step`` (every ``numerics.flow_timescales.every`` steps)."""
         return step % self.every == 0
 
     def sample_due(self, step: int) -> bool:
+        """Whether the Eulerian autocorrelation samples at ``step`` (from its first sample, on its interval)."""
         return step >= self.first_sample and step % self.autocorrelation.interval == 0
 
     def compute(self, fluid) -> tuple[float, float, dict]:
@@ -193,8 +195,8 @@ class Simulation:
 
     Parameters
     ----------
-    config : SimulationConfig, path or preset name
-    run_dir : path, optional
+    config : SimulationConfig, path-like or preset name
+    run_dir : path-like, optional
         Where everything is written. Default: ``<output_dir>/<name>-<UTC time>``.
     write : bool
         False for an in-memory run (no files; for tests and notebooks).
@@ -204,11 +206,12 @@ class Simulation:
     forcing, sgs : optional
         A forcing scheme (:data:`stocoll.fluid.FORCINGS`) and a sub-grid model
         (:data:`stocoll.fluid.SGS_MODELS`) as components, instead of the config's.
-
     overwrite : bool
         A non-empty ``run_dir`` is refused (a run never writes over another); with
         ``overwrite`` its old contents are moved aside to ``<run_dir>.replaced-<time>``.
 
+    Notes
+    -----
     Components passed directly are not in the run directory's ``config.toml``:
     :meth:`resume` then needs them again.
     """
@@ -297,6 +300,9 @@ class Simulation:
         return self.summary()
 
     def summary(self) -> str:
+        """Multi-line human-readable description of the run: box, fluid, sub-grid model, forcing, initial field,
+        each particle cloud, numerics, stop criterion and CFL limits, and the output directory.
+        """
         c, f = self.config, self.fluid
         lines = [
             f"Simulation {c.name!r}: {c.description}",
@@ -349,6 +355,11 @@ class Simulation:
         return sim
 
     def state(self) -> dict:
+        """Checkpoint state (a dict of arrays and values): the fluid's coefficients ``c`` (3, N, N, N//2+1) [m/s],
+        time [s] and step; the forcing's state; the recorded time series; the package version, CFL warning flag,
+        FFT wisdom and resolved configuration (TOML); the Eulerian autocorrelations; the particle phase and each
+        cloud's recorder.
+        """
         f = self.fluid
         d = {
             "fluid": {"c": f.c, "time": f.time, "step": f.step_index},
@@ -414,6 +425,9 @@ class Simulation:
                      "changed since the checkpoint")
 
     def save_checkpoint(self) -> None:
+        """Write the checkpoint (:meth:`state`, atomically) to the run directory, then the output files
+        (:meth:`flush`); nothing for an in-memory run.
+        """
         if not self.write:
             return
         t0 = _time.perf_counter()
@@ -424,6 +438,9 @@ class Simulation:
 
     # -------------------------------------------------------------- output
     def attributes(self) -> dict:
+        """Global attributes of the output files: title, source (package version), the resolved configuration
+        as TOML, CF conventions.
+        """
         return {
             "title": f"stocoll statistics: {self.config.name}",
             "source": f"stocoll {__version__}",
@@ -656,6 +673,9 @@ class Simulation:
                         self.cfl_abort)
 
     def finish(self, steps: int, wall: float) -> dict:
+        """The run summary of :meth:`run_summary` for ``steps`` steps in ``wall`` seconds; written to
+        ``summary.json`` and logged, unless the run is in memory.
+        """
         summary = self.run_summary(steps, wall)
         if self.write:
             write_json(self.run_dir / "summary.json", summary)

@@ -74,7 +74,7 @@ class DistributedBackend:
     Parameters
     ----------
     grid : SpectralGrid
-        The whole grid; :attr:`grid` is this rank's block of it.
+        The whole grid; the attribute ``grid`` is this rank's block of it.
     comm : stocoll.parallel.MPIComm
     decomposition : {"auto", "slab", "pencil"}
     library : {"fftw", "scipy"}
@@ -108,33 +108,41 @@ class DistributedBackend:
 
     # ------------------------------------------------------------------ arrays
     def empty_physical(self, *lead: int) -> np.ndarray:
+        """Uninitialised float64 array: this rank's block of ``(*lead, N, N, N)``."""
         return np.empty(tuple(lead) + self.grid.local_physical_shape, dtype=np.float64)
 
     def empty_spectral(self, *lead: int) -> np.ndarray:
+        """Uninitialised complex128 array: this rank's block of ``(*lead, N, N, N//2+1)``."""
         return np.empty(tuple(lead) + self.grid.local_spectral_shape, dtype=np.complex128)
 
     def zeros_spectral(self, *lead: int) -> np.ndarray:
+        """Zeroed complex128 array: this rank's block of ``(*lead, N, N, N//2+1)``."""
         return np.zeros(tuple(lead) + self.grid.local_spectral_shape, dtype=np.complex128)
 
     def scratch(self, worker: int = 0) -> np.ndarray:
+        """The rank's spectral scratch array (its block of ``(N, N, N//2+1)``); the one worker is ``0``."""
         return self._scratch[worker]
 
     # ------------------------------------------------------------- parallelism
     def map(self, fn, items: int) -> None:
+        """Run ``fn(0, item)`` for ``item`` in ``range(items)``, in order: one worker per rank."""
         for i in range(items):
             fn(0, i)
 
     map_transforms = map
 
     def map_slabs(self, fn) -> None:
+        """Run ``fn(0, slice(None))`` once: the rank's whole block is one slab."""
         fn(0, slice(None))
 
     # -------------------------------------------------------------- transforms
     def forward_one(self, r: np.ndarray, c: np.ndarray, worker: int = 0) -> None:
+        """Unnormalised real-to-complex transform of one field's block ``r`` into ``c`` (collective)."""
         self.transforms += 1
         self.fft.forward(r, c, normalize=False)
 
     def inverse_one(self, c: np.ndarray, r: np.ndarray, worker: int = 0) -> None:
+        """Unnormalised complex-to-real transform of one field's block ``c`` into ``r`` (collective)."""
         self.transforms += 1
         self.fft.backward(c, r, normalize=False)
 
@@ -147,22 +155,29 @@ class DistributedBackend:
         return _each(self.inverse_one, spec, out)
 
     def export_wisdom(self) -> bytes:
+        """Empty bytes: the ranks' ``estimate`` plans need no wisdom to be reproduced."""
         return b""
 
     # -------------------------------------------------------------- reductions
     def global_sum(self, a: np.ndarray) -> float:
+        """Sum over the whole field: the sum over ranks of each block's sum, on every rank."""
         return float(self.comm.allreduce_sum(float(np.sum(a))))
 
     def global_max(self, a: np.ndarray) -> float:
+        """Maximum over the whole field, on every rank (an empty block counts as ``-inf``)."""
         local = float(np.max(a)) if np.size(a) else -np.inf
         return float(self.comm.allreduce_max(local))
 
     def sum_over_ranks(self, a: np.ndarray) -> np.ndarray:
+        """Element-wise sum over ranks of per-rank partial arrays (a spectrum, histogram counts), on every rank."""
         return self.comm.allreduce_sum(np.asarray(a))
 
     # ------------------------------------------------------ whole-grid work
     def enforce_hermitian(self, c: np.ndarray) -> None:
-        """:meth:`SpectralGrid.enforce_hermitian` on blocks: the two planes are gathered (``3 N^2`` values)."""
+        """Make the ``n_z = 0`` and Nyquist planes Hermitian, in place, on this rank's block.
+
+        :meth:`stocoll.grid.SpectralGrid.enforce_hermitian` on blocks: the two planes are gathered (``3 N^2`` values).
+        """
         whole = self.whole
         (a0, b0), (a1, b1), (a2, b2) = self.grid.spectral_block
         mi, mj = whole.hermitian_mirror
@@ -221,9 +236,10 @@ class DistributedBackend:
         return self.comm.comm.scatter(parts, root=0)
 
     def describe(self) -> str:
+        """One-line description: decomposition, process grid and FFT library."""
         layout = "x".join(map(str, self.process_grid))
         return (f"mpi4py-fft {self.decomposition} ({layout} ranks), {self.library} estimate plans, "
                 f"one thread per rank")
 
     def close(self) -> None:
-        pass
+        """Nothing to release (the mpi4py-fft plans go with the object)."""

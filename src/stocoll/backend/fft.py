@@ -101,6 +101,7 @@ class SerialBackend:
         return self._empty(tuple(lead) + self.grid.spectral_shape, np.complex128)
 
     def zeros_spectral(self, *lead: int) -> np.ndarray:
+        """Zeroed aligned complex128 array of shape ``(*lead, N, N, N//2+1)``."""
         a = self.empty_spectral(*lead)
         a[...] = 0
         return a
@@ -217,6 +218,7 @@ class SerialBackend:
 
     @staticmethod
     def global_max(a: np.ndarray) -> float:
+        """Maximum over the whole field."""
         return float(np.max(a))
 
     @staticmethod
@@ -226,7 +228,10 @@ class SerialBackend:
 
     # ------------------------------------------------------ whole-grid work
     def enforce_hermitian(self, c: np.ndarray) -> None:
-        """Make the ``n_z = 0`` and Nyquist planes Hermitian, in place (:meth:`SpectralGrid.enforce_hermitian`)."""
+        """Make the ``n_z = 0`` and Nyquist planes Hermitian, in place.
+
+        See :meth:`stocoll.grid.SpectralGrid.enforce_hermitian`.
+        """
         self.grid.enforce_hermitian(c)
 
     @staticmethod
@@ -252,10 +257,12 @@ class SerialBackend:
         return c_global
 
     def describe(self) -> str:
+        """One-line description: FFT library, planner, worker count and how the workers share the transforms."""
         how = "one thread per transform" if self.parallelism == "components" else "threads inside each transform"
         return f"{self.library} ({self.planner} plans, {self.threads} worker{'s' if self.threads > 1 else ''}, {how})"
 
     def close(self) -> None:
+        """Shut the worker thread pool down (waiting for running work); the backend is not used afterwards."""
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None

@@ -1,4 +1,4 @@
-"""Particle–particle collisions: the collision models (registry :data:`COLLISION_MODELS`) and their parts.
+"""Particle–particle collisions: the models (:data:`~stocoll.collisions.COLLISION_MODELS`) and their parts.
 
 - ``none``: :class:`~stocoll.particles.cloud.FreeMotion`;
 - ``dps``: :class:`DeterministicCollisions`, hard spheres resolved in time order (LES–DPS);

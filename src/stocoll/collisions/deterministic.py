@@ -33,11 +33,12 @@ class DeterministicCollisions(CollisionModel):
 
     @classmethod
     def from_config(cls, cloud_config) -> "DeterministicCollisions":
+        """The model of a cloud from its configuration section (its ``restitution``)."""
         return cls(cloud_config.restitution)
 
     @classmethod
     def check_config(cls, cloud_config) -> None:
-        """Refuse a restitution below :data:`~stocoll.collisions.dps.MIN_RESTITUTION` (inelastic collapse)."""
+        """Refuse a restitution below ``stocoll.collisions.dps.MIN_RESTITUTION`` (0.1: inelastic collapse)."""
         if cloud_config.restitution < MIN_RESTITUTION:
             raise ValueError(
                 f"cloud {cloud_config.name!r}: restitution = {cloud_config.restitution:g} with deterministic "
@@ -46,6 +47,7 @@ class DeterministicCollisions(CollisionModel):
                 f"cannot resolve; allowed: restitution in [{MIN_RESTITUTION:g}, 1] for collisions = 'dps'")
 
     def describe(self) -> str:
+        """One-line description: ``DPS hard spheres`` and the restitution coefficient ``e_c``."""
         return f"DPS hard spheres, e_c = {self.restitution:g}"
 
     def __repr__(self) -> str:
@@ -79,7 +81,9 @@ class DeterministicCollisions(CollisionModel):
         return {"restitution": self.restitution}
 
     def state(self) -> dict:
+        """Checkpoint state: ``collision_seconds``, the wall seconds spent in collisions so far."""
         return {"collision_seconds": self.collision_seconds}
 
     def load_state(self, d: dict) -> None:
+        """Restore the state of :meth:`state` (``collision_seconds``, kept when absent)."""
         self.collision_seconds = float(d.get("collision_seconds", self.collision_seconds))

@@ -56,7 +56,7 @@ class LocalFrequency:
     ``f_c = g0 pi d_p^2 n_p(x1) |v1 - v2|``; ``n_p`` local (3x3x3 grid cells) or global.
 
     ``kernel`` names the kernel-backend function that runs it
-    (:func:`stocoll.collisions.stochastic.advance_lfa`).
+    (``stocoll.collisions.stochastic.advance_lfa``).
     """
 
     kernel = "stochastic_lfa"
@@ -66,6 +66,7 @@ class LocalFrequency:
         self.local = number_density == "local"
 
     def describe(self) -> str:
+        """``LFA`` and whether ``n_p`` is local (3x3x3 grid cells) or global."""
         return f"LFA ({'local' if self.local else 'global'} n_p)"
 
     def capacity_guess(self, gfa_probability: float, last_probability: float) -> float:
@@ -90,7 +91,7 @@ class LocalFrequency:
 @FREQUENCY_ALGORITHMS.register("gfa")
 class GlobalFrequency:
     """GFA (Eq. 45): one ``P = 1 - exp(-f_c dt)`` for the cloud; a partner only for accepted collisions
-    (:func:`stocoll.collisions.stochastic.advance_gfa`)."""
+    (``stocoll.collisions.stochastic.advance_gfa``)."""
 
     kernel = "stochastic_gfa"
     collision_kernel = "collide_gfa"
@@ -100,18 +101,23 @@ class GlobalFrequency:
         pass  # n_p is the cloud's: the LFA's local option does not apply
 
     def describe(self) -> str:
+        """``GFA``."""
         return "GFA"
 
     def capacity_guess(self, gfa_probability: float, last_probability: float) -> float:
+        """Collision probability per sub-step to size the record buffer: the GFA's ``P`` (Eq. 46)."""
         return gfa_probability
 
     def frequency(self, gfa_frequency: float, measured: float) -> float:
+        """The frequency [1/s] to compare with the sub-step (``dt < tau_c / 10``): the GFA's (Eq. 45)."""
         return gfa_frequency
 
     def kernel_arguments(self, model) -> tuple:
+        """The kernel's own arguments: none (the GFA's ``P`` is in the model's coefficients)."""
         return ()
 
     def collision_arguments(self, model) -> tuple:
+        """The collision-only kernel's own arguments: none."""
         return ()
 
 

@@ -17,11 +17,11 @@ class StochasticConfig(Section):
     """Settings of a stochastic collision model (``collisions = 'sop'`` or ``'csop'``; paper Sect. 2.5, 3).
 
     The statistics the model needs are estimated on-line from the cloud
-    (``'online'``) or given as numbers; see :mod:`stocoll.collisions.estimates`.
+    (``'online'``) or given as numbers; see ``stocoll.collisions.estimates``.
     Names (``frequency``, ``rpp_model``, ``g0``) resolve through the registries
-    :data:`~stocoll.collisions.frequency.FREQUENCY_ALGORITHMS`,
-    :data:`~stocoll.collisions.correlation.RPP_MODELS` and
-    :data:`~stocoll.collisions.frequency.G0_MODELS`.
+    :data:`~stocoll.collisions.FREQUENCY_ALGORITHMS`,
+    :data:`~stocoll.collisions.RPP_MODELS` and
+    :data:`~stocoll.collisions.G0_MODELS`.
     """
 
     frequency: str = _field(

@@ -381,7 +381,7 @@ class StochasticCollisions(CollisionModel):
     """A stochastic one-particle collision model of one cloud: inputs, estimates, kernel call and records.
 
     Subclasses name their partner model (``partner``: a key of
-    :data:`~stocoll.collisions.partner.PARTNER_MODELS`). Parameters: ``settings``
+    :data:`~stocoll.collisions.PARTNER_MODELS`). Parameters: ``settings``
     (:class:`~stocoll.collisions.settings.StochasticConfig`, or its fields as
     keywords), ``restitution`` ``e_c``, ``seed`` and ``stream`` (the cloud's
     name) of the random stream.
@@ -424,6 +424,9 @@ class StochasticCollisions(CollisionModel):
 
     @classmethod
     def from_config(cls, cloud_config) -> "StochasticCollisions":
+        """The model of a cloud from its configuration section: its ``stochastic`` settings, ``restitution``,
+        ``seed``, and its ``name`` as the random stream.
+        """
         return cls(cloud_config.stochastic, restitution=cloud_config.restitution, seed=cloud_config.seed,
                    stream=cloud_config.name)
 
@@ -446,6 +449,9 @@ class StochasticCollisions(CollisionModel):
                              f"(rpp_model {s.rpp_model!r}): {err}") from None
 
     def describe(self) -> str:
+        """One-line description: model and frequency algorithm (e.g. ``CSOP-LFA (local n_p)``), ``R_pp`` model,
+        ``g0`` model and restitution coefficient ``e_c``.
+        """
         s = self.settings
         return (f"{self.name.upper()}-{self.frequency.describe()}, R_pp {s.rpp_model}, g0 {s.g0}, "
                 f"e_c = {self.restitution:g}")
@@ -544,7 +550,8 @@ class StochasticCollisions(CollisionModel):
             self.coefs[e] = (a, b, c, collision_probability(f, self.dtp))
 
     def inputs(self) -> dict[str, float]:
-        """The model's inputs of the last step (:data:`STOCHASTIC_VARIABLES`)."""
+        """The model's inputs of the last step (the keys of ``output_variables``:
+        ``stocoll.collisions.stochastic.STOCHASTIC_VARIABLES``)."""
         return self.last_inputs
 
     def attributes(self) -> dict:
@@ -651,6 +658,10 @@ class StochasticCollisions(CollisionModel):
                         0.1 / frequency, frequency)
 
     def state(self) -> dict:
+        """Checkpoint state: the on-line estimates (whole cloud and cells), the count of unrecorded collisions,
+        the last measured collision probability per sub-step, the record buffer's capacity, whether the time step
+        was warned about, and the last fluid time scales ``T_L`` and Taylor time [s].
+        """
         return {"estimates": self.estimates.state(), "unrecorded": self.unrecorded,
                 "cells": self.cells.state() if self.cells is not None else {},
                 "last_probability": self._last_probability, "warned_dt": int(self._warned_dt),
@@ -658,6 +669,7 @@ class StochasticCollisions(CollisionModel):
                 "lagrangian_time": self.lagrangian_time, "taylor_time": self.taylor_time}
 
     def load_state(self, d: dict) -> None:
+        """Restore the state of :meth:`state` (after :meth:`bind`: the record buffer is resized to it)."""
         self.estimates.load_state(d["estimates"])
         if self.cells is not None:
             self.cells.load_state(d["cells"])

@@ -13,6 +13,7 @@ from .loading import (
 )
 from .schema import (
                       BoxConfig,
+                      FlowTimescalesConfig,
                       FluidConfig,
                       ForcingConfig,
                       InitialConfig,
@@ -26,7 +27,7 @@ from .schema import (
 )
 
 __all__ = ["ConfigError", "config_to_dict", "config_to_toml", "describe_parameters", "load_config",
-           "preset_description", "preset_names", "preset_text", "validate", "BoxConfig", "FluidConfig",
+           "preset_description", "preset_names", "preset_text", "validate", "BoxConfig", "FlowTimescalesConfig", "FluidConfig",
            "ForcingConfig", "InitialConfig", "ParticleCloudConfig", "NumericsConfig", "OutputConfig", "RunConfig",
            "Schedule",
            "SGSConfig", "SimulationConfig"]

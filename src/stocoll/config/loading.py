@@ -39,6 +39,7 @@ def preset_text(name: str) -> str:
 
 
 def preset_description(name: str) -> str:
+    """The ``description`` of a shipped preset (the top-level key of its TOML; empty when it has none)."""
     return str(tomllib.loads(preset_text(name)).get("description", ""))
 
 
@@ -47,7 +48,7 @@ def load_config(source: str | Path | Mapping[str, Any], overrides: Iterable[str]
 
     Parameters
     ----------
-    source : path, preset name, or mapping
+    source : path-like, preset name, or mapping
         A ``.toml`` file, the name of a shipped preset (see :func:`preset_names`),
         or a dict with the same structure.
     overrides : iterable of "dotted.key=value"
@@ -70,6 +71,10 @@ def validate_toml(text: str, where: str) -> SimulationConfig:
 
 
 def validate(data: Mapping[str, Any]) -> SimulationConfig:
+    """A validated :class:`SimulationConfig` from a mapping of the TOML structure.
+
+    Raises :class:`ConfigError` with one line per problem (the parameter, the value given and what is allowed).
+    """
     try:
         return SimulationConfig.model_validate(data)
     except ValidationError as err:

@@ -256,14 +256,19 @@ class Schedule(Section):
     start_time: float = _field(0.0, "s", "no action before this simulated time", ge=0, allow_inf_nan=False)
 
     def interval(self, dt: float) -> int:
+        """Steps between actions for the fluid time step ``dt`` [s]: ``every``, or ``every_time / dt`` rounded
+        (at least 1) when ``every_time`` is given; 0: off.
+        """
         if self.every_time is not None:
             return max(1, int(round(self.every_time / dt)))
         return self.every
 
     def first_step(self, dt: float) -> int:
+        """First step at which the action may happen for the time step ``dt`` [s]: ``ceil(start_time / dt)``."""
         return int(math.ceil(self.start_time / dt - 1e-9))
 
     def due(self, step: int, dt: float) -> bool:
+        """Whether the action happens at ``step``: on, ``step >= first_step(dt)`` and ``step % interval(dt) == 0``."""
         n = self.interval(dt)
         return n > 0 and step >= self.first_step(dt) and step % n == 0
 

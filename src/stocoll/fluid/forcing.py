@@ -39,24 +39,39 @@ class Forcing:
         return cls(**{k: getattr(config, k) for k in cls.parameters})
 
     def prepare(self, solver) -> None:
-        pass
+        """Set up for ``solver`` (its grid and backend) before the first step; the solver's constructor calls it.
+
+        Nothing here.
+        """
 
     def begin_step(self, solver, c, dt) -> None:
-        pass
+        """Once per step, with the coefficients ``c`` (3, N, N, N//2+1) [m/s] at the start of the step of ``dt`` [s].
+
+        Nothing here. On MPI ranks, ``c`` is the rank's block.
+        """
 
     def end_step(self, solver, c, dt) -> None:
-        pass
+        """Once per step, with the coefficients ``c`` (3, N, N, N//2+1) [m/s] at the end of the step of ``dt`` [s].
+
+        Nothing here. On MPI ranks, ``c`` is the rank's block.
+        """
 
     def add(self, solver, c_stage, rate) -> None:
-        pass
+        """At every Runge–Kutta stage: add the force [m/s^2] to the right-hand side ``rate``, in place.
+
+        ``c_stage`` the stage's coefficients [m/s] and ``rate`` its right-hand side, both (3, N, N, N//2+1) (on MPI
+        ranks, the rank's block). Nothing here.
+        """
 
     def state(self) -> dict:
+        """Checkpoint state: a dict of arrays and numbers (empty here)."""
         return {}
 
     def load_state(self, d: dict) -> None:
-        pass
+        """Restore the checkpoint state of :meth:`state` (nothing here)."""
 
     def describe(self) -> str:
+        """One-line human-readable description (here the scheme's ``name``)."""
         return self.name
 
 
@@ -139,6 +154,11 @@ class TriggeredForcing(Forcing):
         self._work_start = 0.0
 
     def prepare(self, solver) -> None:
+        """Find the band modes, those of this rank's block, and their wavevectors, weights and standard deviations;
+        draw the Ornstein–Uhlenbeck modes from their stationary distribution (seeded by ``seed``) and build ``v_trig``.
+
+        Raises ``ValueError`` when the band holds no resolved mode.
+        """
         grid = solver.grid
         whole = grid.whole
         i, j, l = band_modes(whole, self.kappa_min, self.kappa_max)
@@ -193,6 +213,10 @@ class TriggeredForcing(Forcing):
         self.v[...] = v * np.sqrt(self.amplitude**2 * self.target_energy / energy)
 
     def begin_step(self, solver, c, dt) -> None:
+        """Advance the Ornstein–Uhlenbeck modes by ``dt`` [s] and rebuild ``v_trig``; set the gain (Eq. 4)
+        ``(sqrt(q_wanted) - sqrt(q_computed)) / (sqrt(q_wanted) dt)`` [1/s] from the resolved energy of ``c``
+        (3, N, N, N//2+1) [m/s], the coefficients at the start of the step.
+        """
         a = np.exp(-dt / self.correlation_time)
         self.z *= a
         self.z += np.sqrt(1.0 - a * a) * self._draw()
@@ -208,18 +232,28 @@ class TriggeredForcing(Forcing):
         return solver.backend.global_sum(self._owned_weight * (np.conj(cf) * self._owned(self.v)).real)
 
     def end_step(self, solver, c, dt) -> None:
+        """The power injected over the step, ``injection`` [m^2/s^3]: the gain times ``<v_trig . u>``, averaged over
+        the start and the end ``c`` of the step (trapezoid: the force is frozen over the step).
+        """
         # the force is constant over the step: its work is g <v_trig . (u_n + u_n+1)/2> (trapezoid)
         self.injection = self.gain * 0.5 * (self._work_start + self._band_dot(solver, c))
 
     def add(self, solver, c_stage, rate) -> None:
+        """Add ``gain * v_trig`` [m/s^2] to the band modes of ``rate`` (3, N, N, N//2+1), in place; the same
+        at every stage of the step.
+        """
         r = rate.reshape(3, -1)
         r[:, self.flat] += self.gain * self._owned(self.v)
 
     def state(self) -> dict:
+        """Checkpoint state: the random generator's state, the Ornstein–Uhlenbeck modes ``z`` (3, modes), the gain
+        [1/s], the injected power [m^2/s^3] and ``<v_trig . u>`` [m^2/s^2] at the start of the step.
+        """
         return {"rng": generator_state_to_json(self.rng), "z": self.z.copy(),
                 "gain": self.gain, "injection": self.injection, "work_start": self._work_start}
 
     def load_state(self, d: dict) -> None:
+        """Restore the checkpoint state of :meth:`state` (after :meth:`prepare`) and rebuild ``v_trig`` from it."""
         generator_state_from_json(self.rng, str(d["rng"]))
         self.z[...] = d["z"]
         self.gain = float(d["gain"])
@@ -228,6 +262,9 @@ class TriggeredForcing(Forcing):
         self._shape_velocity()
 
     def describe(self) -> str:
+        """One-line description: target energy, band and its mode count, correlation time, spectrum exponent and
+        amplitude.
+        """
         return (f"triggered (Eq. 4): q_wanted={self.target_energy:g} m^2/s^2, band "
                 f"{self.kappa_min:g}..{self.kappa_max:g} 1/m ({self.modes} modes), "
                 f"T_trig={self.correlation_time:g} s, E(k)~k^{self.spectrum_exponent:.3g}, "
@@ -254,6 +291,11 @@ class LinearForcing(Forcing):
         self.injection = 0.0
 
     def add(self, solver, c_stage, rate) -> None:
+        """Add ``A c_stage`` [m/s^2] to ``rate`` (both (3, N, N, N//2+1)), in place.
+
+        ``A`` [1/s] is chosen for this stage so that ``dq/dt = (q_target - q) / T_relax`` (nothing is added when the
+        stage's energy ``q`` is 0); the injected power is ``2 A q`` [m^2/s^3].
+        """
         q = solver.kinetic_energy(c_stage)
         if q <= 0.0:
             self.coefficient = 0.0
@@ -266,13 +308,16 @@ class LinearForcing(Forcing):
         solver.backend.map_slabs(lambda w, sl: kernels.add_scaled(rate[:, sl], c_stage[:, sl], a))
 
     def state(self) -> dict:
+        """Checkpoint state: the last coefficient ``A`` [1/s] and injected power ``2 A q`` [m^2/s^3]."""
         return {"coefficient": self.coefficient, "injection": self.injection}
 
     def load_state(self, d: dict) -> None:
+        """Restore the checkpoint state of :meth:`state`."""
         self.coefficient = float(d["coefficient"])
         self.injection = float(d["injection"])
 
     def describe(self) -> str:
+        """One-line description: target energy [m^2/s^2] and relaxation time [s]."""
         return f"linear (Lundgren): q_target={self.target_energy:g} m^2/s^2, T_relax={self.relaxation_time:g} s"
 
 

@@ -52,10 +52,12 @@ class NoSGS:
 
     @classmethod
     def from_config(cls, config, spacing: float) -> "NoSGS":
+        """The model from the ``[sgs]`` section (nothing to read: ``config`` and ``spacing`` are unused)."""
         return cls()
 
     @property
     def cdelta2(self) -> None:
+        """Always ``None`` (no sub-grid stress, so the right-hand side skips the strain transforms)."""
         return None
 
 

@@ -55,7 +55,8 @@ class FluidSolver:
     viscosity : float
         Kinematic viscosity ``nu = mu_f / rho_f`` [m^2/s], >= 0.
     sgs : Smagorinsky or NoSGS
-    forcing : forcing component (see :mod:`.forcing`)
+    forcing : Forcing
+        The forcing scheme (see :class:`~stocoll.fluid.Forcing`).
     scheme : str or ButcherTableau
         ``"RK3"`` (default) or ``"RK4"``.
     dt : float
@@ -277,4 +278,5 @@ class FluidSolver:
         return self.backend.global_max(np.abs(out))
 
     def is_finite(self) -> bool:
+        """Whether the state is finite: its resolved kinetic energy (all coefficients, all ranks) is not NaN or Inf."""
         return bool(np.isfinite(self.kinetic_energy()))

@@ -43,6 +43,7 @@ class ButcherTableau:
 
     @property
     def stages(self) -> int:
+        """Number of stages of the scheme."""
         return len(self.b)
 
     def check(self) -> None:

@@ -62,6 +62,11 @@ def save_checkpoint(path: str | Path, state: dict) -> None:
 
 
 def load_checkpoint(path: str | Path) -> dict:
+    """The state written by :func:`save_checkpoint`, as nested dicts (0-d arrays as Python scalars, bytes restored).
+
+    Raises ``FileNotFoundError`` when there is no file at ``path``, and
+    ``stocoll.io.checkpoint.CheckpointError`` when it is truncated, corrupt or of another format version.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {path}")

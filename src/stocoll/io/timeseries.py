@@ -22,7 +22,8 @@ class TimeSeries:
 
     Parameters
     ----------
-    variables : dict name -> (units, long_name)
+    variables : dict
+        ``name -> (units, long_name)`` of the scalars recorded.
     """
 
     def __init__(self, variables: dict[str, tuple[str, str]]):
@@ -35,21 +36,31 @@ class TimeSeries:
         self.spectra: list[np.ndarray] = []
 
     def append(self, step: int, time: float, values: dict[str, float]) -> None:
+        """Record the scalars of fluid step ``step`` at ``time`` [s]; ``values`` maps variable names to numbers
+        (a variable missing from it is recorded as NaN).
+        """
         self.step.append(int(step))
         self.time.append(float(time))
         for k in self.variables:
             self.values[k].append(float(values.get(k, np.nan)))
 
     def append_spectrum(self, step: int, time: float, spectrum: np.ndarray) -> None:
+        """Record a copy of an energy spectrum [m^3/s^2] of step ``step`` at ``time`` [s], one value per
+        wavenumber shell.
+        """
         self.spectrum_step.append(int(step))
         self.spectrum_time.append(float(time))
         self.spectra.append(np.asarray(spectrum, dtype=float).copy())
 
     def column(self, name: str) -> np.ndarray:
+        """The recorded values of the variable ``name``, one per :meth:`append`, as an array."""
         return np.asarray(self.values[name])
 
     # ------------------------------------------------------------ state
     def state(self) -> dict[str, np.ndarray]:
+        """Checkpoint state (a dict of arrays): steps, times and each variable's values (``v_<name>``); the
+        spectra's steps, times and values (one row per sample).
+        """
         d = {"step": np.asarray(self.step, dtype=np.int64), "time": np.asarray(self.time)}
         for k, v in self.values.items():
             d[f"v_{k}"] = np.asarray(v)
@@ -59,6 +70,9 @@ class TimeSeries:
         return d
 
     def load_state(self, d) -> None:
+        """Restore the checkpoint state of :meth:`state`; a variable the checkpoint does not hold is NaN at the
+        samples recorded before.
+        """
         self.step = [int(x) for x in d["step"]]
         self.time = [float(x) for x in d["time"]]
         for k in self.variables:  # a variable the checkpoint's run did not record: missing (NaN) until now
@@ -97,6 +111,7 @@ class TimeSeries:
         return ds
 
     def write(self, path: str | Path, kappa: np.ndarray | None, attrs: dict, extra: dict | None = None) -> None:
+        """Write everything recorded to the netCDF file ``path``, atomically (the arguments of :meth:`to_dataset`)."""
         ds = self.to_dataset(kappa, attrs, extra)
         with atomic_write(path) as tmp:
             ds.to_netcdf(tmp, engine="h5netcdf")

@@ -31,9 +31,9 @@ class StepContext:
 
     ``velocity`` (3, N, N, N) the frozen fluid velocity at ``t_n`` [m/s] (on MPI ranks, the rank's
     block with its ghost layer); ``frame`` the grid points it holds, ``(N, origin_0, origin_1, origin_2)``
-    (:func:`stocoll.particles.kernels.trilinear`; ``None``: the whole field); ``inv_dx = N / L`` [1/m]; ``length`` ``L`` [m]; ``dt`` the particle sub-step
-    [s] and ``substeps`` their number; ``step`` the fluid step index ``n`` and
-    ``time`` ``t_n`` [s]; ``kernels`` the kernel backend (:mod:`stocoll.kernels`).
+    (``stocoll.particles.kernels.trilinear``; ``None``: the whole field); ``inv_dx = N / L`` [1/m];
+    ``length`` ``L`` [m]; ``dt`` the particle sub-step [s] and ``substeps`` their number; ``step`` the
+    fluid step index ``n`` and ``time`` ``t_n`` [s]; ``kernels`` the kernel backend (:mod:`stocoll.kernels`).
     """
 
     velocity: np.ndarray
@@ -52,6 +52,7 @@ class StepContext:
 
     @property
     def grid_points(self) -> int:
+        """Grid points per side ``N`` of the whole field (the first word of ``frame``)."""
         return int(self.frame[0])
 
 
@@ -72,6 +73,7 @@ class FreeMotion:
 
     @classmethod
     def from_config(cls, cloud_config) -> "FreeMotion":
+        """The model of a cloud from its configuration section (nothing to read)."""
         return cls()
 
     def bind(self, cloud, length: float, grid_points: int, dt: float, substeps: int) -> None:
@@ -81,11 +83,14 @@ class FreeMotion:
         """Start from the cloud's initial state (after :meth:`bind`)."""
 
     def advance(self, cloud, ctx: StepContext) -> list:
+        """One fluid step of the cloud: its mover's ``ctx.substeps`` sub-steps of ``ctx.dt`` [s] on the frozen
+        ``ctx.velocity``; no collisions, so no records (an empty list).
+        """
         cloud.mover.advance(cloud, ctx)
         return []
 
     def set_flow(self, lagrangian_time: float, taylor_time: float) -> None:
-        pass
+        """The fluid's Lagrangian and Taylor times [s], for the models that need them: unused here."""
 
     def inputs(self) -> dict[str, float]:
         """Values of ``output_variables`` after the last step."""
@@ -96,12 +101,14 @@ class FreeMotion:
         return {}
 
     def state(self) -> dict:
+        """Checkpoint state: a dict of arrays and numbers (empty here)."""
         return {}
 
     def load_state(self, d: dict) -> None:
-        pass
+        """Restore the checkpoint state of :meth:`state` (nothing here)."""
 
     def describe(self) -> str:
+        """One-line human-readable description of the model (``no collisions`` here)."""
         return "no collisions"
 
     def __repr__(self) -> str:
@@ -159,9 +166,11 @@ class ParticleCloud:
 
     @property
     def count(self) -> int:
+        """Number of particles ``n`` (on MPI ranks, this rank's)."""
         return int(self.ids.size)
 
     def volume_fraction(self, box_length: float) -> float:
+        """Volume fraction ``alpha_p`` of the cloud's spheres in the cube of side ``box_length`` [m]."""
         return volume_fraction(self.count, box_length, self.diameter)
 
     def set_fluid(self, density: float, viscosity: float) -> None:
@@ -220,6 +229,7 @@ class ParticleCloud:
             setattr(self, name, np.ascontiguousarray(np.concatenate([a] + [p[name] for p in parts], axis=-1)))
 
     def nbytes(self) -> int:
+        """Bytes held by the per-particle arrays (positions, velocities, fluid velocity seen, ids, coefficients)."""
         return sum(a.nbytes for a in (self.x, self.v, self.uf, self.ids, self.inv_tau_stokes, self.re_coef))
 
     def state(self) -> dict:
@@ -228,6 +238,9 @@ class ParticleCloud:
                 "re_coef": self.re_coef, "collision_model": self.collisions.state()}
 
     def load_state(self, d: dict) -> None:
+        """Restore the checkpoint state of :meth:`state`: the per-particle arrays (``x``, ``v``, ``uf`` (3, n),
+        ``ids``, ``inv_tau_stokes``, ``re_coef`` (n,)) and the collision model's state.
+        """
         self.x, self.v, self.uf = (np.ascontiguousarray(d[k]) for k in ("x", "v", "uf"))
         self.ids = np.asarray(d["ids"])
         self.inv_tau_stokes = np.asarray(d["inv_tau_stokes"], dtype=float)

@@ -10,7 +10,7 @@ physical blocks of a distributed field (slabs or pencils):
 - each rank reads the velocity of its block plus a ghost layer on each side
   of each split axis, ``below = s_below + margin`` and ``above = s_above + margin``
   planes, with the stencil's reach ``(s_below, s_above)`` (trilinear ``(0, 1)``,
-  tricubic ``(1, 2)``) and ``margin`` = :data:`MARGIN` cells for the particles'
+  tricubic ``(1, 2)``) and ``margin`` = ``MARGIN`` (1) cells for the particles'
   displacement within one fluid step (they migrate after each step);
 - after each fluid step :meth:`BlockDomain.migrate` sends every particle that
   left the block to its new owner (one all-to-all exchange), with all its
@@ -58,15 +58,17 @@ class WholeDomain:
         return velocity, None
 
     def keep_owned(self, cloud) -> None:
-        pass
+        """Keep every particle: one rank owns them all."""
 
     def migrate(self, cloud) -> int:
+        """No particle leaves the one rank: returns 0."""
         return 0
 
     def check_reach(self, cloud) -> None:
-        pass
+        """Nothing to check: the whole field is read, so no particle leaves a ghost layer."""
 
     def describe(self) -> str:
+        """One-line description: ``one rank``."""
         return "one rank"
 
 
@@ -182,7 +184,7 @@ class BlockDomain:
         return count
 
     def check_reach(self, cloud) -> None:
-        """Refuse a particle further than :data:`MARGIN` cells beyond this rank's block (raises GhostLayerError)."""
+        """Refuse a particle further than ``MARGIN`` (1) cells beyond this rank's block (raises GhostLayerError)."""
         worst = 0
         mine = self.blocks[self.rank]
         for ax in self.split:
@@ -241,6 +243,9 @@ class BlockDomain:
         g[part(hi, hi + self.above)] = recv
 
     def describe(self) -> str:
+        """One-line description: rank count, the axes the particles are split along, and the ghost layer's
+        planes below and above.
+        """
         axes = ", ".join("xyz"[a] for a in self.split) or "none"
         return (f"{self.ranks} ranks, particles split along {axes}; ghost layer {self.below} below, "
                 f"{self.above} above ({MARGIN} cell of displacement per step)")

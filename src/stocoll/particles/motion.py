@@ -42,7 +42,7 @@ def particle_number(volume_fraction: float, box_length: float, diameter: float) 
 
 
 def particle_count(volume_fraction: float, box_length: float, diameter: float) -> int:
-    """:func:`particle_number` rounded to the nearest integer."""
+    """``particle_number`` (``N = alpha_p L^3 / (pi d_p^3 / 6)`` of a volume fraction) rounded to an integer."""
     return int(round(particle_number(volume_fraction, box_length, diameter)))
 
 
@@ -108,7 +108,7 @@ class Mover:
     """How a cloud's particles move: a drag law, an interpolation and an integrator, by registered name.
 
     ``tracer``: the particles follow the fluid (``tau_p -> 0``): Stokes drag with
-    ``1/tau_p`` = :data:`TRACER_INV_TAU` and the exponential integrator, whatever
+    ``1/tau_p`` = ``TRACER_INV_TAU`` (1e12 1/s) and the exponential integrator, whatever
     ``drag`` and ``integrator`` say, and the velocity set to the fluid's after each step.
     """
 
@@ -124,6 +124,7 @@ class Mover:
 
     @property
     def drag_law(self):
+        """The drag-law component in use (Stokes drag for tracers, whatever ``drag`` says)."""
         return DRAG_LAWS[self.drag if not self.tracer else "stokes"]
 
     @property
@@ -133,6 +134,9 @@ class Mover:
         return INTERPOLATIONS[self.interpolation].code, self.drag_law.code, INTEGRATORS[integrator].code
 
     def describe(self) -> str:
+        """One-line description: drag law, interpolation and integrator (``tracers`` and the interpolation for
+        tracers).
+        """
         if self.tracer:
             return f"tracers, {self.interpolation}"
         return f"{self.drag}, {self.interpolation}, {self.integrator}"

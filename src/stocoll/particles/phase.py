@@ -107,10 +107,12 @@ class ParticlePhase:
 
     @property
     def count(self) -> int:
+        """Number of particles of all clouds (on MPI ranks, this rank's)."""
         return sum(c.count for c in self.clouds)
 
     @property
     def inv_dx(self) -> float:
+        """``N / L`` [1/m], the inverse grid spacing."""
         return self.n / self.length
 
     def initialize(self, velocity: np.ndarray) -> None:
@@ -152,9 +154,14 @@ class ParticlePhase:
                 if c.collisions.collision_seconds is not None and c.name not in self.collision_time_unknown}
 
     def state(self) -> dict:
+        """Checkpoint state: the wall seconds spent on each cloud, and each cloud's state by name."""
         return {"seconds": dict(self.seconds), **{c.name: c.state() for c in self.clouds}}
 
     def load_state(self, d: dict) -> None:
+        """Restore the checkpoint state of :meth:`state`: every cloud's state and the seconds spent on it.
+
+        The collision time of a cloud is marked unknown when the checkpoint (of an earlier version) did not keep it.
+        """
         self.seconds.update({k: float(v) for k, v in d.get("seconds", {}).items()})
         saved = {k: float(v) for k, v in d.get("contact_seconds", {}).items()}  # checkpoints of earlier versions
         for cloud in self.clouds:

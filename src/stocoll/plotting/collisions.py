@@ -10,8 +10,8 @@ from .style import pyplot
 
 
 def plot_collisions(run_dir: Path, out: Path) -> list[Path]:
-    """Collision frequency over time beside Eq. 45, PDFs of |w|, of the collision angle, of the colliding
-    particles' slip (Fig. 8), of (b/d_p)^2, and the impact points of the first cloud (Fig. 4)."""
+    """Collision frequency over time beside Eq. 45, PDFs of ``|w|``, of the collision angle, of the colliding
+    particles' slip (Fig. 8), of ``(b/d_p)^2``, and the impact points of the first cloud (Fig. 4)."""
     import xarray as xr
 
     sets = []

@@ -67,6 +67,13 @@ class FluidStatistics:
         self.autocorrelation = autocorrelation
 
     def compute(self, solver) -> dict[str, float]:
+        """The statistics of the module docstring for the solver's current state, name -> value.
+
+        The names, units and meanings are those of ``stocoll.statistics.fluid.FLUID_VARIABLES`` (``q_f2`` [m^2/s^2],
+        ``eps`` [m^2/s^3], ``eta`` [m], ...). ``eulerian_integral_time`` [s] comes from the attached autocorrelation
+        (NaN without one); a quantity undefined for the state (no energy, no dissipation) is NaN or inf. On MPI
+        ranks every rank gets the same values (collective).
+        """
         nu = solver.viscosity
         grid = solver.grid
         q = solver.kinetic_energy()
@@ -167,10 +174,14 @@ class RunningAutocorrelation:
         return float(np.trapezoid(r, tau))
 
     def state(self) -> dict:
+        """Checkpoint state: the ring buffer of the last samples (lags, 3, m), the sums and counts per lag, and
+        the number of samples so far.
+        """
         return {"buffer": self.buffer.copy(), "sums": self.sums.copy(), "counts": self.counts.copy(),
                 "samples": self.samples}
 
     def load_state(self, d: dict) -> None:
+        """Restore the checkpoint state of :meth:`state` (of an estimator with the same ``lags`` and ``m``)."""
         self.buffer[...] = d["buffer"]
         self.sums[...] = d["sums"]
         self.counts[...] = d["counts"]
