@@ -80,6 +80,11 @@ napoleon_use_rtype = False
 napoleon_use_ivar = True  # "Attributes" sections as fields: no second description beside the autodoc one
 napoleon_preprocess_types = False
 
+# equations: MathJax 3 from its CDN; for reading offline, point this at a local MathJax 3 ``tex-chtml.js``
+# (MathJax 2, as Debian's libjs-mathjax, ignores MyST's math markup)
+if os.environ.get("STOCOLL_DOCS_MATHJAX"):
+    mathjax_path = os.environ["STOCOLL_DOCS_MATHJAX"]
+
 html_theme = "pydata_sphinx_theme"
 html_title = "stocoll"
 html_static_path = ["_static"]

@@ -43,8 +43,9 @@ def main(argv=None) -> dict:
     clouds = [cloud("dps", DeterministicCollisions(), args.count),
               cloud("sop-gfa", SOP(frequency="gfa", seed=7, stream="sop-gfa", **hold), args.count),
               cloud("csop-gfa", CSOP(frequency="gfa", seed=7, stream="csop-gfa", **hold), args.count)]
+    start = min(0.15, args.stop_time / 2)  # averages after the particles forget their initial velocity
     config = load_config("hit", [f"run.stop_time={args.stop_time}", f"numerics.grid_points={args.grid}",
-                                 "output.averages_start_time=0.15", "output.pdf_start_time=0.15"])
+                                 f"output.averages_start_time={start}", f"output.pdf_start_time={start}"])
     sim = Simulation(config, write=False, clouds=clouds)
     summary = sim.run(progress=False)
     print(f"{'cloud':10s} {'q_p^2':>9s} {'R_fp':>7s} {'f_c [1/s]':>10s} {'R_pp coll':>10s}")

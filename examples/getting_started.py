@@ -89,7 +89,9 @@ print(sorted(cloud.data_vars)[:12], "...")
 # The particles' kinetic energy beside the theory of Eq. 50 (half the
 # fluid–particle covariance, which the particles follow once they have
 # forgotten their initial velocity), and the fluid–particle correlation
-# ``R_fp`` (Eq. 21), the input of CSOP.
+# ``R_fp`` (Eq. 21), the input of CSOP. (At the paper's size, 624 270
+# particles averaged over 0.25–0.6 s, the committed full-scale reproduction
+# measures ``R_fp`` = 0.811 for this cloud against Table 3's 0.82.)
 import matplotlib.pyplot as plt
 
 fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.5), constrained_layout=True)
@@ -104,3 +106,14 @@ fig.savefig(png, dpi=100)
 flow.close()
 cloud.close()
 print(f"figure: {png}")
+
+# %%
+# Where next
+# ----------
+# - The same particles with every collision model on one flow:
+#   ``examples/compare_models.py``; the paper's four cases and its figures:
+#   ``stocoll reproduce --scale reduced``.
+# - Every parameter a configuration takes, with its unit, default and range:
+#   the configuration reference; every model it can name, with its
+#   equations: the models page.
+# - A collision model of your own: ``examples/custom_collision_model.py``.

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import re
 from pathlib import Path
 
 from docutils import nodes
+from sphinx import addnodes
 from docutils.statemachine import StringList
 from sphinx.util import logging
 from sphinx.util.docutils import SphinxDirective
@@ -24,7 +26,7 @@ DOCS = Path(__file__).resolve().parents[1]
 EXAMPLE_ARGUMENTS = {
     "getting_started.py": ["--count", "20000", "--stop-time", "0.1", "--grid", "32",
                            "--output", str(DOCS / "_build" / "example-runs" / "getting-started")],
-    "compare_models.py": ["--count", "20000", "--stop-time", "0.1", "--grid", "32"],
+    "compare_models.py": ["--count", "20000", "--stop-time", "0.2", "--grid", "32"],
     "collisions_from_numpy.py": ["--particles", "20000", "--steps", "60"],
     "custom_collision_model.py": [],
 }
@@ -57,17 +59,60 @@ def _target(obj) -> str | None:
     return None
 
 
-def _component(obj) -> tuple[str, str]:
+def _inline(text: str) -> list[nodes.Node]:
+    """``literal`` spans of a docstring line as literal nodes, the rest as text."""
+    text = re.sub(r":[\w:]+:`~?([^`]+)`", lambda m: "``" + m.group(1).rsplit(".", 1)[-1] + "``", text)
+    out = []
+    for i, part in enumerate(re.split(r"``(.+?)``", text)):
+        if part:
+            out.append(nodes.literal(text=part) if i % 2 else nodes.Text(part))
+    return out
+
+
+def _xref(target: str, role: str) -> nodes.Node:
+    """A reference to a documented Python object, shown by its last name."""
+    ref = addnodes.pending_xref("", refdomain="py", reftype=role, reftarget=target, refexplicit=False,
+                                refwarn=True)
+    ref += nodes.literal(text=target.rsplit(".", 1)[-1], classes=["xref", "py", f"py-{role}"])
+    return ref
+
+
+def _component(obj) -> tuple[list[nodes.Node], list[nodes.Node]]:
     """(component cell, description cell) of one registry entry."""
     if not (inspect.isclass(obj) or inspect.isfunction(obj)):  # an instance: a tableau, a kernel set
         kind = type(obj)
         target = _target(kind)
-        cell = f":py:class:`~{target}`" if target else f"``{kind.__qualname__}``"
-        return f"{cell} ``{getattr(obj, 'name', '')}``", getattr(obj, "reference", None) or _summary(kind)
+        cell = [_xref(target, "class") if target else nodes.literal(text=kind.__qualname__),
+                nodes.Text(" "), nodes.literal(text=str(getattr(obj, "name", "")))]
+        return cell, _inline(getattr(obj, "reference", None) or _summary(kind))
     target = _target(obj)
-    role = "py:class" if inspect.isclass(obj) else "py:func"
-    cell = f":{role}:`~{target}`" if target else f"``{obj.__module__}.{obj.__qualname__}``"
-    return cell, _summary(obj)
+    if target:
+        cell = [_xref(target, "class" if inspect.isclass(obj) else "func")]
+    else:
+        cell = [nodes.literal(text=obj.__qualname__)]
+    return cell, _inline(_summary(obj))
+
+
+def _table(header: list[str], rows: list[list[list[nodes.Node]]], widths: list[int]) -> nodes.table:
+    table = nodes.table()
+    group = nodes.tgroup(cols=len(header))
+    table += group
+    group += [nodes.colspec(colwidth=w) for w in widths]
+
+    def row(cells):
+        r = nodes.row()
+        for content in cells:
+            entry = nodes.entry()
+            entry += nodes.paragraph("", "", *content)
+            r += entry
+        return r
+
+    head = nodes.thead()
+    head += row([[nodes.Text(h)] for h in header])
+    body = nodes.tbody()
+    body += [row(cells) for cells in rows]
+    group += [head, body]
+    return table
 
 
 class RegistryTable(SphinxDirective):
@@ -78,16 +123,13 @@ class RegistryTable(SphinxDirective):
 
     def run(self):
         registry = _resolve(self.arguments[0])
-        lines = [".. list-table::", "   :header-rows: 1", "   :widths: 18 32 50", "",
-                 "   * - name", "     - component", "     - what it is"]
+        rows = []
         for name, obj in registry.items():
             cell, what = _component(obj)
-            lines += [f"   * - ``{name}``", f"     - {cell}", f"     - {what}"]
+            rows.append([[nodes.literal(text=name)], cell, what])
         para = nodes.paragraph()
         para += [nodes.Text("configuration key: "), nodes.literal(text=registry.parameter)]
-        container = nodes.container()
-        self.state.nested_parse(StringList(lines, source=self.arguments[0]), self.content_offset, container)
-        return [para, *container.children]
+        return [para, _table(["name", "component", "what it is"], rows, [18, 32, 50])]
 
 
 class PublicData(SphinxDirective):
