@@ -1,4 +1,4 @@
-"""The distributed fluid and particles against serial runs of the same inputs, on 2, 3 and 4 ranks.
+"""The distributed fluid, particles and stochastic collisions against serial runs of the same inputs, on 2-4 ranks.
 
 Each case runs a script of this folder under ``mpiexec -n P`` (4 ranks
 oversubscribe a 2-core machine) and once without a launcher (the serial
@@ -75,6 +75,32 @@ def test_particles_in_a_frozen_field_are_bitwise_the_serial_ones(serial_particle
         assert got[f"{cloud}_counts"].size == ranks and got[f"{cloud}_counts"].min() > 0
         for k in ("x", "v", "uf"):
             np.testing.assert_array_equal(got[f"{cloud}_{k}"], serial_particles[f"{cloud}_{k}"])
+
+
+@pytest.fixture(scope="module")
+def serial_stochastic(tmp_path_factory):
+    return run("stochastic_run.py", tmp_path_factory.mktemp("serial") / "stochastic.npz", 30)
+
+
+@needs_mpi
+@pytest.mark.parametrize("ranks,layout", [(2, "slab"), (3, "slab"), (4, "pencil")])
+def test_stochastic_collisions_on_ranks_are_the_serial_ones(serial_stochastic, tmp_path, ranks, layout):
+    """CSOP-GFA, CSOP-LFA (local n_p), SOP-LFA (global n_p), CSOP-GFA with per-cell estimates, 30 steps with
+    migration: the same collisions (counted over the ranks) and the serial states to round-off.
+
+    Every draw is keyed by the particle's id, so a rank decides what the serial run decides; only the
+    reductions (the estimates' moments, the LFA's cell counts are exact integers) add in another order, a
+    relative 1e-16 in ``R_fp`` and ``sigma_p``, which the partner velocities carry into ``v`` (|v| ~ 1 m/s).
+    """
+    got = run("stochastic_run.py", tmp_path / "stochastic.npz", 30, layout, ranks=ranks)
+    ref = serial_stochastic
+    assert got["migrated"] > 1000
+    for cloud in ("csop-gfa", "csop-lfa-local", "sop-lfa-global", "csop-gfa-cells"):
+        np.testing.assert_array_equal(got[f"{cloud}_ids"], np.arange(4000))
+        assert got[f"{cloud}_collisions"] == ref[f"{cloud}_collisions"] > 1000
+        assert np.abs(got[f"{cloud}_x"] - ref[f"{cloud}_x"]).max() < 1e-12   # [m], box 0.128 m
+        assert np.abs(got[f"{cloud}_v"] - ref[f"{cloud}_v"]).max() < 1e-11   # [m/s]
+        np.testing.assert_allclose(got[f"{cloud}_inputs"], ref[f"{cloud}_inputs"], rtol=1e-12, atol=1e-14)
 
 
 @needs_mpi

@@ -71,3 +71,34 @@ def test_mpiexec_without_the_extra_is_one_clear_error():
     assert proc.returncode != 0
     assert "started by mpiexec with 2 ranks, but mpi4py is not installed" in proc.stderr
     assert 'pip install -e ".[mpi]"' in proc.stderr
+
+
+class _TwoRanks:
+    """A stand-in domain of two ranks (one process): what ParticlePhase asks of a domain before any step."""
+
+    ranks = 2
+    rank = 0
+    comm = SerialComm()
+
+    def keep_owned(self, cloud):
+        pass
+
+
+def _phase_with(model):
+    from stocoll.kernels import kernel_backend
+    from stocoll.particles import Mover, ParticlePhase, make_cloud
+
+    c = make_cloud(200, 0.128, 1e-3, 50.0, seed=1, name="c", mover=Mover("stokes", "trilinear", "verlet"),
+                   collisions=model)
+    c.set_fluid(1.2, 1.8e-5)
+    return ParticlePhase([c], length=0.128, grid_points=16, dt=1e-3, substeps=2, sort_every=0,
+                         kernels=kernel_backend(), domain=_TwoRanks())
+
+
+def test_phase_on_ranks_refuses_dps_and_takes_the_stochastic_models():
+    from stocoll.collisions import CSOP, SOP, DeterministicCollisions
+
+    with pytest.raises(ValueError, match="'dps' does not run across MPI ranks yet.*'sop', 'csop'"):
+        _phase_with(DeterministicCollisions())
+    for model in (SOP(frequency="gfa"), CSOP(frequency="lfa")):
+        assert _phase_with(model).clouds[0].collisions.runs_on_ranks

@@ -104,14 +104,18 @@ class CellStatistics:
         ijk = np.minimum((x * (self.side / self.length)).astype(np.int64), self.side - 1)
         return (ijk[0] * self.side + ijk[1]) * self.side + ijk[2]
 
-    def update(self, x: np.ndarray, v: np.ndarray, uf: np.ndarray, dt: float) -> None:
-        """Blend in the moments of the particles at ``x`` with velocities ``v`` seeing ``uf`` (all (3, n))."""
+    def update(self, x: np.ndarray, v: np.ndarray, uf: np.ndarray, dt: float, comm=None) -> None:
+        """Blend in the moments of the particles at ``x`` with velocities ``v`` seeing ``uf`` (all (3, n));
+        with ``comm``, of the particles of every rank."""
         cell = self.cell_of(x)
         m = self.side**3
         count = np.bincount(cell, minlength=m)
-        ok = count >= self.min_particles
         sample = np.stack([np.bincount(cell, weights=np.sum(a * b, axis=0), minlength=m)
                            for a, b in ((v, v), (uf, uf), (v, uf))], axis=1)
+        if comm is not None and comm.size > 1:
+            count = comm.allreduce_sum(count)
+            sample = comm.allreduce_sum(sample)
+        ok = count >= self.min_particles
         sample[ok] /= count[ok, None]
         fresh = ok & ~np.isfinite(self.moments[:, 0])
         self.moments[fresh] = sample[fresh]

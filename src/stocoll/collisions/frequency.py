@@ -158,18 +158,22 @@ def _box3(src, dst, axis):
 
 
 def block_counts(x: np.ndarray, length: float, n: int, work: np.ndarray | None = None,
-                 out: np.ndarray | None = None) -> np.ndarray:
+                 out: np.ndarray | None = None, comm=None) -> np.ndarray:
     """Particles in the 3x3x3 block of grid cells around each cell, shape (n, n, n) int32 (paper Fig. 5).
 
     ``x`` (3, m) positions in [0, L); cell ``(i, j, k)`` spans ``[i dx, (i+1) dx)``...
     A particle in cell ``c`` sees ``n_p = (out[c] - 1) / (27 dx^3)`` (itself excluded).
-    ``work`` and ``out`` may be given to avoid allocating.
+    ``work`` and ``out`` may be given to avoid allocating. With ``comm`` (a
+    :class:`~stocoll.parallel.MPIComm`), the particles of every rank are counted: the per-cell counts are
+    summed over the ranks (one reduction of ``n^3`` integers) before the blocks are formed.
     """
     if work is None:
         work = np.empty((n, n, n), dtype=np.int32)
     if out is None:
         out = np.empty((n, n, n), dtype=np.int32)
     _histogram(x, n / length, n, out)
+    if comm is not None and comm.size > 1:
+        out[...] = comm.allreduce_sum(out)
     _box3(out, work, 0)
     _box3(work, out, 1)
     _box3(out, work, 2)

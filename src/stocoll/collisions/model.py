@@ -15,7 +15,11 @@ what the layers above use:
 - ``hard_spheres``: whether the cloud's own particles must not overlap (checked
   with the statistics);
 - ``collision_seconds``: wall seconds spent in collisions, where they are
-  separable from the push (``None`` otherwise).
+  separable from the push (``None`` otherwise);
+- ``runs_on_ranks``: whether the model gives the same results with its
+  cloud's particles spread over MPI ranks (the ``comm`` of
+  :meth:`~CollisionModel.bind`); a model that does not declare it runs on
+  one rank only.
 
 Its state for a checkpoint is :meth:`~CollisionModel.state` /
 :meth:`~CollisionModel.load_state`; :meth:`~CollisionModel.bind` gives it the
@@ -59,6 +63,8 @@ class CollisionRecords:
 
 class CollisionModel(FreeMotion):
     """Base of collision models: by default the particles only move (see the module docstring)."""
+
+    runs_on_ranks = False
 
 
 COLLISION_MODELS.register("none", FreeMotion)

@@ -39,6 +39,7 @@ import zlib
 import numpy as np
 from numba import njit, prange
 
+from ..parallel import SerialComm
 from ..particles.kernels import CHUNK, drag_factor, push_one
 from ..particles.moments import cloud_moments
 from ..particles.motion import volume_fraction
@@ -392,6 +393,8 @@ class StochasticCollisions(CollisionModel):
     stochastic = True
     needs_flow_timescales = True
     output_variables = STOCHASTIC_VARIABLES
+    # partners are drawn per real particle from counters of its id; the estimates and counts are reduced
+    runs_on_ranks = True
 
     def __init__(self, settings: StochasticConfig | None = None, *, restitution: float = 1.0, seed: int = 0,
                  stream: str = "particles", **fields):
@@ -460,13 +463,17 @@ class StochasticCollisions(CollisionModel):
         return f"{type(self).__name__}(frequency={self.settings.frequency!r}, rpp_model={self.settings.rpp_model!r})"
 
     # -- binding to a cloud -------------------------------------------------------------------------
-    def bind(self, cloud, length: float, grid_points: int, dt: float, substeps: int) -> None:
+    def bind(self, cloud, length: float, grid_points: int, dt: float, substeps: int, comm=None) -> None:
         """Per-cloud constants and work arrays: box side ``length`` [m], grid points per side, fluid step
-        ``dt`` [s] and its particle ``substeps`` (again only when one of them changed)."""
-        if self._bound == (cloud.count, length, grid_points, dt, substeps):
+        ``dt`` [s] and its particle ``substeps`` (again only when one of them changed); ``comm`` the ranks the
+        cloud is spread over (its estimates, counts and number density are those of the whole cloud)."""
+        self.comm = comm if comm is not None else SerialComm()
+        total = int(self.comm.allreduce_sum(cloud.count))
+        if self._bound == (total, length, grid_points, dt, substeps):
             return
         s = self.settings
-        self._bound = (cloud.count, length, grid_points, dt, substeps)
+        self._bound = (total, length, grid_points, dt, substeps)
+        self.total = total
         self.diameter = cloud.diameter
         self.length = length
         self.n = grid_points
@@ -474,28 +481,38 @@ class StochasticCollisions(CollisionModel):
         self.substeps = substeps
         self.dtp = dt / substeps
         volume = length**3
-        self.number_density = s.weight * max(cloud.count - 1.0, 0.0) / volume  # partners: the other parcels
-        self.volume_fraction = volume_fraction(s.weight * cloud.count, length, cloud.diameter)
+        self.number_density = s.weight * max(total - 1.0, 0.0) / volume  # partners: the other parcels
+        self.volume_fraction = volume_fraction(s.weight * total, length, cloud.diameter)
         self.g0 = radial_distribution(s.g0, self.volume_fraction)
         self.inv_block_volume = 1.0 / (27.0 * (length / grid_points) ** 3)
         self.cells = (CellStatistics(s.estimate_cells, length, s.estimates_window, self._given)
                       if s.estimates == "cells" else None)
         self.coefs = np.zeros((1 if self.cells is None else s.estimate_cells**3, 4))
-        self.nchunks = (cloud.count + CHUNK - 1) // CHUNK
-        self.records = np.empty((RECORD_FIELDS, self.nchunks * self.capacity))
-        self.record_count = np.zeros(self.nchunks, dtype=np.int64)
-        self.sums = np.zeros((self.nchunks, 4))
+        self.nchunks = -1
+        self._size_work(cloud.count)
         shape = (grid_points,) * 3 if self.frequency.local else (0, 0, 0)
         self.counts = np.zeros(shape, dtype=np.int32)
         self._work = np.zeros(shape, dtype=np.int32)
 
+    def _size_work(self, count: int) -> None:
+        """Per-chunk work arrays for ``count`` particles (on MPI ranks the count changes as particles migrate)."""
+        nchunks = (count + CHUNK - 1) // CHUNK
+        if nchunks == self.nchunks:
+            return
+        self.nchunks = nchunks
+        self.records = np.empty((RECORD_FIELDS, self.nchunks * self.capacity))
+        self.record_count = np.zeros(self.nchunks, dtype=np.int64)
+        self.sums = np.zeros((self.nchunks, 4))
+
     # -- inputs -------------------------------------------------------------------------------------
     def initialize(self, cloud, kernels) -> None:
         """Start the on-line estimates from the initial state of the cloud (bound with :meth:`bind`)."""
-        vv, ff, vf, inv_tau, _, _ = cloud_moments(cloud, cloud.mover.drag_law)
-        self.estimates.update((vv, ff, vf, inv_tau), self.dt)
+        moments = cloud_moments(cloud, cloud.mover.drag_law)[:4] if cloud.count else (0.0,) * 4
+        if self.comm.size > 1:  # the whole cloud's means: the sums over the ranks over its count
+            moments = self.comm.allreduce_sum(np.array(moments) * cloud.count) / self.total
+        self.estimates.update(moments, self.dt)
         if self.cells is not None:
-            self.cells.update(cloud.x, cloud.v, cloud.uf, self.dt)
+            self.cells.update(cloud.x, cloud.v, cloud.uf, self.dt, self.comm)
 
     def set_flow(self, lagrangian_time: float, taylor_time: float) -> None:
         """Latest fluid time scales [s]: ``T_L`` for ``St_t`` and the Taylor time for Zaichik's ``z``."""
@@ -573,6 +590,8 @@ class StochasticCollisions(CollisionModel):
         if self._bound is None:  # used without a phase: meet the cloud now (dt_sub x substeps is dt to round-off)
             self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
         s = self.settings
+        comm = self.comm
+        self._size_work(cloud.count)
         step, time = ctx.step, ctx.time
         active = step >= s.start_step and time >= s.start_time - 1e-12
         names = ("a", "b", "c", "r_fp", "r_pp", "st_t", "q_p2", "f_gfa")
@@ -582,7 +601,7 @@ class StochasticCollisions(CollisionModel):
             guess = self.frequency.capacity_guess(max(prob, float(self.coefs[:, 3].max())), self._last_probability)
             self._ensure_capacity(1.5 * guess)
             if self.frequency.local:
-                ctx.kernels.block_counts(cloud.x, self.length, self.n, self._work, self.counts)
+                ctx.kernels.block_counts(cloud.x, self.length, self.n, self._work, self.counts, comm)
         else:
             self.coefs[:] = 0.0
             self._ensure_capacity(0.0)
@@ -592,15 +611,16 @@ class StochasticCollisions(CollisionModel):
                   (ZIG_K, ZIG_W, ZIG_F), self.records, self.record_count, self.sums, self.capacity)
         kernel = getattr(ctx.kernels, self.frequency.kernel)
         kernel(*common, *self.frequency.kernel_arguments(self))
-        total = int(self.record_count.sum())
+        here = int(self.record_count.sum())
         records = []
         if active:
-            records = self._collect(total, time)
-            self._last_probability = total / (cloud.count * self.substeps)
-            self._check_time_step(self.frequency.frequency(inp["f_gfa"], total / (cloud.count * self.dt)))
-        self.estimates.update(self.sums.sum(axis=0) / cloud.count, self.dt)
+            records = self._collect(here, time)
+            total = int(comm.allreduce_sum(here))  # the whole cloud's collisions
+            self._last_probability = total / (self.total * self.substeps)
+            self._check_time_step(self.frequency.frequency(inp["f_gfa"], total / (self.total * self.dt)))
+        self.estimates.update(comm.allreduce_sum(self.sums.sum(axis=0)) / self.total, self.dt)
         if self.cells is not None:
-            self.cells.update(cloud.x, cloud.v, cloud.uf, self.dt)
+            self.cells.update(cloud.x, cloud.v, cloud.uf, self.dt, comm)
         if not active:
             inp = dict.fromkeys(inp, math.nan)
         self.last_inputs = {"model_r_fp": inp["r_fp"], "model_r_pp": inp["r_pp"], "model_st_t": inp["st_t"],

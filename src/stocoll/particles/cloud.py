@@ -70,14 +70,17 @@ class FreeMotion:
     hard_spheres = False
     output_variables: dict[str, tuple[str, str]] = {}
     collision_seconds = None
+    runs_on_ranks = True
 
     @classmethod
     def from_config(cls, cloud_config) -> "FreeMotion":
         """The model of a cloud from its configuration section (nothing to read)."""
         return cls()
 
-    def bind(self, cloud, length: float, grid_points: int, dt: float, substeps: int) -> None:
-        """Meet the cloud before its first step: box side [m], grid points per side, fluid step [s], sub-steps."""
+    def bind(self, cloud, length: float, grid_points: int, dt: float, substeps: int, comm=None) -> None:
+        """Meet the cloud before its first step: box side [m], grid points per side, fluid step [s], sub-steps,
+        and the ranks its particles are spread over (``comm``: :class:`~stocoll.parallel.MPIComm`; ``None``
+        or :class:`~stocoll.parallel.SerialComm`: one rank holds them all)."""
 
     def initialize(self, cloud, kernels) -> None:
         """Start from the cloud's initial state (after :meth:`bind`)."""

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..parallel import SerialComm
+
 __all__ = ["BlockDomain", "WholeDomain", "GhostLayerError"]
 
 #: cells a particle may move beyond its rank's block within one fluid step
@@ -52,6 +54,7 @@ class WholeDomain:
     ranks = 1
     rank = 0
     migrated = 0
+    comm = SerialComm()
 
     def field(self, velocity: np.ndarray):
         """``(velocity, frame)`` the kernels read; here the field itself."""

@@ -16,7 +16,7 @@ import time as _time
 
 import numpy as np
 
-from .cloud import FreeMotion, ParticleCloud, StepContext
+from .cloud import ParticleCloud, StepContext
 from .domain import WholeDomain
 
 #: names the phase's checkpoint uses beside the clouds' (a cloud may not take them)
@@ -76,18 +76,18 @@ class ParticlePhase:
         self.domain = domain if domain is not None else WholeDomain()
         if self.domain.ranks > 1:
             for c in self.clouds:
-                if not isinstance(c.collisions, FreeMotion):
+                if not c.collisions.runs_on_ranks:
                     raise ValueError(
                         f"cloud {c.name!r}: collision model {c.collisions.name!r} does not run across MPI ranks "
-                        f"yet; on {self.domain.ranks} ranks only clouds without collisions (collisions = 'none') "
-                        f"run; run this case on one rank")
+                        f"yet; on {self.domain.ranks} ranks clouds without collisions ('none') and with the stochastic "
+                        f"models ('sop', 'csop') run; run this case on one rank")
                 self.domain.keep_owned(c)
         #: wall seconds spent advancing each cloud (push and collisions), for the cost of each model
         self.seconds: dict[str, float] = {c.name: 0.0 for c in self.clouds}
         #: clouds whose collision time is unknown (resumed from a checkpoint that did not keep it)
         self.collision_time_unknown: set[str] = set()
         for cloud in self.clouds:
-            cloud.collisions.bind(cloud, length, grid_points, dt, substeps)
+            cloud.collisions.bind(cloud, length, grid_points, dt, substeps, comm=self.domain.comm)
             cloud.sort_by_cell(grid_points, length, kernels)
 
     def __len__(self) -> int:
