@@ -16,8 +16,9 @@ number of ranks (one process without ``mpiexec`` runs the serial backend)::
     mpiexec -n 4 python examples/mpi_fluid_particles.py [--grid 64] [--count 100000] [--steps 100]
             [--decomposition auto|slab|pencil] [--out history.npz]
 
-Collisions and the driver's output (``stocoll run``) run on one rank: see the
-MPI page of the documentation. (The docs build shows this script without
+The same runs from a configuration with ``mpiexec -n 4 stocoll run case1``
+(which also writes the statistics files); DPS collisions run on one rank:
+see the MPI page of the documentation. (The docs build shows this script without
 running it; the tests run it on 1 and 2 ranks and compare.)
 """
 

@@ -60,13 +60,16 @@ def _execute(sim, progress) -> None:
 
 
 def _setup_logging(run_dir: Path | None, verbose: bool) -> None:
+    from .parallel import world
+
     root = logging.getLogger("stocoll")
     root.handlers.clear()
-    root.setLevel(logging.DEBUG if verbose else logging.INFO)
+    rank0 = world().is_root  # on MPI ranks rank 0 logs for all (every rank has the same reduced numbers)
+    root.setLevel((logging.DEBUG if verbose else logging.INFO) if rank0 else logging.CRITICAL)
     h = logging.StreamHandler(sys.stderr)
     h.setFormatter(logging.Formatter("%(message)s"))
     root.addHandler(h)
-    if run_dir is not None:
+    if run_dir is not None and rank0:
         run_dir.mkdir(parents=True, exist_ok=True)
         fh = logging.FileHandler(run_dir / "log.txt")
         fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
@@ -82,6 +85,14 @@ def _one_rank() -> None:
         check_single_rank()
     except RuntimeError as err:
         raise click.ClickException(str(err)) from None
+
+
+def _quiet_unless_rank0() -> None:
+    """On MPI ranks other than 0, leave with status 1 without a message: rank 0 prints the one message."""
+    from .parallel import world
+
+    if not world().is_root:
+        raise click.exceptions.Exit(1)
 
 
 def _load(config: str, overrides):
@@ -113,8 +124,9 @@ def main():
 @click.option("--plot/--no-plot", default=True, help="Draw the summary figures at the end.")
 @click.option("-v", "--verbose", is_flag=True)
 def run(config, overrides, run_dir, resume_dir, progress, plot, verbose, overwrite):
-    """Run CONFIG (a TOML file or a preset name; default: the 'demo' preset)."""
-    _one_rank()
+    """Run CONFIG (a TOML file or a preset name; default: the 'demo' preset).
+
+    Under ``mpiexec -n P`` the run is spread over P ranks (runs without DPS clouds; rank 0 writes the files)."""
     from .simulation import Simulation
 
     if resume_dir is not None:
@@ -132,16 +144,19 @@ def run(config, overrides, run_dir, resume_dir, progress, plot, verbose, overwri
         try:
             sim = Simulation(cfg, run_dir=run_dir, overwrite=overwrite)
         except _setup_errors() as err:
+            _quiet_unless_rank0()
             raise click.ClickException(str(err)) from None
         _setup_logging(sim.run_dir, verbose)
     _execute(sim, progress)
     if plot:
         from .plotting import plot_run
 
-        figures = plot_run(sim.run_dir)
-        for f in figures:
-            logging.getLogger("stocoll").info("figure: %s", f)
-    click.echo(f"output: {sim.run_dir.resolve()}")
+        if sim.writes:
+            figures = plot_run(sim.run_dir)
+            for f in figures:
+                logging.getLogger("stocoll").info("figure: %s", f)
+    if sim.writes:
+        click.echo(f"output: {sim.run_dir.resolve()}")
 
 
 @main.command()

@@ -61,6 +61,7 @@ from .io.snapshots import Snapshots
 from .kernels import kernel_backend
 from .parallel import world
 from .particles import Mover, ParticleCloud, ParticlePhase, make_cloud
+from .particles.domain import BlockDomain
 from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidStatistics, energy_spectrum
 from .statistics.recorder import CloudRecorder
 from .threads import set_threads
@@ -78,19 +79,57 @@ RUNNING_ESTIMATES = ("eulerian_integral_time",)
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
+def check_ranks(config: SimulationConfig, comm) -> None:
+    """Refuse, before any work, what does not run on ``comm.size`` MPI ranks: a collision model that does not
+    declare ``runs_on_ranks`` (DPS), a decomposition that does not fit the grid (raises ``ConfigError``)."""
+    if comm.size <= 1:
+        return
+    from .backend.distributed import DecompositionError, process_grid
+
+    for i, cc in enumerate(config.particles):
+        model = COLLISION_MODELS.resolve(cc.collisions)
+        if not getattr(model, "runs_on_ranks", False):
+            raise ConfigError(
+                f"particles.{i}.collisions = {cc.collisions!r} (cloud {cc.name!r}) does not run on several MPI "
+                f"ranks yet (started on {comm.size}); on ranks clouds without collisions and with the stochastic "
+                f"models ('sop', 'csop') run. Run this case without mpiexec.")
+    n = config.numerics
+    try:
+        process_grid(n.decomposition, comm.size, n.grid_points)
+    except DecompositionError as err:
+        raise ConfigError(str(err)) from None
+
+
+def _on_root(comm, action):
+    """``action()`` on rank 0, its result on every rank; an exception there is raised on every rank."""
+    result, error = None, None
+    if comm.is_root:
+        try:
+            result = action()
+        except Exception as err:  # noqa: BLE001 - re-raised on every rank below
+            error = err
+    if comm.size > 1:
+        result, error = comm.bcast((result, error if error is None else (type(error), str(error))))
+        if error is not None and not comm.is_root:
+            kind, message = error
+            error = kind(message) if isinstance(kind, type) and issubclass(kind, Exception) else RuntimeError(message)
+    if error is not None:
+        raise error
+    return result
+
+
 def check_single_rank() -> None:
     """Raise ``RuntimeError`` when started on several MPI ranks (or under ``mpiexec`` without the MPI extra).
 
     The distributed fluid (:class:`~stocoll.backend.distributed.DistributedBackend`) and particle phase
     (:class:`~stocoll.particles.domain.BlockDomain`) run on many ranks from the Python API; this driver's
-    output, checkpoints and collision models run on one, and N copies of it would write the same files.
+    reproductions (with DPS clouds) and reports run on one, and N copies of them would write the same files.
     """
     comm = world()
     if comm.size > 1:
         raise RuntimeError(
-            f"started on {comm.size} MPI ranks: the simulation driver (stocoll run, stocoll reproduce, Simulation) "
-            f"runs on one rank; the distributed fluid solver and particle phase run on many from the Python "
-            f"API (docs/mpi.md). Run without mpiexec.")
+            f"started on {comm.size} MPI ranks: this command runs on one rank (the reproduction's DPS clouds do "
+            f"not run on ranks yet; stocoll run does, for runs without DPS, docs/mpi.md). Run without mpiexec.")
 
 
 class ResumeError(ValueError):
@@ -219,9 +258,10 @@ class Simulation:
     def __init__(self, config: SimulationConfig | str | Path, run_dir: str | Path | None = None,
                  write: bool = True, *, clouds=None, forcing=None, sgs=None, overwrite: bool = False,
                  _wisdom: bytes | None = None, _resume: bool = False):
-        check_single_rank()
+        self.comm = world()
         if not isinstance(config, SimulationConfig):
             config = load_config(config)
+        check_ranks(config, self.comm)
         self.preflight = preflight(config)
         if self.preflight.errors:  # before any work: what cannot run
             raise ConfigError("configuration cannot run:\n" + "\n".join(f"  {e}" for e in self.preflight.errors))
@@ -230,24 +270,42 @@ class Simulation:
         n = config.numerics
         self.threads = set_threads(n.threads or None)
         self.box = PeriodicBox(config.box.length, n.grid_points)
-        self.grid = SpectralGrid(self.box)
-        self.backend = make_backend(self.grid, library=n.fft_library, threads=self.threads,
-                                    planner=n.fft_planner, wisdom=_wisdom, parallelism=n.fft_parallelism)
+        self.grid = SpectralGrid(self.box)  # the whole grid; the solver works on this rank's block of it
+        if self.comm.size > 1:
+            from .backend.distributed import DistributedBackend
+
+            self.backend = DistributedBackend(self.grid, self.comm, n.decomposition)
+        else:
+            self.backend = make_backend(self.grid, library=n.fft_library, threads=self.threads,
+                                        planner=n.fft_planner, wisdom=_wisdom, parallelism=n.fft_parallelism)
+        block = self.backend.grid
         self.kernels = kernel_backend(n.kernels)
-        self.fluid = FluidSolver(self.grid, self.backend, config.fluid.kinematic_viscosity,
+        self.fluid = FluidSolver(block, self.backend, config.fluid.kinematic_viscosity,
                                  sgs if sgs is not None else build_sgs(config, self.box),
                                  forcing if forcing is not None else build_forcing(config), n.scheme, n.time_step)
-        self.fluid.set_state(build_initial_field(config, self.grid, self.backend))
+        self.fluid.set_state(build_initial_field(config, block, self.backend))
         if clouds is None:
             clouds = [build_cloud(cc, config) for cc in config.particles]
         self.particles = None
         if clouds:
+            domain = None
+            if self.comm.size > 1:
+                try:
+                    domain = BlockDomain(self.comm, self.backend.physical_blocks, n.grid_points, self.box.length,
+                                         interpolations=[c.mover.codes[0] for c in clouds])
+                except ValueError as err:  # blocks thinner than the velocity's ghost layer
+                    raise ConfigError(f"numerics.grid_points = {n.grid_points} on {self.comm.size} ranks "
+                                      f"(numerics.decomposition = {n.decomposition!r}): {err}") from None
             self.particles = ParticlePhase(clouds, length=self.box.length, grid_points=n.grid_points,
                                            dt=n.time_step, substeps=n.particle_substeps,
-                                           sort_every=n.particle_sort_every, kernels=self.kernels)
+                                           sort_every=n.particle_sort_every, kernels=self.kernels, domain=domain)
+        #: particles of each cloud over all ranks (the count never changes: particles only migrate)
+        self.cloud_counts = {c.name: int(self.comm.allreduce_sum(c.count)) for c in (self.particles or [])}
+        if self.particles is not None:
             self.particles.initialize(self.fluid.velocity())
             for cloud in self.particles:
-                cloud.recorder = CloudRecorder(cloud, config.output, n.time_step, self.box.length)
+                cloud.recorder = CloudRecorder(cloud, config.output, n.time_step, self.box.length,
+                                               count=self.cloud_counts[cloud.name])
         self._last_particle_sample = 0
         self.total_steps = config.total_steps
         bound = cfl_bound(self.fluid.tableau, self.grid)
@@ -272,11 +330,13 @@ class Simulation:
             if _resume:
                 self.run_dir = Path(run_dir)
             elif run_dir is None:
-                self.run_dir = default_run_directory(config.run.output_dir, config.name)
+                self.run_dir = _on_root(self.comm, lambda: default_run_directory(config.run.output_dir, config.name))
             else:
-                self.run_dir = claim_run_directory(run_dir, overwrite)
+                self.run_dir = _on_root(self.comm, lambda: claim_run_directory(run_dir, overwrite))
+        #: whether this process writes the files (rank 0 of several; every rank computes)
+        self.writes = write and self.comm.is_root
         self.snapshots = (Snapshots(self.run_dir / "snapshots", config.output.snapshot_format, self.box.spacing)
-                          if write else None)
+                          if self.writes else None)
         self._stop_requested = 0  # the signal that asked the run to stop, or 0
         self._checkpoint_step: int | None = None  # the step of the last checkpoint written
 
@@ -312,7 +372,7 @@ class Simulation:
             f"  sgs        {c.sgs.model}" + (f" (C_S = {c.sgs.constant:g})" if c.sgs.model != "none" else ""),
             f"  forcing    {f.forcing.describe()}",
             f"  initial    {c.initial.kind}",
-            *[f"  particles  {cl.name}: {cl.count} " + ("tracers" if cl.mover.tracer else
+            *[f"  particles  {cl.name}: {self.cloud_counts[cl.name]} " + ("tracers" if cl.mover.tracer else
               f"x d_p = {cl.diameter:g} m, rho_p = {cl.density:g} kg/m^3, tau_St = "
               f"{cl.stokes_time(c.fluid.viscosity):.4g} s, {cl.mover.describe()}") + f"; {cl.collisions.describe()}"
               for cl in (self.particles or [])],
@@ -321,6 +381,9 @@ class Simulation:
             f"  run        {self.total_steps} steps to t = {self.total_steps * f.dt:g} s; "
             f"CFL warn {self.cfl_warn:.3g}, abort {self.cfl_abort:.3g}",
         ]
+        if self.comm.size > 1:
+            lines.append(f"  ranks      {self.comm.size} MPI ranks; particles by block "
+                         f"({self.particles.domain.describe() if self.particles is not None else 'none'})")
         if self.run_dir is not None:
             lines.append(f"  output     {self.run_dir}")
         return "\n".join(lines)
@@ -361,8 +424,13 @@ class Simulation:
         cloud's recorder.
         """
         f = self.fluid
+        ranks = self.comm.size > 1
+        c = self.backend.gather_spectral(f.c) if ranks else f.c
+        wholes = [self.particles.domain.gathered(cl) for cl in self.particles] if self.particles is not None else []
+        if not self.comm.is_root:
+            return None  # rank 0 holds the whole state; the others gave their parts
         d = {
-            "fluid": {"c": f.c, "time": f.time, "step": f.step_index},
+            "fluid": {"c": c, "time": f.time, "step": f.step_index},
             "forcing": f.forcing.state(),
             "series": self.series.state(),
             "run": {"version": __version__, "cfl_warned": self.cfl_warned, "fft_wisdom": self.backend.export_wisdom(),
@@ -374,6 +442,8 @@ class Simulation:
             d["timescale_autocorrelation"] = self.timescales.autocorrelation.state()
         if self.particles is not None:
             p = self.particles.state()
+            if ranks:  # every cloud whole, ordered by particle id
+                p.update({w.name: w.state() for w in wholes})
             p["last_sample_step"] = self._last_particle_sample
             for cloud in self.particles:
                 p[cloud.name].update(cloud.recorder.state())
@@ -384,7 +454,10 @@ class Simulation:
         """Restore :meth:`state`; ``previous`` the configuration it was written with (for the output
         settings that may have changed since)."""
         fl = state["fluid"]
-        self.fluid.c[...] = fl["c"]
+        c = np.asarray(fl["c"])
+        if self.comm.size > 1:  # this rank's block of the whole field the checkpoint holds
+            c = c[(slice(None),) + self.backend.grid.spectral_slices]
+        self.fluid.c[...] = c
         self.fluid.time = float(fl["time"])
         self.fluid.step_index = int(fl["step"])
         self.fluid._velocity_valid = False
@@ -395,6 +468,8 @@ class Simulation:
         if self.particles is not None:
             p = state["particles"]
             self.particles.load_state(p)
+            for cloud in self.particles:  # a checkpoint holds whole clouds: each rank keeps its own
+                self.particles.domain.keep_owned(cloud)
             self._last_particle_sample = int(p["last_sample_step"])
             for cloud in self.particles:
                 cloud.recorder.load_state(p[cloud.name])
@@ -431,7 +506,9 @@ class Simulation:
         if not self.write:
             return
         t0 = _time.perf_counter()
-        save_checkpoint(self.run_dir / CHECKPOINT_NAME, self.state())
+        state = self.state()  # collective on MPI ranks: every rank gives its part
+        if self.writes:
+            save_checkpoint(self.run_dir / CHECKPOINT_NAME, state)
         self._checkpoint_step = self.fluid.step_index
         self.flush()
         self.timers.checkpoint += _time.perf_counter() - t0
@@ -449,8 +526,8 @@ class Simulation:
         }
 
     def flush(self) -> None:
-        """Write the statistics file (atomically) from everything recorded so far."""
-        if not self.write:
+        """Write the statistics file (atomically) from everything recorded so far (rank 0 of several)."""
+        if not self.writes:
             return
         extra = {}
         if self.autocorrelation is not None:
@@ -459,7 +536,8 @@ class Simulation:
             extra["lag"] = (("lag",), tau, {"units": "s", "long_name": "time lag tau"})
         self.series.write(self.run_dir / STATISTICS_NAME, self.grid.shell_wavenumbers, self.attributes(), extra)
         for cloud in self.particles or []:
-            cloud.recorder.write(cloud, self.run_dir, self.attributes(), self.config.fluid.viscosity)
+            cloud.recorder.write(cloud, self.run_dir, self.attributes(), self.config.fluid.viscosity,
+                                 count=self.cloud_counts[cloud.name])
 
     def _prepare_run_dir(self) -> None:
         d = self.run_dir
@@ -486,17 +564,29 @@ class Simulation:
         t1 = _time.perf_counter()
         self.timers.statistics += t1 - t0
         if self.write and o.snapshots.due(step, dt):
-            self.snapshots.velocity(self.fluid.velocity(), self.grid.physical_coordinates(), self.fluid.time, step,
-                                    self.attributes())
+            u = self.fluid.velocity()
+            if self.comm.size > 1:
+                u = self.backend.gather_physical(u)  # the whole field on rank 0
+            if self.writes:
+                self.snapshots.velocity(u, self.grid.physical_coordinates(), self.fluid.time, step, self.attributes())
         if self.write and self.particles is not None and o.particle_snapshots.due(step, dt):
             for cloud in self.particles:
-                self.snapshots.particles(cloud, self.fluid.time, step, self.attributes())
+                whole = self.particles.domain.gathered(cloud)
+                if self.writes:
+                    self.snapshots.particles(whole, self.fluid.time, step, self.attributes())
         self.timers.output += _time.perf_counter() - t1
 
     def _record_particles(self, step: int, time: float) -> None:
         """Particle statistics, autocorrelation samples and PDFs due at ``step`` (``output`` schedules)."""
         o, dt = self.config.output, self.fluid.dt
-        clouds = self.particles.clouds
+        if not (o.particle_autocorrelation.due(step, dt) or o.pair_statistics.due(step, dt)
+                or o.particle_statistics.due(step, dt)):
+            return
+        # every cloud whole on rank 0 (on one rank, the clouds themselves); the other ranks only gave theirs
+        clouds = [self.particles.domain.gathered(c) for c in self.particles.clouds]
+        if not self.comm.is_root:
+            self._last_particle_sample = step if o.particle_statistics.due(step, dt) else self._last_particle_sample
+            return
         if o.particle_autocorrelation.due(step, dt):
             for cloud in clouds:
                 cloud.recorder.sample_autocorrelation(cloud)
@@ -542,6 +632,10 @@ class Simulation:
     def _advance_particles(self) -> None:
         t0 = _time.perf_counter()
         records = self.particles.advance(self.fluid.velocity(), self.fluid.step_index)
+        if self.comm.size > 1:  # every rank's collision records to rank 0, whose recorders keep the statistics
+            parts = self.comm.gather(records, root=0)
+            records = ({name: [r for part in parts for r in part[name]] for name in records}
+                       if self.comm.is_root else dict.fromkeys(records, []))
         for cloud in self.particles:
             if records[cloud.name]:
                 cloud.recorder.add_collisions(records[cloud.name])
@@ -563,7 +657,7 @@ class Simulation:
         cfg, fluid = self.config, self.fluid
         o, dt = cfg.output, fluid.dt
         end = self.total_steps if until_step is None else min(until_step, self.total_steps)
-        if self.write:
+        if self.writes:
             self._prepare_run_dir()
             log.info("%s", self.summary())
         for w in self.preflight.warnings:
@@ -576,7 +670,7 @@ class Simulation:
             self.record(0)
             self._sample_autocorrelations(0)
         self._stop_requested = 0
-        bar = _progress_bar(end, fluid.step_index, progress)
+        bar = _progress_bar(end, fluid.step_index, progress if self.comm.is_root else False)
         # Ctrl-C and SIGTERM stop at the end of a step (only the main thread may install handlers)
         handle = self.write and threading.current_thread() is threading.main_thread()
         previous = {s: signal.getsignal(s) for s in SIGNALS} if handle else {}
@@ -603,6 +697,8 @@ class Simulation:
                 self._sample_autocorrelations(step)
                 self._update_timescales(step)
                 self.record(step)
+                if self.comm.size > 1:  # a signal reaches the ranks at different steps: all stop at the same one
+                    self._stop_requested = int(self.comm.allreduce_max(int(self._stop_requested)))
                 if bar is not None:
                     bar.update(1)
                 if o.progress.due(step, dt):
@@ -677,7 +773,9 @@ class Simulation:
         ``summary.json`` and logged, unless the run is in memory.
         """
         summary = self.run_summary(steps, wall)
-        if self.write:
+        if self.comm.size > 1:
+            summary = self.comm.bcast(summary)  # rank 0 holds the particle statistics
+        if self.writes:
             write_json(self.run_dir / "summary.json", summary)
             log.info("%s", format_summary(summary))
             log.info("output in %s", self.run_dir.resolve())

@@ -104,17 +104,6 @@ def test_stochastic_collisions_on_ranks_are_the_serial_ones(serial_stochastic, t
 
 
 @needs_mpi
-def test_the_driver_refuses_several_ranks_before_any_work(tmp_path):
-    """``mpiexec -n 2 stocoll run``: one clear error, exit 1, no run directory (N copies would write the same files)."""
-    exe = Path(sys.executable).parent / "stocoll"
-    proc = subprocess.run(["mpiexec", "-n", "2", str(exe), "run", "smoke", "--output", str(tmp_path / "run")],
-                          env=ENV, capture_output=True, text=True, timeout=300, check=False)
-    assert proc.returncode != 0
-    assert "started on 2 MPI ranks: the simulation driver" in proc.stderr
-    assert not (tmp_path / "run").exists()
-
-
-@needs_mpi
 def test_mpi_example_matches_one_process(tmp_path):
     """examples/mpi_fluid_particles.py: the paper's flow with case-I particles and tracers, 1 process and 2 ranks."""
     script = HERE.parents[1] / "examples" / "mpi_fluid_particles.py"

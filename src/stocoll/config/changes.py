@@ -13,7 +13,8 @@ from typing import Any
 from .schema import SimulationConfig
 
 #: settings of the physics sections that change how fast a run goes, not what it computes
-EXECUTION_ONLY = {"numerics": ("threads", "fft_parallelism", "particle_sort_every", "cfl_warn", "cfl_abort")}
+EXECUTION_ONLY = {"numerics": ("threads", "fft_parallelism", "particle_sort_every", "cfl_warn", "cfl_abort",
+                               "decomposition")}
 #: sections and top-level keys that are execution settings as a whole
 EXECUTION_SECTIONS = ("output", "run", "name", "description")
 

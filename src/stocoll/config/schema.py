@@ -155,6 +155,9 @@ class NumericsConfig(Section):
         "auto", "-", "'components': each thread transforms whole fields; 'transform': all threads on one "
         "transform; 'auto': components up to 96^3")
     threads: int = _field(0, "-", "threads for kernels and FFTs (0: all available cores)", ge=0, le=1024)
+    decomposition: Literal["auto", "slab", "pencil"] = _field(
+        "auto", "-", "layout of the grid over MPI ranks (runs under mpiexec): 'slab' (axis 0 split), 'pencil' "
+        "(axes 0 and 1 split), 'auto' (slabs while each holds at least 4 planes, pencils beyond)")
     particle_substeps: int = _field(10, "-", "particle sub-steps per fluid step on the frozen field (paper: 10)",
                                     ge=1, le=1000)
     particle_sort_every: int = _field(10, "steps", "re-sort particles by grid cell every this many steps "

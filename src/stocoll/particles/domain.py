@@ -25,6 +25,8 @@ of a pencil's layer are filled too.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from ..parallel import SerialComm
@@ -69,6 +71,10 @@ class WholeDomain:
 
     def check_reach(self, cloud) -> None:
         """Nothing to check: the whole field is read, so no particle leaves a ghost layer."""
+
+    def gathered(self, cloud):
+        """The whole cloud: the cloud itself."""
+        return cloud
 
     def describe(self) -> str:
         """One-line description: ``one rank``."""
@@ -185,6 +191,18 @@ class BlockDomain:
         incoming = self.comm.alltoall(outgoing)
         cloud.extend([p for p in incoming if p is not None])
         return count
+
+    def gathered(self, cloud):
+        """The whole cloud on rank 0, ordered by particle id (a copy of ``cloud`` with every rank's particles);
+        ``None`` on the other ranks. Collective: every rank calls it."""
+        parts = self.comm.gather({k: getattr(cloud, k) for k in cloud.PARTICLE_ARRAYS}, root=0)
+        if not self.comm.is_root:
+            return None
+        whole = copy.copy(cloud)
+        order = np.argsort(np.concatenate([p["ids"] for p in parts]), kind="stable")
+        for k in cloud.PARTICLE_ARRAYS:
+            setattr(whole, k, np.ascontiguousarray(np.concatenate([p[k] for p in parts], axis=-1)[..., order]))
+        return whole
 
     def check_reach(self, cloud) -> None:
         """Refuse a particle further than ``MARGIN`` (1) cells beyond this rank's block (raises GhostLayerError)."""

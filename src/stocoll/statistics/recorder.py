@@ -28,15 +28,16 @@ class CloudRecorder:
     """Statistics and output of one cloud.
 
     ``cloud`` the cloud; ``output`` the output settings
-    (:class:`~stocoll.config.schema.OutputConfig`); ``dt`` the fluid time step [s]; ``length`` the box side [m].
+    (:class:`~stocoll.config.schema.OutputConfig`); ``dt`` the fluid time step [s]; ``length`` the box side [m];
+    ``count`` the cloud's particles over all MPI ranks (default: ``cloud.count``).
     """
 
-    def __init__(self, cloud, output, dt: float, length: float):
+    def __init__(self, cloud, output, dt: float, length: float, count: int | None = None):
         ac = output.particle_autocorrelation
         interval = ac.interval(dt)
         lags = int(round(output.particle_autocorrelation_window / (max(interval, 1) * dt))) + 1
-        self.statistics = ParticleStatistics(cloud.count, output.particle_autocorrelation_samples, interval, lags,
-                                             dt)
+        self.statistics = ParticleStatistics(cloud.count if count is None else count,
+                                             output.particle_autocorrelation_samples, interval, lags, dt)
         model = cloud.collisions
         self.collisions = (CollisionStatistics(model.participants, output.pdf_start_time)
                            if model.participants else None)
@@ -88,9 +89,10 @@ class CloudRecorder:
     def accumulate_pdfs(self, cloud) -> None:
         self.statistics.accumulate_pdfs(cloud)
 
-    def write(self, cloud, run_dir: Path, attrs: dict, fluid_viscosity: float) -> None:
-        """``particles_<name>.nc`` with the time series, PDFs and the cloud's description in the attributes."""
-        a = {**attrs, "cloud": cloud.name, "particles": cloud.count, "diameter_m": cloud.diameter,
+    def write(self, cloud, run_dir: Path, attrs: dict, fluid_viscosity: float, count: int | None = None) -> None:
+        """``particles_<name>.nc`` with the time series, PDFs and the cloud's description in the attributes
+        (``count``: the cloud's particles over all MPI ranks, where they are spread over several)."""
+        a = {**attrs, "cloud": cloud.name, "particles": cloud.count if count is None else int(count), "diameter_m": cloud.diameter,
              "density_kg_m3": cloud.density, "tracer": int(cloud.mover.tracer),
              "stokes_response_time_s": cloud.stokes_time(fluid_viscosity)}
         extra = self.statistics.pdf_variables()

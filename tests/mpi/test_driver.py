@@ -1,0 +1,115 @@
+"""``mpiexec -n P stocoll run``: the same files as one process, checkpoints written on N ranks resumed on M.
+
+The case (``driver_case.toml``): a 16^3 forced LES with heavy particles, tracers and a CSOP-LFA cloud (local
+``n_p``), 24 steps, every output on (statistics, spectra, particle statistics with the Lagrangian
+autocorrelation, collision statistics, checkpoints, velocity and particle snapshots). Needs the MPI extra;
+skipped without it unless ``STOCOLL_REQUIRE_MPI=1``.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from test_mpi import ENV, needs_mpi
+
+HERE = Path(__file__).parent
+CASE = HERE / "driver_case.toml"
+STOCOLL = str(Path(sys.executable).parent / "stocoll")
+FILES = ["statistics.nc", "particles_heavy.nc", "particles_tracers.nc", "particles_csop.nc"]
+
+
+def launch(args, ranks, cwd):
+    cmd = ([] if ranks == 1 else ["mpiexec", "-n", str(ranks)]) + args
+    proc = subprocess.run(cmd, env=ENV, cwd=cwd, capture_output=True, text=True, timeout=600, check=False)
+    return proc
+
+
+def stocoll_run(out: Path, ranks: int, *extra):
+    proc = launch([STOCOLL, "run", str(CASE), "--output", str(out), "--no-plot", "--no-progress", *extra], ranks,
+                  out.parent)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return proc
+
+
+def run_part(out: Path, ranks: int, until: int):
+    """Run the case to step ``until`` (a checkpoint there, as if interrupted) on ``ranks``."""
+    code = (f"from stocoll.simulation import Simulation; "
+            f"Simulation({str(CASE)!r}, run_dir={str(out)!r}).run(until_step={until}, progress=False)")
+    proc = launch([sys.executable, "-c", code], ranks, out.parent)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+
+
+def assert_same_output(a: Path, b: Path):
+    """Every variable of every file equal to round-off: relative 1e-10 of its largest value (the fluid differs
+    at 1e-15 between the transforms; 24 steps of a chaotic flow grow it by far less than 1e5)."""
+    for name in FILES:
+        with xr.open_dataset(a / name, engine="h5netcdf") as x, xr.open_dataset(b / name, engine="h5netcdf") as y:
+            assert set(x.data_vars) == set(y.data_vars), name
+            assert x.attrs.get("particles") == y.attrs.get("particles"), name
+            for v in x.data_vars:
+                p, q = np.asarray(x[v], float), np.asarray(y[v], float)
+                np.testing.assert_array_equal(np.isfinite(p), np.isfinite(q), err_msg=f"{name}:{v}")
+                ok = np.isfinite(p)
+                if not ok.any():
+                    continue
+                # max |div u| is itself round-off (1e-13 1/s): compared in absolute terms
+                atol = 1e-11 if v == "max_divergence" else 1e-10 * np.abs(p[ok]).max()
+                np.testing.assert_allclose(q[ok], p[ok], rtol=0, atol=atol, err_msg=f"{name}:{v}")
+
+
+@pytest.fixture(scope="module")
+def serial_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial") / "run"
+    stocoll_run(out, 1)
+    return out
+
+
+@needs_mpi
+def test_two_ranks_write_the_files_of_one(serial_run, tmp_path):
+    proc = stocoll_run(tmp_path / "run", 2)
+    assert_same_output(serial_run, tmp_path / "run")
+    assert sorted(os.listdir(tmp_path / "run" / "snapshots")) == sorted(os.listdir(serial_run / "snapshots"))
+    with xr.open_dataset(serial_run / "snapshots" / "velocity_00000024.nc", engine="h5netcdf") as x, \
+            xr.open_dataset(tmp_path / "run" / "snapshots" / "velocity_00000024.nc", engine="h5netcdf") as y:
+        for v in x.data_vars:
+            np.testing.assert_allclose(y[v], x[v], rtol=0, atol=1e-12)  # [m/s]: the whole field, gathered
+    assert proc.stderr.count("run finished") == 1  # one rank logs
+    summary = (tmp_path / "run" / "summary.json").read_text()
+    assert '"particles"' in summary and "csop" in summary
+
+
+@needs_mpi
+@pytest.mark.parametrize("first,then", [(2, 1), (1, 3)])
+def test_a_checkpoint_of_n_ranks_resumes_on_m(serial_run, tmp_path, first, then):
+    """Half the run on ``first`` ranks, the rest resumed from its checkpoint on ``then``: the serial files."""
+    out = tmp_path / "run"
+    run_part(out, first, 12)
+    proc = launch([STOCOLL, "run", "--resume", str(out), "--no-plot", "--no-progress"], then, tmp_path)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert_same_output(serial_run, out)
+
+
+@needs_mpi
+def test_dps_on_ranks_is_refused_before_any_work(tmp_path):
+    """The smoke preset has a DPS cloud: one message naming it, exit 1, no run directory."""
+    proc = launch([STOCOLL, "run", "smoke", "--output", str(tmp_path / "run"), "--no-plot"], 2, tmp_path)
+    assert proc.returncode == 1
+    assert proc.stderr.count("does not run on several MPI ranks yet") == 1, proc.stderr
+    assert "collisions = 'dps'" in proc.stderr
+    assert not (tmp_path / "run").exists()
+
+
+@needs_mpi
+def test_blocks_thinner_than_the_ghost_layer_are_refused(tmp_path):
+    """8^3 on 3 slabs (3, 3, 2 planes) with tricubic particles (ghost layer 2 below, 3 above): one message."""
+    proc = launch([STOCOLL, "run", str(CASE), "--set", "numerics.grid_points=8", "--output",
+                   str(tmp_path / "run"), "--no-plot"], 3, tmp_path)
+    assert proc.returncode == 1
+    assert proc.stderr.count("numerics.grid_points = 8 on 3 ranks") == 1, proc.stderr
+    assert not (tmp_path / "run").exists()
