@@ -102,3 +102,11 @@ def test_phase_on_ranks_refuses_dps_and_takes_the_stochastic_models():
         _phase_with(DeterministicCollisions())
     for model in (SOP(frequency="gfa"), CSOP(frequency="lfa")):
         assert _phase_with(model).clouds[0].collisions.runs_on_ranks
+
+
+def test_slab_ranges_are_mpi4py_ffts_split():
+    from stocoll.backend.slab import slab_ranges
+
+    assert slab_ranges(64, 3) == [(0, 22), (22, 43), (43, 64)]
+    assert slab_ranges(16, 4) == [(0, 4), (4, 8), (8, 12), (12, 16)]
+    assert [b - a for a, b in slab_ranges(10, 4)] == [3, 3, 2, 2]

@@ -15,7 +15,10 @@ one plane per rank (``P <= N``); a pencil ``P1 <= N``, ``P2 <= N/2 + 1``.
 ``auto`` takes slabs while ``P <= N / 4`` (so a tricubic stencil's ghost layer
 never spans more than one neighbour), pencils beyond.
 
-Every rank's transforms are single-threaded FFTW ``estimate`` plans (the
+Slabs transform with :class:`~stocoll.backend.slab.SlabTransform` (2-D FFTs of the
+planes, one all-to-all, 1-D FFTs along axis 0; its blocks are mpi4py-fft's), pencils
+(and ``library = "scipy"``) with mpi4py-fft's ``PFFT``. Every rank's transforms are
+single-threaded FFTW ``estimate`` plans (the
 same from one process to the next, so a resumed run is bit for bit the same
 on the same ranks). Reductions are sums of per-rank partial sums.
 """
@@ -25,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..grid import SpectralGrid
+from .slab import SlabTransform
 
 __all__ = ["DistributedBackend", "DecompositionError", "process_grid"]
 
@@ -82,17 +86,21 @@ class DistributedBackend:
     """
 
     def __init__(self, grid: SpectralGrid, comm, decomposition: str = "auto", library: str = "fftw"):
-        from mpi4py_fft import PFFT
-
         self.comm = comm
         self.whole = grid.whole
         self.library = library
         self.process_grid = process_grid(decomposition, comm.size, grid.n)
         self.decomposition = "slab" if len(self.process_grid) == 1 else "pencil"
         n = grid.n
-        kw = {"planner_effort": "FFTW_ESTIMATE"} if library == "fftw" else {}
-        self.fft = PFFT(comm.comm, (n, n, n), axes=(0, 1, 2), dtype=np.float64, grid=self.process_grid,
-                        backend="fftw" if library == "fftw" else "scipy", **kw)
+        if self.decomposition == "slab" and library == "fftw":
+            # our slab transform: 2-D FFTs of the planes, one exchange, 1-D FFTs (measured 20-35 % faster)
+            self.fft = SlabTransform(comm.comm, n)
+        else:
+            from mpi4py_fft import PFFT
+
+            kw = {"planner_effort": "FFTW_ESTIMATE"} if library == "fftw" else {}
+            self.fft = PFFT(comm.comm, (n, n, n), axes=(0, 1, 2), dtype=np.float64, grid=self.process_grid,
+                            backend="fftw" if library == "fftw" else "scipy", **kw)
         phys = self.fft.local_slice(False)
         spec = self.fft.local_slice(True)
         self.grid = grid.local([(s.start, s.stop) for s in spec], [(s.start, s.stop) for s in phys])
@@ -238,7 +246,8 @@ class DistributedBackend:
     def describe(self) -> str:
         """One-line description: decomposition, process grid and FFT library."""
         layout = "x".join(map(str, self.process_grid))
-        return (f"mpi4py-fft {self.decomposition} ({layout} ranks), {self.library} estimate plans, "
+        engine = "slab transform" if isinstance(self.fft, SlabTransform) else "mpi4py-fft"
+        return (f"{engine}, {self.decomposition} ({layout} ranks), {self.library} estimate plans, "
                 f"one thread per rank")
 
     def close(self) -> None:
