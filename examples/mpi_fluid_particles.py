@@ -17,8 +17,8 @@ number of ranks (one process without ``mpiexec`` runs the serial backend)::
             [--decomposition auto|slab|pencil] [--out history.npz]
 
 The same runs from a configuration with ``mpiexec -n 4 stocoll run case1``
-(which also writes the statistics files); DPS collisions run on one rank:
-see the MPI page of the documentation. (The docs build shows this script without
+(which also writes the statistics files), with any collision model: see the
+MPI page of the documentation. (The docs build shows this script without
 running it; the tests run it on 1 and 2 ranks and compare.)
 """
 

@@ -77,16 +77,6 @@ def _setup_logging(run_dir: Path | None, verbose: bool) -> None:
     root.propagate = False
 
 
-def _one_rank() -> None:
-    """Refuse to run the driver on several MPI ranks (each would run the whole case and write the same files)."""
-    from .simulation import check_single_rank
-
-    try:
-        check_single_rank()
-    except RuntimeError as err:
-        raise click.ClickException(str(err)) from None
-
-
 def _quiet_unless_rank0() -> None:
     """On MPI ranks other than 0, leave with status 1 without a message: rank 0 prints the one message."""
     from .parallel import world
@@ -210,8 +200,9 @@ def plot(run_dir):
 @click.option("--progress/--no-progress", default=None)
 @click.option("-v", "--verbose", is_flag=True)
 def reproduce(scale, cases, run_dir, progress, verbose):
-    """Run the paper's four cases with DPS, SOP and CSOP (LFA, GFA) on one flow, then write the report."""
-    _one_rank()
+    """Run the paper's four cases with DPS, SOP and CSOP (LFA, GFA) on one flow, then write the report.
+
+    Under ``mpiexec -n P`` the run is spread over P ranks; rank 0 writes the files and the report."""
     from .config import load_config
     from .reproduction import build_config
     from .simulation import Simulation
@@ -234,8 +225,11 @@ def reproduce(scale, cases, run_dir, progress, verbose):
             sim = Simulation(cfg, run_dir=run_dir)
             _setup_logging(sim.run_dir, verbose)
     except _setup_errors() as err:
+        _quiet_unless_rank0()
         raise click.ClickException(str(err)) from None
     _execute(sim, progress)
+    if not sim.writes:
+        return
     from .plotting import plot_run
     from .report import write_report
 

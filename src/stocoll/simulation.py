@@ -66,7 +66,7 @@ from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidSta
 from .statistics.recorder import CloudRecorder
 from .threads import set_threads
 
-__all__ = ["Simulation", "RunError", "ResumeError", "FlowTimescales", "build_cloud", "check_single_rank"]
+__all__ = ["Simulation", "RunError", "ResumeError", "FlowTimescales", "build_cloud", "check_ranks"]
 
 log = logging.getLogger("stocoll")
 
@@ -80,8 +80,8 @@ SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def check_ranks(config: SimulationConfig, comm) -> None:
-    """Refuse, before any work, what does not run on ``comm.size`` MPI ranks: a collision model that does not
-    declare ``runs_on_ranks`` (DPS), a decomposition that does not fit the grid (raises ``ConfigError``)."""
+    """Refuse, before any work, what does not run on ``comm.size`` MPI ranks: a (registered) collision model
+    that does not declare ``runs_on_ranks``, a decomposition that does not fit the grid (``ConfigError``)."""
     if comm.size <= 1:
         return
     from .backend.distributed import DecompositionError, process_grid
@@ -91,8 +91,8 @@ def check_ranks(config: SimulationConfig, comm) -> None:
         if not getattr(model, "runs_on_ranks", False):
             raise ConfigError(
                 f"particles.{i}.collisions = {cc.collisions!r} (cloud {cc.name!r}) does not run on several MPI "
-                f"ranks yet (started on {comm.size}); on ranks clouds without collisions and with the stochastic "
-                f"models ('sop', 'csop') run. Run this case without mpiexec.")
+                f"ranks (started on {comm.size}; the model does not declare runs_on_ranks = True). Run this case "
+                f"without mpiexec.")
     n = config.numerics
     try:
         process_grid(n.decomposition, comm.size, n.grid_points)
@@ -116,20 +116,6 @@ def _on_root(comm, action):
     if error is not None:
         raise error
     return result
-
-
-def check_single_rank() -> None:
-    """Raise ``RuntimeError`` when started on several MPI ranks (or under ``mpiexec`` without the MPI extra).
-
-    The distributed fluid (:class:`~stocoll.backend.distributed.DistributedBackend`) and particle phase
-    (:class:`~stocoll.particles.domain.BlockDomain`) run on many ranks from the Python API; this driver's
-    reproductions (with DPS clouds) and reports run on one, and N copies of them would write the same files.
-    """
-    comm = world()
-    if comm.size > 1:
-        raise RuntimeError(
-            f"started on {comm.size} MPI ranks: this command runs on one rank (the reproduction's DPS clouds do "
-            f"not run on ranks yet; stocoll run does, for runs without DPS, docs/mpi.md). Run without mpiexec.")
 
 
 class ResumeError(ValueError):

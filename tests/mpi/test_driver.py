@@ -21,7 +21,6 @@ from test_mpi import ENV, needs_mpi
 HERE = Path(__file__).parent
 CASE = HERE / "driver_case.toml"
 STOCOLL = str(Path(sys.executable).parent / "stocoll")
-FILES = ["statistics.nc", "particles_heavy.nc", "particles_tracers.nc", "particles_csop.nc"]
 
 
 def launch(args, ranks, cwd):
@@ -30,8 +29,8 @@ def launch(args, ranks, cwd):
     return proc
 
 
-def stocoll_run(out: Path, ranks: int, *extra):
-    proc = launch([STOCOLL, "run", str(CASE), "--output", str(out), "--no-plot", "--no-progress", *extra], ranks,
+def stocoll_run(out: Path, ranks: int, *extra, case=CASE):
+    proc = launch([STOCOLL, "run", str(case), "--output", str(out), "--no-plot", "--no-progress", *extra], ranks,
                   out.parent)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return proc
@@ -48,7 +47,9 @@ def run_part(out: Path, ranks: int, until: int):
 def assert_same_output(a: Path, b: Path):
     """Every variable of every file equal to round-off: relative 1e-10 of its largest value (the fluid differs
     at 1e-15 between the transforms; 24 steps of a chaotic flow grow it by far less than 1e5)."""
-    for name in FILES:
+    files = sorted(p.name for p in a.glob("*.nc"))
+    assert files == sorted(p.name for p in b.glob("*.nc")) and len(files) > 1
+    for name in files:
         with xr.open_dataset(a / name, engine="h5netcdf") as x, xr.open_dataset(b / name, engine="h5netcdf") as y:
             assert set(x.data_vars) == set(y.data_vars), name
             assert x.attrs.get("particles") == y.attrs.get("particles"), name
@@ -96,13 +97,12 @@ def test_a_checkpoint_of_n_ranks_resumes_on_m(serial_run, tmp_path, first, then)
 
 
 @needs_mpi
-def test_dps_on_ranks_is_refused_before_any_work(tmp_path):
-    """The smoke preset has a DPS cloud: one message naming it, exit 1, no run directory."""
-    proc = launch([STOCOLL, "run", "smoke", "--output", str(tmp_path / "run"), "--no-plot"], 2, tmp_path)
-    assert proc.returncode == 1
-    assert proc.stderr.count("does not run on several MPI ranks yet") == 1, proc.stderr
-    assert "collisions = 'dps'" in proc.stderr
-    assert not (tmp_path / "run").exists()
+def test_the_smoke_preset_with_dps_on_ranks(tmp_path):
+    """The smoke preset: heavy particles, tracers, a DPS cloud and an SOP-GFA cloud; 2 ranks write the files
+    of one process (the DPS collisions the same, counted once)."""
+    stocoll_run(tmp_path / "one", 1, case="smoke")
+    stocoll_run(tmp_path / "two", 2, case="smoke")
+    assert_same_output(tmp_path / "one", tmp_path / "two")
 
 
 @needs_mpi
@@ -113,3 +113,23 @@ def test_blocks_thinner_than_the_ghost_layer_are_refused(tmp_path):
     assert proc.returncode == 1
     assert proc.stderr.count("numerics.grid_points = 8 on 3 ranks") == 1, proc.stderr
     assert not (tmp_path / "run").exists()
+
+
+@needs_mpi
+def test_the_smoke_reproduction_on_two_ranks_gives_the_committed_table(tmp_path):
+    """``mpiexec -n 2 stocoll reproduce --scale smoke``: the four cases with every model, DPS included, on two
+    ranks; rank 0 writes the report, whose Table 3 rows are the committed serial ones to round-off."""
+    import json
+
+    out = tmp_path / "repro"
+    proc = launch([STOCOLL, "reproduce", "--scale", "smoke", "--output", str(out), "--no-progress"], 2, tmp_path)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    rows = json.loads((out / "report" / "table.json").read_text())
+    before = json.loads((HERE.parent / "data" / "smoke_table_before.json").read_text())
+    assert len(rows) == len(before) == 20
+    for r, b in zip(rows, before):
+        for key, value in b.items():
+            if key == "cost / DPS" or not isinstance(value, float):
+                assert key == "cost / DPS" or r[key] == value, (key, r[key], value)
+                continue
+            assert abs(r[key] - value) <= 1e-9 * max(abs(value), 1e-300), (r["case"], r["model"], key, r[key], value)

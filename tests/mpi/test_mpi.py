@@ -1,4 +1,4 @@
-"""The distributed fluid, particles and stochastic collisions against serial runs of the same inputs, on 2-4 ranks.
+"""The distributed fluid, particles, stochastic and DPS collisions against serial runs of the same inputs, 2-4 ranks.
 
 Each case runs a script of this folder under ``mpiexec -n P`` (4 ranks
 oversubscribe a 2-core machine) and once without a launcher (the serial
@@ -101,6 +101,29 @@ def test_stochastic_collisions_on_ranks_are_the_serial_ones(serial_stochastic, t
         assert np.abs(got[f"{cloud}_x"] - ref[f"{cloud}_x"]).max() < 1e-12   # [m], box 0.128 m
         assert np.abs(got[f"{cloud}_v"] - ref[f"{cloud}_v"]).max() < 1e-11   # [m/s]
         np.testing.assert_allclose(got[f"{cloud}_inputs"], ref[f"{cloud}_inputs"], rtol=1e-12, atol=1e-14)
+
+
+@pytest.fixture(scope="module")
+def serial_dps(tmp_path_factory):
+    return run("dps_run.py", tmp_path_factory.mktemp("serial") / "dps.npz", 10)
+
+
+@needs_mpi
+@pytest.mark.parametrize("ranks,layout,layers", [(2, "slab", 2.0), (3, "slab", 2.0), (4, "pencil", 2.0),
+                                                 (2, "slab", 1.0)])
+def test_dps_on_ranks_makes_the_serial_collisions(serial_dps, tmp_path, ranks, layout, layers):
+    """80 000 spheres of 1 mm at volume fraction 0.04, 10 steps x 4 sub-steps (about 45 000 collisions, chains
+    among them, many across rank boundaries): the same collisions and candidate contacts, counted once, and
+    the serial states to the last bit. With a first halo of one layer, chains reach beyond it and the
+    sub-steps are redone wider: still the serial result."""
+    got = run("dps_run.py", tmp_path / "dps.npz", 10, layout, layers, ranks=ranks)
+    ref = serial_dps
+    assert got["migrated"] > 1000 and ref["collisions"] > 20_000
+    assert got["collisions"] == ref["collisions"] and got["candidates"] == ref["candidates"]
+    assert (got["retries"] > 0) == (layers < 2.0)
+    np.testing.assert_array_equal(got["ids"], np.arange(80_000))
+    for k in ("x", "v", "uf"):
+        np.testing.assert_array_equal(got[k], ref[k])
 
 
 @needs_mpi

@@ -95,12 +95,15 @@ def _phase_with(model):
                          kernels=kernel_backend(), domain=_TwoRanks())
 
 
-def test_phase_on_ranks_refuses_dps_and_takes_the_stochastic_models():
-    from stocoll.collisions import CSOP, SOP, DeterministicCollisions
+def test_phase_on_ranks_refuses_a_model_that_does_not_declare_it_and_takes_the_shipped_ones():
+    from stocoll.collisions import CSOP, SOP, CollisionModel, DeterministicCollisions
 
-    with pytest.raises(ValueError, match="'dps' does not run across MPI ranks yet.*'sop', 'csop'"):
-        _phase_with(DeterministicCollisions())
-    for model in (SOP(frequency="gfa"), CSOP(frequency="lfa")):
+    class Mine(CollisionModel):
+        name = "mine"
+
+    with pytest.raises(ValueError, match="'mine' does not run across MPI ranks"):
+        _phase_with(Mine())
+    for model in (DeterministicCollisions(), SOP(frequency="gfa"), CSOP(frequency="lfa")):
         assert _phase_with(model).clouds[0].collisions.runs_on_ranks
 
 

@@ -336,13 +336,15 @@ class Workspace:
 _default_workspace = Workspace()
 
 
-def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_records=None, workspace=None):
+def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_records=None, workspace=None,
+                    candidate_pairs=False):
     """Find and resolve every hard-sphere contact of one sub-step (equal spheres); see the module docstring.
 
     ``x0``, ``x1``: positions (3, n) at the start and end of the sub-step (in [0, L)); ``v``:
     velocities at the end (3, n), updated in place with ``x1``. Returns a dict with the number of
     collisions, of candidate contacts, and the collision records (``t``, ``p``, ``q``, pre-collision
-    ``v1``, ``v2``, normal ``k``).
+    ``v1``, ``v2``, normal ``k``); with ``candidate_pairs``, also the candidate contacts' pairs
+    (``candidate_p``, ``candidate_q``).
     """
     n = x0.shape[1]
     ws = (workspace or _default_workspace).ensure(n)
@@ -386,6 +388,8 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
     out = {key: (a[..., :kept] if a.ndim > 1 else a[:kept]) for key, a in rec.items()}
     out["collisions"] = int(ncoll)
     out["candidates"] = total
+    if candidate_pairs:
+        out["candidate_p"], out["candidate_q"] = ev_p, ev_q
     return out
 
 

@@ -33,7 +33,9 @@ class StepContext:
     block with its ghost layer); ``frame`` the grid points it holds, ``(N, origin_0, origin_1, origin_2)``
     (``stocoll.particles.kernels.trilinear``; ``None``: the whole field); ``inv_dx = N / L`` [1/m];
     ``length`` ``L`` [m]; ``dt`` the particle sub-step [s] and ``substeps`` their number; ``step`` the
-    fluid step index ``n`` and ``time`` ``t_n`` [s]; ``kernels`` the kernel backend (:mod:`stocoll.kernels`).
+    fluid step index ``n`` and ``time`` ``t_n`` [s]; ``kernels`` the kernel backend (:mod:`stocoll.kernels`);
+    ``domain`` the particles' domain (:class:`~stocoll.particles.domain.BlockDomain` on MPI ranks; ``None``:
+    one rank).
     """
 
     velocity: np.ndarray
@@ -45,6 +47,7 @@ class StepContext:
     time: float
     kernels: Any
     frame: np.ndarray | None = None
+    domain: Any = None
 
     def __post_init__(self):
         if self.frame is None:

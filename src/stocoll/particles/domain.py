@@ -192,6 +192,35 @@ class BlockDomain:
         cloud.extend([p for p in incoming if p is not None])
         return count
 
+    def halo_ranks(self, x: np.ndarray, width: float) -> list[np.ndarray]:
+        """For every rank, a mask of the positions ``x`` (3, m) [m] within ``width`` [m] of its block (periodic
+        distance along the split axes; this rank's own entry is all false)."""
+        return [self.near(x, r, width) if r != self.rank else np.zeros(x.shape[1], dtype=bool)
+                for r in range(self.ranks)]
+
+    def near(self, x: np.ndarray, rank: int, width: float) -> np.ndarray:
+        """Mask of the positions ``x`` (3, m) [m] inside ``rank``'s block or within ``width`` [m] of it
+        (periodic distance along the split axes)."""
+        dx = self.length / self.n
+        b = self.blocks[rank]
+        near = np.ones(x.shape[1], dtype=bool)
+        for ax in self.split:
+            lo, hi = b[ax][0] * dx, b[ax][1] * dx
+            below = np.mod(lo - x[ax], self.length)   # how far below the block, periodically
+            above = np.mod(x[ax] - hi, self.length)   # how far above it
+            inside = (x[ax] >= lo) & (x[ax] < hi)
+            near &= inside | (np.minimum(below, above) < width)
+        return near
+
+    def exchange(self, arrays: dict[str, np.ndarray], masks: list[np.ndarray]) -> dict[str, np.ndarray]:
+        """Send ``arrays`` (name -> array, particles on the last axis) of the particles in ``masks[r]`` to each
+        rank ``r``; returns what the others sent here, concatenated in rank order (one all-to-all)."""
+        outgoing = [({k: a[..., m] for k, a in arrays.items()} if m.any() else None) for m in masks]
+        incoming = [p for p in self.comm.alltoall(outgoing) if p is not None]
+        if not incoming:
+            return {k: a[..., :0] for k, a in arrays.items()}
+        return {k: np.concatenate([p[k] for p in incoming], axis=-1) for k in arrays}
+
     def gathered(self, cloud):
         """The whole cloud on rank 0, ordered by particle id (a copy of ``cloud`` with every rank's particles);
         ``None`` on the other ranks. Collective: every rank calls it."""

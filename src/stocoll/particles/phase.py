@@ -79,8 +79,7 @@ class ParticlePhase:
                 if not c.collisions.runs_on_ranks:
                     raise ValueError(
                         f"cloud {c.name!r}: collision model {c.collisions.name!r} does not run across MPI ranks "
-                        f"yet; on {self.domain.ranks} ranks clouds without collisions ('none') and with the stochastic "
-                        f"models ('sop', 'csop') run; run this case on one rank")
+                        f"(it does not declare runs_on_ranks = True); run this case on one rank")
                 self.domain.keep_owned(c)
         #: wall seconds spent advancing each cloud (push and collisions), for the cost of each model
         self.seconds: dict[str, float] = {c.name: 0.0 for c in self.clouds}
@@ -136,7 +135,7 @@ class ParticlePhase:
         """
         u, frame = self.domain.field(velocity)
         ctx = StepContext(u, self.inv_dx, self.length, self.dt / self.substeps, self.substeps, step,
-                          step * self.dt, self.kernels, frame)
+                          step * self.dt, self.kernels, frame, self.domain if self.domain.ranks > 1 else None)
         records = {}
         for cloud in self.clouds:
             t0 = _time.perf_counter()
