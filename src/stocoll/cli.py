@@ -31,9 +31,10 @@ def _run_errors() -> tuple[type, ...]:
     from .collisions import CovarianceError
     from .collisions.dps import InelasticCollapse
     from .fluid import SimulationDiverged
+    from .particles.domain import GhostLayerError
     from .simulation import RunError
 
-    return SimulationDiverged, CovarianceError, RunError, InelasticCollapse
+    return SimulationDiverged, CovarianceError, RunError, InelasticCollapse, GhostLayerError
 
 
 def _setup_errors() -> tuple[type, ...]:
@@ -75,6 +76,13 @@ def _setup_logging(run_dir: Path | None, verbose: bool) -> None:
         fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
         root.addHandler(fh)
     root.propagate = False
+
+
+def _rank0() -> bool:
+    """Whether this process is rank 0 (or the only one)."""
+    from .parallel import world
+
+    return world().is_root
 
 
 def _quiet_unless_rank0() -> None:
@@ -183,6 +191,8 @@ def plot(run_dir):
     """Redraw the summary figures of RUN_DIR from its saved output."""
     from .plotting import plot_run
 
+    if not _rank0():
+        return
     if not (run_dir / "statistics.nc").is_file():
         raise click.ClickException(f"{run_dir} holds no statistics.nc: not a run directory, or its run has not "
                                    f"written statistics yet (they are written with each checkpoint)")
@@ -251,6 +261,8 @@ def report(run_dirs, sweep, output):
     join one report; runs of different flows are refused."""
     from .report import write_report
 
+    if not _rank0():  # post-processing of files: rank 0 writes them, the other ranks of an mpiexec wait
+        return
     try:
         click.echo(f"report: {write_report(list(run_dirs), sweep, output).resolve()}")
     except (ValueError, FileNotFoundError) as err:

@@ -86,7 +86,7 @@ def test_two_ranks_write_the_files_of_one(serial_run, tmp_path):
 
 
 @needs_mpi
-@pytest.mark.parametrize("first,then", [(2, 1), (1, 3)])
+@pytest.mark.parametrize("first,then", [(2, 3), (3, 1), (1, 2)])
 def test_a_checkpoint_of_n_ranks_resumes_on_m(serial_run, tmp_path, first, then):
     """Half the run on ``first`` ranks, the rest resumed from its checkpoint on ``then``: the serial files."""
     out = tmp_path / "run"
@@ -133,3 +133,7 @@ def test_the_smoke_reproduction_on_two_ranks_gives_the_committed_table(tmp_path)
                 assert key == "cost / DPS" or r[key] == value, (key, r[key], value)
                 continue
             assert abs(r[key] - value) <= 1e-9 * max(abs(value), 1e-300), (r["case"], r["model"], key, r[key], value)
+    # the report rebuilt from the files under mpiexec: rank 0 writes it, once
+    proc = launch([STOCOLL, "report", str(out), "--output", str(tmp_path / "again")], 2, tmp_path)
+    assert proc.returncode == 0 and proc.stdout.count("report:") == 1, proc.stdout + proc.stderr
+    assert json.loads((tmp_path / "again" / "table.json").read_text()) == rows
