@@ -87,7 +87,6 @@ if os.environ.get("STOCOLL_DOCS_MATHJAX"):
 
 html_theme = "pydata_sphinx_theme"
 html_title = "stocoll"
-html_static_path = ["_static"]
 html_theme_options = {
     "navigation_depth": 3,
     "show_toc_level": 2,
