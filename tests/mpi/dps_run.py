@@ -9,42 +9,27 @@ redone with a wider halo, and the migrations. One process runs the serial case.
 import sys
 
 import numpy as np
-from particles_run import DT, L, N, frozen_field
+from particles_run import L, frozen_phase
 
-from stocoll.backend.distributed import DistributedBackend
 from stocoll.collisions import DeterministicCollisions
-from stocoll.grid import PeriodicBox, SpectralGrid
-from stocoll.kernels import kernel_backend
-from stocoll.parallel import world
-from stocoll.particles import Mover, ParticlePhase, make_cloud
-from stocoll.particles.domain import BlockDomain
+from stocoll.particles import Mover, make_cloud
 
 
 def main(path, steps, decomposition, halo_layers=2.0):
-    comm = world()
-    u = frozen_field()
-    if comm.size > 1:
-        backend = DistributedBackend(SpectralGrid(PeriodicBox(L, N)), comm, decomposition)
-        domain = BlockDomain(comm, backend.physical_blocks, N, L, interpolations=(1,))
-        local = u[(slice(None),) + backend.grid.physical_slices]
-    else:
-        domain, local = None, u
     # 1 mm spheres, volume fraction 0.04: many collisions per step, chains of them, some across rank boundaries
     cloud = make_cloud(80_000, L, 1.0e-3, 50.0, seed=3, name="dps",
                        mover=Mover("schiller_naumann", "tricubic", "verlet"), collisions=DeterministicCollisions())
     cloud.set_fluid(1.2, 1.8e-5)
     cloud.collisions.halo_layers = halo_layers
-    phase = ParticlePhase([cloud], length=L, grid_points=N, dt=DT, substeps=4, sort_every=3,
-                          kernels=kernel_backend(), domain=domain)
-    phase.initialize(np.ascontiguousarray(local))
+    comm, phase, local = frozen_phase([cloud], decomposition, interpolations=(1,))
     collisions = candidates = 0
     for step in range(steps):
-        records = phase.advance(np.ascontiguousarray(local), step)["dps"]
+        records = phase.advance(local, step)["dps"]
         collisions += comm.allreduce_sum(sum(r.count for r in records))
         candidates += comm.allreduce_sum(sum(r.ghosts for r in records))
     c = phase.clouds[0]
     parts = comm.gather({k: getattr(c, k) for k in ("x", "v", "uf", "ids")}, root=0)
-    migrated = comm.allreduce_sum(domain.migrated if domain is not None else 0)
+    migrated = comm.allreduce_sum(phase.domain.migrated)
     if comm.is_root:
         ids = np.concatenate([p["ids"] for p in parts])
         order = np.argsort(ids)

@@ -40,20 +40,27 @@ def clouds():
     return out
 
 
-def main(path, steps, decomposition):
+def frozen_phase(clouds, decomposition, interpolations=(0, 1)):
+    """``(comm, phase, local)``: the clouds on the frozen field, split over the ranks of ``mpiexec`` (one
+    process: the serial case), initialised; ``local`` the rank's block of the field."""
     comm = world()
     u = frozen_field()
     if comm.size > 1:
         backend = DistributedBackend(SpectralGrid(PeriodicBox(L, N)), comm, decomposition)
-        domain = BlockDomain(comm, backend.physical_blocks, N, L, interpolations=(0, 1))
-        local = u[(slice(None),) + backend.grid.physical_slices]
+        domain = BlockDomain(comm, backend.physical_blocks, N, L, interpolations=interpolations)
+        local = np.ascontiguousarray(u[(slice(None),) + backend.grid.physical_slices])
     else:
         domain, local = None, u
-    phase = ParticlePhase(clouds(), length=L, grid_points=N, dt=DT, substeps=4, sort_every=3,
+    phase = ParticlePhase(clouds, length=L, grid_points=N, dt=DT, substeps=4, sort_every=3,
                           kernels=kernel_backend(), domain=domain)
-    phase.initialize(np.ascontiguousarray(local))
+    phase.initialize(local)
+    return comm, phase, local
+
+
+def main(path, steps, decomposition):
+    comm, phase, local = frozen_phase(clouds(), decomposition)
     for step in range(steps):
-        phase.advance(np.ascontiguousarray(local), step)
+        phase.advance(local, step)
     result = {}
     for c in phase.clouds:
         parts = comm.gather({k: getattr(c, k) for k in ("x", "v", "uf", "ids")}, root=0)
@@ -63,7 +70,7 @@ def main(path, steps, decomposition):
             for k in ("x", "v", "uf", "ids"):
                 result[f"{c.name}_{k}"] = np.concatenate([p[k] for p in parts], axis=-1)[..., order]
             result[f"{c.name}_counts"] = np.array([p["ids"].size for p in parts])
-    migrated = comm.allreduce_sum(domain.migrated if domain is not None else 0)
+    migrated = comm.allreduce_sum(phase.domain.migrated)
     if comm.is_root:
         np.savez(path, migrated=migrated, **result)
 

@@ -8,15 +8,10 @@ One process runs the serial case.
 import sys
 
 import numpy as np
-from particles_run import DT, L, N, frozen_field
+from particles_run import L, frozen_phase
 
-from stocoll.backend.distributed import DistributedBackend
 from stocoll.collisions import CSOP, SOP
-from stocoll.grid import PeriodicBox, SpectralGrid
-from stocoll.kernels import kernel_backend
-from stocoll.parallel import world
-from stocoll.particles import Mover, ParticlePhase, make_cloud
-from stocoll.particles.domain import BlockDomain
+from stocoll.particles import Mover, make_cloud
 
 # 2 mm spheres, 4000 per cloud (volume fraction 0.008): about one collision per particle over 30 steps
 MODELS = {
@@ -42,20 +37,10 @@ def clouds():
 
 
 def main(path, steps, decomposition):
-    comm = world()
-    u = frozen_field()
-    if comm.size > 1:
-        backend = DistributedBackend(SpectralGrid(PeriodicBox(L, N)), comm, decomposition)
-        domain = BlockDomain(comm, backend.physical_blocks, N, L, interpolations=(0, 1))
-        local = u[(slice(None),) + backend.grid.physical_slices]
-    else:
-        domain, local = None, u
-    phase = ParticlePhase(clouds(), length=L, grid_points=N, dt=DT, substeps=4, sort_every=3,
-                          kernels=kernel_backend(), domain=domain)
-    phase.initialize(np.ascontiguousarray(local))
+    comm, phase, local = frozen_phase(clouds(), decomposition)
     collisions = {c.name: 0 for c in phase.clouds}
     for step in range(steps):
-        records = phase.advance(np.ascontiguousarray(local), step)
+        records = phase.advance(local, step)
         for name, recs in records.items():
             collisions[name] += comm.allreduce_sum(sum(r.count for r in recs))
     result = {}
@@ -69,7 +54,7 @@ def main(path, steps, decomposition):
                 result[f"{c.name}_{k}"] = np.concatenate([p[k] for p in parts], axis=-1)[..., order]
             result[f"{c.name}_collisions"] = collisions[c.name]
             result[f"{c.name}_inputs"] = np.array([inputs[k] for k in sorted(inputs)])
-    migrated = comm.allreduce_sum(domain.migrated if domain is not None else 0)
+    migrated = comm.allreduce_sum(phase.domain.migrated)
     if comm.is_root:
         np.savez(path, migrated=migrated, **result)
 

@@ -7,7 +7,6 @@ skipped without it unless ``STOCOLL_REQUIRE_MPI=1``.
 """
 
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
