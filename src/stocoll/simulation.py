@@ -571,7 +571,6 @@ class Simulation:
         # every cloud whole on rank 0 (on one rank, the clouds themselves); the other ranks only gave theirs
         clouds = [self.particles.domain.gathered(c) for c in self.particles.clouds]
         if not self.comm.is_root:
-            self._last_particle_sample = step if o.particle_statistics.due(step, dt) else self._last_particle_sample
             return
         if o.particle_autocorrelation.due(step, dt):
             for cloud in clouds:

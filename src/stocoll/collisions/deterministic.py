@@ -104,7 +104,7 @@ class DeterministicCollisions(CollisionModel):
             x0 = cloud.x.copy()
             cloud.mover.advance(cloud, ctx, substeps=1)
             t0 = _time.perf_counter()
-            x1, v = cloud.x.copy(), cloud.v.copy()  # the pushed state, to restart from when the halo grows
+            x1, v = cloud.x, cloud.v  # the pushed state: the engine works on copies, so a retry starts from it
             n = cloud.count
             step = x1 - x0
             step -= ctx.length * np.round(step / ctx.length)  # across the periodic boundary: the short way
