@@ -29,7 +29,7 @@ from .fluid import SCHEMES, cfl_bound
 from .grid import PeriodicBox, SpectralGrid
 from .particles import BYTES_PER_PARTICLE, stokes_time, volume_fraction
 
-__all__ = ["Preflight", "preflight", "derived_quantities", "memory_estimate", "runtime_estimate"]
+__all__ = ["Preflight", "preflight", "derived_quantities", "memory_estimate", "runtime_estimate", "cfl_estimate"]
 
 #: measured in the paper's flow (hit preset, 64^3): q_f^2 [m^2/s^2], eps [m^2/s^3], T_E [s], kappa_min [1/m]
 REFERENCE_FLOW = (0.1335, 2.255, 0.02993, 170.0)
@@ -100,6 +100,13 @@ def flow_estimate(cfg: SimulationConfig) -> tuple[float, float, float]:
     return urms, eps_ref * ratio**3 * k, te_ref / (ratio * k)
 
 
+def cfl_estimate(cfg: SimulationConfig) -> float:
+    """``dt max(|u|+|v|+|w|) / dx`` expected of the configured flow (``PEAK_VELOCITY_SUM`` u'): also the number
+    of grid cells a particle that moves with the fluid may cross along one axis in one fluid step."""
+    urms = flow_estimate(cfg)[0]
+    return cfg.numerics.time_step * PEAK_VELOCITY_SUM * urms * cfg.numerics.grid_points / cfg.box.length
+
+
 def preflight(cfg: SimulationConfig) -> Preflight:
     """Derived quantities, errors and warnings of ``cfg``."""
     out = Preflight()
@@ -125,7 +132,7 @@ def preflight(cfg: SimulationConfig) -> Preflight:
     bound = cfl_bound(SCHEMES[cfg.numerics.scheme], grid)
     abort = cfg.numerics.cfl_abort if cfg.numerics.cfl_abort is not None else 2.0 * (cfg.numerics.cfl_warn or bound)
     lines.append(f"rms velocity u'                {urms:.4g} m/s (target or initial energy)")
-    cfl = dt * PEAK_VELOCITY_SUM * urms / box.spacing
+    cfl = cfl_estimate(cfg)
     lines.append(f"CFL estimate (max|u|+|v|+|w| ~ {PEAK_VELOCITY_SUM:g} u') {cfl:.3g}")
     lines.append(f"CFL linear stability bound     {bound:.3g} ({cfg.numerics.scheme}); the run stops above "
                  f"{abort:.3g}")

@@ -48,7 +48,7 @@ from .backend import make_backend
 from .collisions import COLLISION_MODELS
 from .config import ConfigError, SimulationConfig, config_to_toml, load_config
 from .config.loading import validate_toml
-from .derived import preflight
+from .derived import cfl_estimate, preflight
 from .fluid import FORCINGS, INITIAL_CONDITIONS, SGS_MODELS, FluidSolver, SimulationDiverged
 from .fluid import cfl_bound
 from .grid import PeriodicBox, SpectralGrid
@@ -61,7 +61,7 @@ from .io.snapshots import Snapshots
 from .kernels import kernel_backend
 from .parallel import world
 from .particles import Mover, ParticleCloud, ParticlePhase, make_cloud
-from .particles.domain import BlockDomain
+from .particles.domain import MARGIN, BlockDomain
 from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidStatistics, energy_spectrum
 from .statistics.recorder import CloudRecorder
 from .threads import set_threads
@@ -98,6 +98,13 @@ def check_ranks(config: SimulationConfig, comm) -> None:
         process_grid(n.decomposition, comm.size, n.grid_points)
     except DecompositionError as err:
         raise ConfigError(str(err)) from None
+    cells = cfl_estimate(config)
+    if config.particles and cells > MARGIN:
+        raise ConfigError(
+            f"numerics.time_step = {n.time_step:g} s: a particle moving with this flow may cross {cells:.3g} grid "
+            f"cells in one fluid step (the CFL estimate dt max(|u|+|v|+|w|)/dx), more than the {MARGIN} cell of "
+            f"displacement the velocity's ghost layer allows on {comm.size} ranks; allowed: time_step below "
+            f"{n.time_step * MARGIN / cells:.3g} s")
 
 
 def _on_root(comm, action):

@@ -115,6 +115,19 @@ def test_blocks_thinner_than_the_ghost_layer_are_refused(tmp_path):
 
 
 @needs_mpi
+def test_a_time_step_beyond_the_ghost_layer_is_refused_before_work(tmp_path):
+    """dt six times the case's: particles may cross about 1.2 cells per step, more than the 1 cell of the
+    velocity's ghost layer; refused on 2 ranks before any work (one process runs it: no ghost layer there)."""
+    proc = launch([STOCOLL, "run", str(CASE), "--set", "numerics.time_step=4e-3", "--output",
+                   str(tmp_path / "run"), "--no-plot"], 2, tmp_path)
+    assert proc.returncode == 1
+    assert proc.stderr.count("numerics.time_step = 0.004 s: a particle moving with this flow may cross") == 1, \
+        proc.stderr
+    assert "allowed: time_step below" in proc.stderr
+    assert not (tmp_path / "run").exists()
+
+
+@needs_mpi
 def test_the_smoke_reproduction_on_two_ranks_gives_the_committed_table(tmp_path):
     """``mpiexec -n 2 stocoll reproduce --scale smoke``: the four cases with every model, DPS included, on two
     ranks; rank 0 writes the report, whose Table 3 rows are the committed serial ones to round-off."""
