@@ -3,9 +3,15 @@
     python benchmarks/mpi_particles.py [--count 625000] [--steps 4]                 # one rank
     mpiexec -n 2 python benchmarks/mpi_particles.py [--count 625000] [--steps 4]    # two ranks
 
+    mpiexec -n 2 python benchmarks/mpi_particles.py --independent                  # the machine's ceiling
+
 The paper's case-I spheres (656 um, 25 kg/m^3, volume fraction 0.044 at 624 270) on a frozen 64^3 random
 field with |u| <= 1 m/s, 10 sub-steps per step of 6.75e-4 s (the paper's). Prints per cloud the wall
-seconds per fluid step (the slowest rank) and the ratio to the collision-free push in the same run.
+seconds per fluid step (the slowest rank), the ratio to the collision-free push in the same run, the
+share of the step spent in communication (ghost layers, migration, DPS halos and outcomes, the stochastic
+models' reductions; waiting for the other ranks included) and the bytes a rank sends per step.
+``--independent``: every rank runs the whole cloud alone, all at once, without communication; the ceiling
+of the speed-up on P ranks is ``P t_alone / t_together`` (``t_alone`` from the one-rank command).
 """
 
 from __future__ import annotations
@@ -36,11 +42,14 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--count", type=int, default=625_000)
     ap.add_argument("--steps", type=int, default=4)
+    ap.add_argument("--independent", action="store_true",
+                    help="every rank runs the whole cloud alone, all at once (the machine's ceiling)")
     args = ap.parse_args(argv)
     comm = world()
     u = frozen_field()
     domain, local = None, u
-    if comm.size > 1:
+    distributed = comm.size > 1 and not args.independent
+    if distributed:
         from stocoll.backend.distributed import DistributedBackend
         from stocoll.particles.domain import BlockDomain
 
@@ -51,7 +60,7 @@ def main(argv=None) -> None:
     models = {"push": None, "dps": DeterministicCollisions(),
               "csop-lfa": CSOP(frequency="lfa", number_density="local", lagrangian_time=0.024, r_fp=0.82,
                                   stream="csop-lfa")}
-    seconds = {}
+    seconds, communication, sent = {}, {}, {}
     for name, model in models.items():
         cloud = make_cloud(args.count, L, D, RHO_P, seed=3, name=name,
                            mover=Mover("schiller_naumann", "tricubic", "verlet"), collisions=model)
@@ -61,15 +70,22 @@ def main(argv=None) -> None:
         phase.initialize(local)
         phase.advance(local, 0)  # compile and warm
         comm.barrier()
+        comm.clock.reset()
         t = time.perf_counter()
         for step in range(1, args.steps + 1):
             phase.advance(local, step)
+        elapsed = time.perf_counter() - t
+        talk, nbytes = (comm.clock.seconds, comm.clock.bytes) if distributed else (0.0, 0)
         comm.barrier()
-        seconds[name] = comm.allreduce_max((time.perf_counter() - t) / args.steps)
+        seconds[name] = comm.allreduce_max(elapsed / args.steps)
+        communication[name] = comm.allreduce_max(talk / elapsed)
+        sent[name] = comm.allreduce_max(nbytes / args.steps)
     if comm.is_root:
-        print(f"{args.count} case-I particles, 64^3 frozen field, 10 sub-steps; {comm.size} rank(s)")
+        how = f"{comm.size} independent whole clouds at once" if args.independent else f"{comm.size} rank(s)"
+        print(f"{args.count} case-I particles, 64^3 frozen field, 10 sub-steps; {how}")
         for name, s in seconds.items():
-            print(f"  {name:9s} {s:8.3f} s per fluid step   {s / seconds['push']:5.2f} x push")
+            print(f"  {name:9s} {s:8.3f} s per fluid step   {s / seconds['push']:5.2f} x push   "
+                  f"communication {communication[name]:5.2f} of the step, {sent[name] / 1e6:7.2f} MB sent per step")
 
 
 if __name__ == "__main__":

@@ -3,9 +3,11 @@
     mpiexec -n 2 python benchmarks/slab_transform.py [--sizes 64 128] [--repeats 30]
 
 Prints, per size: the largest relative difference of the two results, the time of one forward and one
-inverse transform with each (after 3 warm-up calls; ranks synchronised), and the forward transform's phases
-(``rfft2`` of the planes, pack, all-to-all, 1-D FFTs along axis 0). One process without ``mpiexec`` gives
-the one-rank baseline of both.
+inverse transform with each (after 3 warm-up calls; ranks synchronised; SIMD-aligned arrays, as the
+backend allocates them), and the phases of the forward transform (``rfft2`` of the planes, pack,
+all-to-all, 1-D FFTs along axis 0) and of the inverse (1-D FFTs, all-to-all, unpack, ``irfft2``), and
+the time of one whole-field 3-D transform on one rank (pyFFTW, one thread, the same planner) measured in
+the same run. One process without ``mpiexec`` gives the one-rank baseline of both.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import argparse
 import time
 
 import numpy as np
+import pyfftw
 from mpi4py import MPI
 from mpi4py_fft import PFFT
 
@@ -42,14 +45,16 @@ def main(argv=None) -> None:
     if comm.rank == 0:
         print(f"slab transforms on {p} rank(s), one thread each (ms per transform)")
         print(f"{'N':>5s} {'rel diff':>9s} {'fwd PFFT':>9s} {'fwd ours':>9s} {'inv PFFT':>9s} {'inv ours':>9s}"
-              f"   ours forward: rfft2 / pack / all-to-all / fft axis 0")
+              f" {'whole 1 rank':>12s}   ours forward: rfft2 / pack / all-to-all / fft axis 0;"
+              f"   inverse: fft axis 0 / all-to-all / unpack / irfft2")
     for n in args.sizes:
         ref = PFFT(comm, (n, n, n), axes=(0, 1, 2), dtype=np.float64, grid=(p,), backend="fftw",
                    planner_effort="FFTW_ESTIMATE")
         slab = SlabTransform(comm, n)
-        u = np.random.default_rng(comm.rank).random(slab.physical_shape)
-        c1, c2 = np.zeros(slab.spectral_shape, complex), np.zeros(slab.spectral_shape, complex)
-        r1, r2 = np.zeros_like(u), np.zeros_like(u)
+        u = pyfftw.empty_aligned(slab.physical_shape)
+        u[...] = np.random.default_rng(comm.rank).random(slab.physical_shape)
+        c1, c2 = (pyfftw.zeros_aligned(slab.spectral_shape, dtype=complex) for _ in range(2))
+        r1, r2 = (pyfftw.zeros_aligned(slab.physical_shape) for _ in range(2))
         ref.forward(u, c1, normalize=False)
         slab.forward(u, c2)
         ref.backward(c1.copy(), r1, normalize=False)
@@ -77,9 +82,33 @@ def main(argv=None) -> None:
                       rep)
         slab._fwd0.update_arrays(c2, c2)
         t_fft1 = timed(comm, slab._fwd0.execute, rep)
+        # the phases of the inverse
+        w = slab._w
+        slab._bwd0.update_arrays(c2, w)
+        i_fft1 = timed(comm, slab._bwd0.execute, rep)
+        i_a2a = timed(comm, lambda: comm.Alltoallv([w.reshape(-1), (slab._recv_counts, slab._recv_offsets),
+                                                    slab._type], [pack, (slab._send_counts, slab._send_offsets),
+                                                                  slab._type]), rep)
+
+        def unpack_planes():
+            for (cq, dq), off, cnt in zip(slab.rows, slab._send_offsets, slab._send_counts):
+                t[:, cq:dq, :] = pack[off:off + cnt].reshape(t.shape[0], dq - cq, slab.m)
+
+        i_unpack = timed(comm, unpack_planes, rep)
+        slab._c2r.update_arrays(t, r2)
+        i_fft2 = timed(comm, slab._c2r.execute, rep)
+        whole = 0.0
+        if comm.rank == 0:  # the other ranks wait (busy) at the barrier meanwhile
+            uw = pyfftw.empty_aligned((n, n, n))
+            cw = pyfftw.empty_aligned((n, n, n // 2 + 1), dtype=complex)
+            plan = pyfftw.FFTW(uw, cw, axes=(0, 1, 2), flags=("FFTW_ESTIMATE",), threads=1)
+            uw[...] = 1.0
+            whole = timed(MPI.COMM_SELF, plan.execute, rep)
+        comm.Barrier()
         if comm.rank == 0:
-            print(f"{n:5d} {diff:9.1e} {f_ref:9.2f} {f_our:9.2f} {b_ref:9.2f} {b_our:9.2f}   "
-                  f"{t_fft2:.3f} / {t_pack:.3f} / {t_a2a:.3f} / {t_fft1:.3f}")
+            print(f"{n:5d} {diff:9.1e} {f_ref:9.2f} {f_our:9.2f} {b_ref:9.2f} {b_our:9.2f} {whole:12.2f}   "
+                  f"{t_fft2:.3f} / {t_pack:.3f} / {t_a2a:.3f} / {t_fft1:.3f};   "
+                  f"{i_fft1:.3f} / {i_a2a:.3f} / {i_unpack:.3f} / {i_fft2:.3f}")
 
 
 if __name__ == "__main__":

@@ -15,10 +15,11 @@ computed per particle, so only statistics and the fluid's round-off differ.
 from __future__ import annotations
 
 import os
+import time
 
 import numpy as np
 
-__all__ = ["SerialComm", "MPIComm", "MPIUnavailable", "world"]
+__all__ = ["SerialComm", "MPIComm", "MPIUnavailable", "CommClock", "world"]
 
 #: environment variables set by the MPI launchers (MPICH/Hydra, Open MPI, Slurm's PMI)
 LAUNCHER_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS")
@@ -39,6 +40,52 @@ def launched_size() -> int:
     return 1
 
 
+class CommClock:
+    """Wall seconds, calls and bytes sent in communication, summed over the calls made under it.
+
+    ``with clock(nbytes):`` around one call adds its wall time (waiting for the
+    other ranks included: a collective ends when the slowest rank arrives) and
+    ``nbytes`` (what this rank sends; pickled objects count their arrays'
+    bytes). Measurement only: nothing reads it but the benchmarks.
+    """
+
+    def __init__(self):
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the totals."""
+        self.seconds, self.calls, self.bytes = 0.0, 0, 0
+        self._pending, self._start = 0, 0.0
+
+    def __call__(self, nbytes: int = 0) -> "CommClock":
+        self._pending = int(nbytes)
+        return self
+
+    def __enter__(self) -> "CommClock":
+        self._start = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.seconds += time.perf_counter() - self._start
+        self.calls += 1
+        self.bytes += self._pending
+        self._pending = 0
+
+    def __repr__(self) -> str:
+        return f"CommClock(seconds={self.seconds:.4g}, calls={self.calls}, bytes={self.bytes})"
+
+
+def payload_bytes(obj) -> int:
+    """Bytes of the NumPy arrays in ``obj`` (an array, or dicts, lists and tuples of them; other leaves 0)."""
+    if isinstance(obj, np.ndarray):
+        return obj.nbytes
+    if isinstance(obj, dict):
+        return sum(payload_bytes(v) for v in obj.values())
+    if isinstance(obj, (list, tuple)):
+        return sum(payload_bytes(v) for v in obj)
+    return 0
+
+
 class SerialComm:
     """The communicator of a run on one rank: every collective is the identity."""
 
@@ -46,6 +93,10 @@ class SerialComm:
     size = 1
     is_root = True
     comm = None
+
+    def __init__(self):
+        #: time in communication (always zero here)
+        self.clock = CommClock()
 
     def allreduce_sum(self, x):
         """``x`` itself (one rank)."""
@@ -101,13 +152,18 @@ class MPIComm:
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
         self.is_root = self.rank == 0
+        #: wall time, calls and bytes of every communication through this object (and of the transforms' and
+        #: ghost layers' buffer exchanges, which time themselves on it)
+        self.clock = CommClock()
 
     def _reduce(self, x, op):
         if isinstance(x, np.ndarray):
             out = np.empty_like(x)
-            self.comm.Allreduce(np.ascontiguousarray(x), out, op=op)
+            with self.clock(x.nbytes):
+                self.comm.Allreduce(np.ascontiguousarray(x), out, op=op)
             return out
-        return self.comm.allreduce(x, op=op)
+        with self.clock(8):
+            return self.comm.allreduce(x, op=op)
 
     def allreduce_sum(self, x):
         """Sum of ``x`` over all ranks, on every rank (element-wise for arrays)."""
@@ -123,27 +179,33 @@ class MPIComm:
 
     def bcast(self, x, root: int = 0):
         """Rank ``root``'s ``x``, on every rank."""
-        return self.comm.bcast(x, root=root)
+        with self.clock(payload_bytes(x) if self.rank == root else 0):
+            return self.comm.bcast(x, root=root)
 
     def allgather(self, x) -> list:
         """The list of every rank's ``x``, by rank, on every rank."""
-        return self.comm.allgather(x)
+        with self.clock(payload_bytes(x)):
+            return self.comm.allgather(x)
 
     def gather(self, x, root: int = 0) -> list | None:
         """The list of every rank's ``x``, by rank, on rank ``root`` (``None`` elsewhere)."""
-        return self.comm.gather(x, root=root)
+        with self.clock(payload_bytes(x)):
+            return self.comm.gather(x, root=root)
 
     def alltoall(self, items: list) -> list:
         """``items[r]`` goes to rank ``r``; returns what each rank sent here, by sender."""
-        return self.comm.alltoall(items)
+        with self.clock(payload_bytes(items)):
+            return self.comm.alltoall(items)
 
     def barrier(self) -> None:
         """Wait until every rank gets here."""
-        self.comm.Barrier()
+        with self.clock():
+            self.comm.Barrier()
 
     def any(self, flag: bool) -> bool:
         """Whether ``flag`` is true on at least one rank, on every rank."""
-        return bool(self.comm.allreduce(bool(flag), op=self._MPI.LOR))
+        with self.clock(1):
+            return bool(self.comm.allreduce(bool(flag), op=self._MPI.LOR))
 
     def __repr__(self) -> str:
         return f"MPIComm(rank={self.rank}, size={self.size})"

@@ -267,7 +267,7 @@ class Simulation:
         if self.comm.size > 1:
             from .backend.distributed import DistributedBackend
 
-            self.backend = DistributedBackend(self.grid, self.comm, n.decomposition)
+            self.backend = DistributedBackend(self.grid, self.comm, n.decomposition, planner=n.fft_planner)
         else:
             self.backend = make_backend(self.grid, library=n.fft_library, threads=self.threads,
                                         planner=n.fft_planner, wisdom=_wisdom, parallelism=n.fft_parallelism)

@@ -17,6 +17,7 @@ class FakeComm(SerialComm):
     """Rank ``rank`` of ``size``; reductions are this rank's values (enough for the checks below)."""
 
     def __init__(self, rank, size):
+        super().__init__()
         self.rank, self.size = rank, size
 
 

@@ -62,6 +62,13 @@ def process_grid(decomposition: str, ranks: int, n: int) -> tuple[int, ...]:
     return (p1, p2)
 
 
+def _empty_aligned(shape, dtype) -> np.ndarray:
+    """An uninitialised array aligned for FFTW's SIMD plans (pyFFTW: a dependency of stocoll)."""
+    import pyfftw
+
+    return pyfftw.empty_aligned(shape, dtype=dtype)
+
+
 def _each(transform, a: np.ndarray, out: np.ndarray) -> np.ndarray:
     """``transform`` applied to one 3-D field or to each of a stack of them."""
     if a.ndim == 3:
@@ -85,7 +92,8 @@ class DistributedBackend:
         Serial transforms inside mpi4py-fft (``scipy`` maps to its ``scipy`` backend).
     """
 
-    def __init__(self, grid: SpectralGrid, comm, decomposition: str = "auto", library: str = "fftw"):
+    def __init__(self, grid: SpectralGrid, comm, decomposition: str = "auto", library: str = "fftw",
+                 planner: str = "estimate"):
         self.comm = comm
         self.whole = grid.whole
         self.library = library
@@ -94,11 +102,11 @@ class DistributedBackend:
         n = grid.n
         if self.decomposition == "slab" and library == "fftw":
             # our slab transform: 2-D FFTs of the planes, one exchange, 1-D FFTs (measured 20-35 % faster)
-            self.fft = SlabTransform(comm.comm, n)
+            self.fft = SlabTransform(comm.comm, n, clock=comm.clock, planner=planner)
         else:
             from mpi4py_fft import PFFT
 
-            kw = {"planner_effort": "FFTW_ESTIMATE"} if library == "fftw" else {}
+            kw = {"planner_effort": f"FFTW_{planner.upper()}"} if library == "fftw" else {}
             self.fft = PFFT(comm.comm, (n, n, n), axes=(0, 1, 2), dtype=np.float64, grid=self.process_grid,
                             backend="fftw" if library == "fftw" else "scipy", **kw)
         phys = self.fft.local_slice(False)
@@ -106,7 +114,7 @@ class DistributedBackend:
         self.grid = grid.local([(s.start, s.stop) for s in spec], [(s.start, s.stop) for s in phys])
         self.threads = 1
         self.parallelism = "components"
-        self.planner = "estimate"
+        self.planner = planner
         self.transforms = 0
         self.slabs = [slice(None)]
         self._scratch = [self.empty_spectral()]
@@ -116,12 +124,12 @@ class DistributedBackend:
 
     # ------------------------------------------------------------------ arrays
     def empty_physical(self, *lead: int) -> np.ndarray:
-        """Uninitialised float64 array: this rank's block of ``(*lead, N, N, N)``."""
-        return np.empty(tuple(lead) + self.grid.local_physical_shape, dtype=np.float64)
+        """Uninitialised float64 array, SIMD-aligned: this rank's block of ``(*lead, N, N, N)``."""
+        return _empty_aligned(tuple(lead) + self.grid.local_physical_shape, np.float64)
 
     def empty_spectral(self, *lead: int) -> np.ndarray:
-        """Uninitialised complex128 array: this rank's block of ``(*lead, N, N, N//2+1)``."""
-        return np.empty(tuple(lead) + self.grid.local_spectral_shape, dtype=np.complex128)
+        """Uninitialised complex128 array, SIMD-aligned: this rank's block of ``(*lead, N, N, N//2+1)``."""
+        return _empty_aligned(tuple(lead) + self.grid.local_spectral_shape, np.complex128)
 
     def zeros_spectral(self, *lead: int) -> np.ndarray:
         """Zeroed complex128 array: this rank's block of ``(*lead, N, N, N//2+1)``."""

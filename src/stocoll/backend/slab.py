@@ -34,26 +34,38 @@ def slab_ranges(n: int, ranks: int) -> list[tuple[int, int]]:
 
 class SlabTransform:
     """Unnormalised real-to-complex transforms of an ``n^3`` field split in slabs over ``comm`` (an mpi4py
-    communicator); ``forward(u, c)`` and ``backward(c, u)`` on this rank's blocks, with FFTW ``estimate`` plans."""
+    communicator); ``forward(u, c)`` and ``backward(c, u)`` on this rank's blocks, with FFTW ``estimate`` plans.
+    ``clock`` (a :class:`stocoll.parallel.CommClock`, optional) times the all-to-alls; ``planner``
+    (``"estimate"``, ``"measure"``, ``"patient"``) is FFTW's planning effort.
 
-    def __init__(self, comm, n: int):
+    The plans assume SIMD-aligned arrays (``pyfftw.simd_alignment``; FFTW's unaligned plans were measured
+    1.4-2x slower here): the backend's arrays are aligned, and an unaligned argument goes through an aligned
+    copy."""
+
+    def __init__(self, comm, n: int, clock=None, planner: str = "estimate"):
         import pyfftw
         from mpi4py import MPI
 
         self.comm = comm
         self.n = n
         self.m = n // 2 + 1
+        if clock is None:
+            from ..parallel import CommClock
+            clock = CommClock()
+        self.clock = clock
         p, r = comm.Get_size(), comm.Get_rank()
         self.planes = slab_ranges(n, p)      # physical: axis 0
         self.rows = slab_ranges(n, p)        # spectral: axis 1
         (a, b), (c, d) = self.planes[r], self.rows[r]
         self.physical_shape = (b - a, n, n)
         self.spectral_shape = (n, d - c, self.m)
-        flags = ("FFTW_ESTIMATE", "FFTW_UNALIGNED")
-        self._u = np.empty(self.physical_shape)
-        self._t = np.empty((b - a, n, self.m), complex)   # rfft2 of the planes
-        self._c = np.empty(self.spectral_shape, complex)
-        self._w = np.empty(self.spectral_shape, complex)  # inverse: after the 1-D transforms
+        flags = (f"FFTW_{planner.upper()}",)
+        self._alignment = pyfftw.simd_alignment
+        self._is_aligned = pyfftw.is_n_byte_aligned
+        self._u = pyfftw.empty_aligned(self.physical_shape, dtype=np.float64)
+        self._t = pyfftw.empty_aligned((b - a, n, self.m), dtype=complex)   # rfft2 of the planes
+        self._c = pyfftw.empty_aligned(self.spectral_shape, dtype=complex)
+        self._w = pyfftw.empty_aligned(self.spectral_shape, dtype=complex)  # inverse: after the 1-D transforms
         self._r2c = pyfftw.FFTW(self._u, self._t, axes=(1, 2), direction="FFTW_FORWARD", flags=flags, threads=1)
         self._c2r = pyfftw.FFTW(self._t, self._u, axes=(1, 2), direction="FFTW_BACKWARD", flags=flags, threads=1)
         self._fwd0 = pyfftw.FFTW(self._c, self._c, axes=(0,), direction="FFTW_FORWARD", flags=flags, threads=1)
@@ -65,6 +77,8 @@ class SlabTransform:
         self._send_offsets = np.concatenate([[0], np.cumsum(self._send_counts)[:-1]]).tolist()
         self._recv_offsets = [aq * mine * self.m for aq, _ in self.planes]
         self._pack = np.empty(nr * n * self.m, complex)
+        # bytes this rank sends to the others per exchange (16 per complex value; its own share stays)
+        self._sent_bytes = 16 * (sum(self._send_counts) - self._send_counts[r])
         self._type = MPI.DOUBLE_COMPLEX
 
     def local_slice(self, spectral: bool) -> tuple[slice, slice, slice]:
@@ -80,29 +94,43 @@ class SlabTransform:
         """``c = FFT(u)`` over the three axes, unnormalised (``normalize`` must be False; it names the call
         of mpi4py-fft this replaces)."""
         assert not normalize
-        self._r2c.update_arrays(u, self._t)
+        self._r2c.update_arrays(self._aligned(u, self._u), self._t)
         self._r2c.execute()
         t, pack = self._t, self._pack
         for (cq, dq), off, cnt in zip(self.rows, self._send_offsets, self._send_counts):
             pack[off:off + cnt].reshape(t.shape[0], dq - cq, self.m)[...] = t[:, cq:dq, :]
-        flat = c.reshape(-1)
-        self.comm.Alltoallv([pack, (self._send_counts, self._send_offsets), self._type],
-                            [flat, (self._recv_counts, self._recv_offsets), self._type])
-        self._fwd0.update_arrays(c, c)
+        cc = c if self._is_aligned(c, self._alignment) else self._c
+        with self.clock(self._sent_bytes):
+            self.comm.Alltoallv([pack, (self._send_counts, self._send_offsets), self._type],
+                                [cc.reshape(-1), (self._recv_counts, self._recv_offsets), self._type])
+        self._fwd0.update_arrays(cc, cc)
         self._fwd0.execute()
+        if cc is not c:
+            c[...] = cc
         return c
+
+    def _aligned(self, a: np.ndarray, buffer: np.ndarray) -> np.ndarray:
+        """``a`` if it is SIMD-aligned, else ``buffer`` holding a copy of it."""
+        if self._is_aligned(a, self._alignment):
+            return a
+        buffer[...] = a
+        return buffer
 
     def backward(self, c: np.ndarray, u: np.ndarray, normalize: bool = False) -> np.ndarray:
         """``u = IFFT(c)`` over the three axes, unnormalised (``c`` is kept)."""
         assert not normalize
         w = self._w
-        self._bwd0.update_arrays(c, w)
+        self._bwd0.update_arrays(self._aligned(c, self._c), w)
         self._bwd0.execute()
         pack, t = self._pack, self._t
-        self.comm.Alltoallv([w.reshape(-1), (self._recv_counts, self._recv_offsets), self._type],
-                            [pack, (self._send_counts, self._send_offsets), self._type])
+        with self.clock(self._sent_bytes):
+            self.comm.Alltoallv([w.reshape(-1), (self._recv_counts, self._recv_offsets), self._type],
+                                [pack, (self._send_counts, self._send_offsets), self._type])
         for (cq, dq), off, cnt in zip(self.rows, self._send_offsets, self._send_counts):
             t[:, cq:dq, :] = pack[off:off + cnt].reshape(t.shape[0], dq - cq, self.m)
-        self._c2r.update_arrays(t, u)
+        uu = u if self._is_aligned(u, self._alignment) else self._u
+        self._c2r.update_arrays(t, uu)
         self._c2r.execute()
+        if uu is not u:
+            u[...] = uu
         return u

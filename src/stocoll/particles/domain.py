@@ -284,12 +284,16 @@ class BlockDomain:
         # my top planes become the lower ghost of the rank above; mine come from the rank below
         send = np.ascontiguousarray(g[part(hi - self.below, hi)])
         recv = np.empty_like(send)
-        comm.Sendrecv(send, dest=above_rank, sendtag=10 + ax, recvbuf=recv, source=below_rank, recvtag=10 + ax)
+        with self.comm.clock(send.nbytes):
+            comm.Sendrecv(send, dest=above_rank, sendtag=10 + ax, recvbuf=recv, source=below_rank,
+                          recvtag=10 + ax)
         g[part(0, lo)] = recv
         # my bottom planes become the upper ghost of the rank below
         send = np.ascontiguousarray(g[part(lo, lo + self.above)])
         recv = np.empty_like(send)
-        comm.Sendrecv(send, dest=below_rank, sendtag=20 + ax, recvbuf=recv, source=above_rank, recvtag=20 + ax)
+        with self.comm.clock(send.nbytes):
+            comm.Sendrecv(send, dest=below_rank, sendtag=20 + ax, recvbuf=recv, source=above_rank,
+                          recvtag=20 + ax)
         g[part(hi, hi + self.above)] = recv
 
     def describe(self) -> str:
