@@ -114,3 +114,18 @@ def test_slab_ranges_are_mpi4py_ffts_split():
     assert slab_ranges(64, 3) == [(0, 22), (22, 43), (43, 64)]
     assert slab_ranges(16, 4) == [(0, 4), (4, 8), (8, 12), (12, 16)]
     assert [b - a for a, b in slab_ranges(10, 4)] == [3, 3, 2, 2]
+
+
+def test_replace_keeps_the_order_and_appends_the_incoming_particles():
+    """``ParticleCloud.replace`` (migration's one copy): the kept particles in their order, then each part's."""
+    cloud = make_cloud(6, 1.0, 0.01, 1000.0, seed=2)
+    before = {k: getattr(cloud, k).copy() for k in cloud.PARTICLE_ARRAYS}
+    keep = np.array([True, False, True, True, False, True])
+    other = make_cloud(3, 1.0, 0.01, 1000.0, seed=5)
+    part = {k: getattr(other, k) for k in other.PARTICLE_ARRAYS}
+    cloud.replace(keep, [part, part])
+    for k in cloud.PARTICLE_ARRAYS:
+        expected = np.concatenate([before[k][..., keep], part[k], part[k]], axis=-1)
+        np.testing.assert_array_equal(getattr(cloud, k), expected, err_msg=k)
+        assert getattr(cloud, k).flags.c_contiguous
+    assert cloud.count == 10

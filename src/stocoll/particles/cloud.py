@@ -234,6 +234,28 @@ class ParticleCloud:
             a = getattr(self, name)
             setattr(self, name, np.ascontiguousarray(np.concatenate([a] + [p[name] for p in parts], axis=-1)))
 
+    def replace(self, keep: np.ndarray | None, parts) -> None:
+        """Keep the particles where ``keep`` is true (all when ``None``), then append ``parts`` (dicts of arrays
+        as :meth:`take` returns them), in order: one copy of each array."""
+        parts = list(parts)
+        if keep is None and not parts:
+            return
+        for name in self.PARTICLE_ARRAYS:
+            a = getattr(self, name)
+            kept = a.shape[-1] if keep is None else int(np.count_nonzero(keep))
+            total = kept + sum(p[name].shape[-1] for p in parts)
+            out = np.empty(a.shape[:-1] + (total,), dtype=a.dtype)
+            if keep is None:
+                out[..., :kept] = a
+            else:
+                np.compress(keep, a, axis=-1, out=out[..., :kept])
+            at = kept
+            for p in parts:
+                b = p[name]
+                out[..., at:at + b.shape[-1]] = b
+                at += b.shape[-1]
+            setattr(self, name, out)
+
     def nbytes(self) -> int:
         """Bytes held by the per-particle arrays (positions, velocities, fluid velocity seen, ids, coefficients)."""
         return sum(a.nbytes for a in (self.x, self.v, self.uf, self.ids, self.inv_tau_stokes, self.re_coef))

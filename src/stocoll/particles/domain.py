@@ -14,9 +14,9 @@ physical blocks of a distributed field (slabs or pencils):
   displacement within one fluid step (they migrate after each step);
 - after each fluid step :meth:`BlockDomain.migrate` sends every particle that
   left the block to its new owner (one all-to-all exchange), with all its
-  arrays; :meth:`BlockDomain.check_reach` refuses a step in which a particle
-  went further than ``margin`` cells beyond its block (it would have read
-  outside the ghost layer).
+  arrays, and refuses a step in which a particle went further than
+  ``margin`` cells beyond its block (it would have read outside the ghost
+  layer; :meth:`BlockDomain.check_reach` makes that check alone).
 
 Ghost layers are filled with ``Sendrecv`` of boundary planes, one split axis
 after the other with the layers of the earlier axes included, so the corners
@@ -159,12 +159,12 @@ class BlockDomain:
     # ------------------------------------------------------------ ownership
     def owners(self, x: np.ndarray) -> np.ndarray:
         """Rank owning each particle at positions ``x`` (3, n)."""
-        idx = []
-        for ax in range(3):
-            if ax in self.split:
-                idx.append(self._cell_block[ax][1][cells(x[ax], self.inv_dx, self.n)])
-            else:
-                idx.append(np.zeros(x.shape[1], dtype=np.int64))
+        return self._owners_of_cells({ax: cells(x[ax], self.inv_dx, self.n) for ax in self.split}, x.shape[1])
+
+    def _owners_of_cells(self, i: dict, count: int) -> np.ndarray:
+        """Rank owning each particle from its cells ``i[ax]`` along the split axes."""
+        zero = np.zeros(count, dtype=np.int64)
+        idx = [self._cell_block[ax][1][i[ax]] if ax in i else zero for ax in range(3)]
         return self._rank_table[idx[0], idx[1], idx[2]]
 
     def keep_owned(self, cloud) -> None:
@@ -174,22 +174,30 @@ class BlockDomain:
             cloud.take(~mine)
 
     def migrate(self, cloud) -> int:
-        """Send the particles that left this rank's block to their owners; returns how many left."""
-        owner = self.owners(cloud.x)
+        """Send the particles that left this rank's block to their owners; returns how many left.
+
+        Also refuses (``GhostLayerError``) a step in which a particle went further than ``MARGIN`` cells
+        beyond the block: the particles' cells are computed once for both, and one reduction carries the
+        worst reach and whether any rank has particles to send.
+        """
+        i = {ax: cells(cloud.x[ax], self.inv_dx, self.n) for ax in self.split}
+        owner = self._owners_of_cells(i, cloud.x.shape[1])
         leaving = owner != self.rank
-        count = int(leaving.sum())
-        if self.comm.allreduce_sum(count) == 0:
+        count = int(np.count_nonzero(leaving))
+        worst, anyone = self.comm.allreduce_max(np.array([self._reach(i), int(count > 0)], dtype=np.int64))
+        self._refuse_reach(cloud, int(worst))
+        if not anyone:
             return 0
         outgoing = [None] * self.ranks
         if count:
-            gone = cloud.take(leaving)
-            dest = owner[leaving]
+            gone = np.flatnonzero(leaving)
+            dest = owner[gone]
             for r in np.unique(dest):
-                sel = dest == r
-                outgoing[r] = {k: (a[..., sel]) for k, a in gone.items()}
+                sel = gone[dest == r]
+                outgoing[r] = {k: getattr(cloud, k)[..., sel] for k in cloud.PARTICLE_ARRAYS}
         self.migrated += count
-        incoming = self.comm.alltoall(outgoing)
-        cloud.extend([p for p in incoming if p is not None])
+        incoming = [p for p in self.comm.alltoall(outgoing) if p is not None]
+        cloud.replace(~leaving if count else None, incoming)
         return count
 
     def halo_ranks(self, x: np.ndarray, width: float) -> list[np.ndarray]:
@@ -234,21 +242,25 @@ class BlockDomain:
         return whole
 
     def check_reach(self, cloud) -> None:
-        """Refuse a particle further than ``MARGIN`` (1) cells beyond this rank's block (raises GhostLayerError)."""
+        """Refuse a particle further than ``MARGIN`` (1) cells beyond this rank's block (raises GhostLayerError;
+        :meth:`migrate` makes the same check)."""
+        i = {ax: cells(cloud.x[ax], self.inv_dx, self.n) for ax in self.split}
+        self._refuse_reach(cloud, int(self.comm.allreduce_max(self._reach(i))))
+
+    def _reach(self, i: dict) -> int:
+        """Largest number of cells a particle of cells ``i[ax]`` stands beyond this rank's block (periodic)."""
         worst = 0
         mine = self.blocks[self.rank]
-        for ax in self.split:
-            i = cells(cloud.x[ax], self.inv_dx, self.n)
+        for ax, c in i.items():
             lo, hi = mine[ax]
-            # periodic distance beyond [lo, hi) in cells
-            d_below = (lo - i) % self.n
-            d_above = (i - (hi - 1)) % self.n
-            out = np.minimum(d_below, d_above)
-            inside = (i >= lo) & (i < hi)
-            out[inside] = 0
+            out = np.minimum((lo - c) % self.n, (c - (hi - 1)) % self.n)
+            out[(c >= lo) & (c < hi)] = 0
             if out.size:
                 worst = max(worst, int(out.max()))
-        worst = int(self.comm.allreduce_max(worst))
+        return worst
+
+    @staticmethod
+    def _refuse_reach(cloud, worst: int) -> None:
         if worst > MARGIN:
             raise GhostLayerError(
                 f"a particle of cloud {cloud.name!r} moved {worst} grid cells beyond its rank's block in one fluid "

@@ -140,7 +140,6 @@ class ParticlePhase:
         for cloud in self.clouds:
             t0 = _time.perf_counter()
             records[cloud.name] = cloud.advance(ctx)
-            self.domain.check_reach(cloud)
             self.domain.migrate(cloud)
             if self.sort_every and (step + 1) % self.sort_every == 0:
                 cloud.sort_by_cell(self.n, self.length, self.kernels)
