@@ -38,17 +38,12 @@ def frozen_field() -> np.ndarray:
     return u / np.abs(u).max()
 
 
-def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--count", type=int, default=625_000)
-    ap.add_argument("--steps", type=int, default=4)
-    ap.add_argument("--independent", action="store_true",
-                    help="every rank runs the whole cloud alone, all at once (the machine's ceiling)")
-    args = ap.parse_args(argv)
-    comm = world()
+def step_seconds(count: int, steps: int, comm, independent: bool = False) -> tuple[dict, dict, dict]:
+    """``(seconds, communication, sent)`` per cloud: wall seconds per fluid step (the slowest rank), the share
+    of it in communication and the bytes a rank sends per step; ``independent``: each rank the whole cloud."""
     u = frozen_field()
     domain, local = None, u
-    distributed = comm.size > 1 and not args.independent
+    distributed = comm.size > 1 and not independent
     if distributed:
         from stocoll.backend.distributed import DistributedBackend
         from stocoll.particles.domain import BlockDomain
@@ -62,7 +57,7 @@ def main(argv=None) -> None:
                                   stream="csop-lfa")}
     seconds, communication, sent = {}, {}, {}
     for name, model in models.items():
-        cloud = make_cloud(args.count, L, D, RHO_P, seed=3, name=name,
+        cloud = make_cloud(count, L, D, RHO_P, seed=3, name=name,
                            mover=Mover("schiller_naumann", "tricubic", "verlet"), collisions=model)
         cloud.set_fluid(1.17, 1.72e-5)
         phase = ParticlePhase([cloud], length=L, grid_points=N, dt=DT, substeps=10, sort_every=10,
@@ -72,14 +67,26 @@ def main(argv=None) -> None:
         comm.barrier()
         comm.clock.reset()
         t = time.perf_counter()
-        for step in range(1, args.steps + 1):
+        for step in range(1, steps + 1):
             phase.advance(local, step)
         elapsed = time.perf_counter() - t
         talk, nbytes = (comm.clock.seconds, comm.clock.bytes) if distributed else (0.0, 0)
         comm.barrier()
-        seconds[name] = comm.allreduce_max(elapsed / args.steps)
+        seconds[name] = comm.allreduce_max(elapsed / steps)
         communication[name] = comm.allreduce_max(talk / elapsed)
-        sent[name] = comm.allreduce_max(nbytes / args.steps)
+        sent[name] = comm.allreduce_max(nbytes / steps)
+    return seconds, communication, sent
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--count", type=int, default=625_000)
+    ap.add_argument("--steps", type=int, default=4)
+    ap.add_argument("--independent", action="store_true",
+                    help="every rank runs the whole cloud alone, all at once (the machine's ceiling)")
+    args = ap.parse_args(argv)
+    comm = world()
+    seconds, communication, sent = step_seconds(args.count, args.steps, comm, args.independent)
     if comm.is_root:
         how = f"{comm.size} independent whole clouds at once" if args.independent else f"{comm.size} rank(s)"
         print(f"{args.count} case-I particles, 64^3 frozen field, 10 sub-steps; {how}")

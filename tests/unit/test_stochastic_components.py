@@ -37,7 +37,8 @@ def test_block_counts_are_the_3x3x3_sums():
     rng = np.random.default_rng(2)
     n, length = 8, 2.0
     x = rng.random((3, 5000)) * length
-    got = block_counts(x, length, n)
+    got, frame = block_counts(x, length, n)
+    assert list(frame) == [n, 0, 0, 0]
     h = np.zeros((n, n, n), dtype=int)
     idx = np.minimum((x * n / length).astype(int), n - 1)
     np.add.at(h, tuple(idx), 1)

@@ -23,6 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..particles.kernels import _local, whole_frame
 from ..registry import Registry
 
 #: radial distribution at contact: name -> function of the volume fraction ``alpha`` in [0, 1)
@@ -78,10 +79,10 @@ class LocalFrequency:
         return measured
 
     def kernel_arguments(self, model) -> tuple:
-        """The kernel's own arguments: ``(g0 pi d^2 dt, global n_p, weight, 1 / (27 dx^3))`` and the block counts
-        (empty unless the local ``n_p`` is used)."""
+        """The kernel's own arguments: ``(g0 pi d^2 dt, global n_p, weight, 1 / (27 dx^3))``, the block counts
+        (empty unless the local ``n_p`` is used) and their frame (:func:`block_counts`)."""
         return ((model.g0 * math.pi * model.diameter**2 * model.dtp, model.number_density,
-                 float(model.settings.weight), model.inv_block_volume), model.counts)
+                 float(model.settings.weight), model.inv_block_volume), model.counts, model.count_frame)
 
     def collision_arguments(self, model) -> tuple:
         """The collision-only kernel's own arguments: the grid's ``N / L`` and ``N``, then as :meth:`kernel_arguments`."""
@@ -133,49 +134,69 @@ def collision_probability(frequency: float, dt: float) -> float:
 
 
 @njit(cache=True, nogil=True)
-def _histogram(x, inv_dx, n, counts):
+def _histogram(x, inv_dx, frame, counts):
+    """``counts[cell] = `` particles of ``x`` in each grid cell, the cells held as ``frame`` says
+    (:func:`stocoll.particles.kernels._local`)."""
     counts[...] = 0
+    n = frame[0]
+    m0, m1, m2 = counts.shape
     for p in range(x.shape[1]):
-        i = min(int(x[0, p] * inv_dx), n - 1)
-        j = min(int(x[1, p] * inv_dx), n - 1)
-        k = min(int(x[2, p] * inv_dx), n - 1)
+        i = _local(min(int(x[0, p] * inv_dx), n - 1), frame[1], m0, n)
+        j = _local(min(int(x[1, p] * inv_dx), n - 1), frame[2], m1, n)
+        k = _local(min(int(x[2, p] * inv_dx), n - 1), frame[3], m2, n)
         counts[i, j, k] += 1
 
 
 @njit(cache=True, parallel=True, nogil=True)
 def _box3(src, dst, axis):
-    """``dst = src`` summed over the three neighbouring cells along ``axis`` (periodic)."""
-    n = src.shape[0]
-    for i in prange(n):
-        for j in range(n):
-            for k in range(n):
+    """``dst = src`` summed over the three neighbouring cells along ``axis`` (periodic in the array's own
+    extent: exact along a whole periodic axis; along a rank's split axis the first and last cells are
+    wrong and never read)."""
+    m0, m1, m2 = src.shape
+    for i in prange(m0):
+        for j in range(m1):
+            for k in range(m2):
                 if axis == 0:
-                    dst[i, j, k] = src[(i - 1) % n, j, k] + src[i, j, k] + src[(i + 1) % n, j, k]
+                    dst[i, j, k] = src[(i - 1) % m0, j, k] + src[i, j, k] + src[(i + 1) % m0, j, k]
                 elif axis == 1:
-                    dst[i, j, k] = src[i, (j - 1) % n, k] + src[i, j, k] + src[i, (j + 1) % n, k]
+                    dst[i, j, k] = src[i, (j - 1) % m1, k] + src[i, j, k] + src[i, (j + 1) % m1, k]
                 else:
-                    dst[i, j, k] = src[i, j, (k - 1) % n] + src[i, j, k] + src[i, j, (k + 1) % n]
+                    dst[i, j, k] = src[i, j, (k - 1) % m2] + src[i, j, k] + src[i, j, (k + 1) % m2]
+
+
+#: ghost cells each side of a rank's block for the block counts: a particle may stand one cell outside its
+#: block within a fluid step, and its 3x3x3 block reaches one more
+COUNT_GHOST_CELLS = 2
 
 
 def block_counts(x: np.ndarray, length: float, n: int, work: np.ndarray | None = None,
-                 out: np.ndarray | None = None, comm=None) -> np.ndarray:
-    """Particles in the 3x3x3 block of grid cells around each cell, shape (n, n, n) int32 (paper Fig. 5).
+                 out: np.ndarray | None = None, domain=None) -> tuple[np.ndarray, np.ndarray]:
+    """Particles in the 3x3x3 block of grid cells around each cell (paper Fig. 5): ``(counts, frame)``.
 
-    ``x`` (3, m) positions in [0, L); cell ``(i, j, k)`` spans ``[i dx, (i+1) dx)``...
-    A particle in cell ``c`` sees ``n_p = (out[c] - 1) / (27 dx^3)`` (itself excluded).
-    ``work`` and ``out`` may be given to avoid allocating. With ``comm`` (a
-    :class:`~stocoll.parallel.MPIComm`), the particles of every rank are counted: the per-cell counts are
-    summed over the ranks (one reduction of ``n^3`` integers) before the blocks are formed.
+    ``x`` (3, m) positions in [0, L); cell ``(i, j, k)`` spans ``[i dx, (i+1) dx)``... A particle in cell
+    ``c`` sees ``n_p = (counts[c] - 1) / (27 dx^3)`` (itself excluded), ``counts`` int32 indexed through
+    ``frame`` as the velocity is (:func:`stocoll.particles.kernels._local`). One rank: the whole grid,
+    ``(n, n, n)`` and the whole frame. On MPI ranks (``domain`` a
+    :class:`~stocoll.particles.domain.BlockDomain`): the rank's block with ``COUNT_GHOST_CELLS`` (2) ghost
+    cells each side of its split axes, the particles of every rank counted (each rank's per-cell counts
+    exchanged with its neighbours, :meth:`~stocoll.particles.domain.BlockDomain.sum_ghost_cells`): the
+    counts of one rank for every cell a particle of this rank can stand in within a fluid step, at the
+    memory and traffic of a ghost layer. ``work`` and ``out`` may be given (of the shape returned) to avoid
+    allocating.
     """
-    if work is None:
-        work = np.empty((n, n, n), dtype=np.int32)
-    if out is None:
-        out = np.empty((n, n, n), dtype=np.int32)
-    _histogram(x, n / length, n, out)
-    if comm is not None and comm.size > 1:
-        out[...] = comm.allreduce_sum(out)
+    if domain is None or domain.ranks == 1:
+        shape, frame = (n, n, n), whole_frame(n)
+    else:
+        shape, frame = domain.cell_frame(COUNT_GHOST_CELLS)
+    if work is None or work.shape != shape:
+        work = np.empty(shape, dtype=np.int32)
+    if out is None or out.shape != shape:
+        out = np.empty(shape, dtype=np.int32)
+    _histogram(x, n / length, frame, out)
+    if domain is not None and domain.ranks > 1:
+        domain.sum_ghost_cells(out, COUNT_GHOST_CELLS)
     _box3(out, work, 0)
     _box3(work, out, 1)
     _box3(out, work, 2)
     out[...] = work
-    return out
+    return out, frame

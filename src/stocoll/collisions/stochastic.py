@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..parallel import SerialComm
-from ..particles.kernels import CHUNK, drag_factor, push_one
+from ..particles.kernels import CHUNK, _local, drag_factor, push_one, whole_frame
 from ..particles.moments import cloud_moments
 from ..particles.motion import volume_fraction
 from ..philox import ZIG_F, ZIG_K, ZIG_W, counter, normal, philox4x32, uniform
@@ -194,10 +194,11 @@ def _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, coefs, est_
 
 @njit(cache=True, inline="always")
 def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, coefs, est_side, length, half, k0, k1, kn,
-                   wn, fn, records, o, record, inv_dx, n, density, counts, local):
+                   wn, fn, records, o, record, inv_dx, n, density, counts, count_frame, local):
     """One LFA try of one particle after its push in sub-step ``s``: partner for every particle, accepted with
     ``1 - exp(-g0 pi d^2 dt n_p |w|)`` (Eqs. 36, 46), ``n_p`` local (``counts`` of the 3x3x3 block of grid
-    cells around the particle's, ``n`` cells per side) or global; ``density`` as :func:`advance_lfa` says.
+    cells around the particle's, ``n`` cells per side, held as ``count_frame`` says) or global; ``density``
+    as :func:`advance_lfa` says.
     Returns the new velocity and whether it collided."""
     lfa_rate, number_density, weight, inv_block_volume = density
     e = _estimate_cell(x0, x1, x2, est_side, length)
@@ -211,9 +212,9 @@ def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, coefs, est_
     wabs = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
     npl = number_density
     if local:
-        i = min(int(x0 * inv_dx), n - 1)
-        j = min(int(x1 * inv_dx), n - 1)
-        k = min(int(x2 * inv_dx), n - 1)
+        i = _local(min(int(x0 * inv_dx), n - 1), count_frame[1], counts.shape[0], n)
+        j = _local(min(int(x1 * inv_dx), n - 1), count_frame[2], counts.shape[1], n)
+        k = _local(min(int(x2 * inv_dx), n - 1), count_frame[3], counts.shape[2], n)
         # the particle's own parcel is not among its partners: with weight W it
         # would add W - 1 co-located siblings, (W - 1) / (27 dx^3) too many
         npl = weight * max(counts[i, j, k] - 1.0, 0.0) * inv_block_volume
@@ -274,15 +275,17 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion, active, coefs,
-                est_side, restitution, key, step, zig, records, record_count, sums, capacity, density, counts):
+                est_side, restitution, key, step, zig, records, record_count, sums, capacity, density, counts,
+                count_frame):
     """Push every particle ``substeps`` sub-steps of ``dt_sub`` [s] and, if ``active``, try an LFA collision after
     each push.
 
     Arguments as :func:`advance_gfa` (``coefs[:, 3]`` unused); the partner is generated for every
     particle and accepted with ``1 - exp(-g0 pi d^2 dt n_p |w|)`` (Eqs. 36, 46).
     ``density = (g0 pi d^2 dt [m^3], global n_p [1/m^3], weight, 1 / (27 dx^3) [1/m^3])``; if ``counts``
-    is (N, N, N) the local ``n_p = weight (counts[cell] - 1) / (27 dx^3)`` (``weight`` real particles per
-    computational one), else the global one.
+    is not empty, the local ``n_p = weight (counts[cell] - 1) / (27 dx^3)`` (``weight`` real particles per
+    computational one; ``counts`` the block counts over the cells ``count_frame`` says, whole or a rank's
+    block with its ghost cells, :func:`stocoll.collisions.frequency.block_counts`), else the global one.
     """
     interpolation, law, integrator = motion
     kn, wn, fn = zig
@@ -292,7 +295,7 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
     half = 0.5 * (1.0 + restitution)
     k0 = np.uint64(key[0])
     k1 = np.uint64(key[1])
-    local = counts.shape[0] == n
+    local = counts.shape[0] > 0
     for ch in prange(nchunks):
         lo = ch * CHUNK
         hi = min(lo + CHUNK, npart)
@@ -306,7 +309,8 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
                 if active:
                     v0, v1, v2, hit = _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s, coefs,
                                                      est_side, length, half, k0, k1, kn, wn, fn, records, base + m,
-                                                     m < capacity, inv_dx, n, density, counts, local)
+                                                     m < capacity, inv_dx, n, density, counts, count_frame,
+                                                     local)
                     if hit:
                         m += 1
                 _store(x, v, uf, p, x0, x1, x2, v0, v1, v2, f0, f1, f2)
@@ -343,17 +347,17 @@ def collide_gfa(x, v, uf, ids, length, coefs, est_side, restitution, key, step, 
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def collide_lfa(x, v, uf, ids, length, coefs, est_side, restitution, key, step, substep, zig, records, record_count,
-                capacity, inv_dx, n, density, counts):
+                capacity, inv_dx, n, density, counts, count_frame):
     """The LFA collisions of one sub-step alone, on particles pushed by the caller (``v`` updated in place);
-    as :func:`collide_gfa`, with ``inv_dx``, ``n`` cells per side, ``density`` and ``counts`` as
-    :func:`advance_lfa` takes them."""
+    as :func:`collide_gfa`, with ``inv_dx``, ``n`` cells per side, ``density``, ``counts`` and
+    ``count_frame`` as :func:`advance_lfa` takes them."""
     kn, wn, fn = zig
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
     half = 0.5 * (1.0 + restitution)
     k0 = np.uint64(key[0])
     k1 = np.uint64(key[1])
-    local = counts.shape[0] == n
+    local = counts.shape[0] > 0
     for ch in prange(nchunks):
         m = 0
         base = ch * capacity
@@ -361,7 +365,7 @@ def collide_lfa(x, v, uf, ids, length, coefs, est_side, restitution, key, step, 
             v0, v1, v2, hit = _lfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p],
                                              uf[2, p], ids[p], step, substep, coefs, est_side, length, half, k0, k1,
                                              kn, wn, fn, records, base + m, m < capacity, inv_dx, n, density,
-                                             counts, local)
+                                             counts, count_frame, local)
             if hit:
                 m += 1
                 v[0, p] = v0
@@ -493,6 +497,7 @@ class StochasticCollisions(CollisionModel):
         shape = (grid_points,) * 3 if self.frequency.local else (0, 0, 0)
         self.counts = np.zeros(shape, dtype=np.int32)
         self._work = np.zeros(shape, dtype=np.int32)
+        self.count_frame = whole_frame(grid_points)
 
     def _size_work(self, count: int) -> None:
         """Per-chunk work arrays for ``count`` particles (on MPI ranks the count changes as particles migrate)."""
@@ -601,7 +606,9 @@ class StochasticCollisions(CollisionModel):
             guess = self.frequency.capacity_guess(max(prob, float(self.coefs[:, 3].max())), self._last_probability)
             self._ensure_capacity(1.5 * guess)
             if self.frequency.local:
-                ctx.kernels.block_counts(cloud.x, self.length, self.n, self._work, self.counts, comm)
+                self.counts, self.count_frame = ctx.kernels.block_counts(cloud.x, self.length, self.n, self._work,
+                                                                         self.counts, ctx.domain)
+                self._work = self._work if self._work.shape == self.counts.shape else np.empty_like(self.counts)
         else:
             self.coefs[:] = 0.0
             self._ensure_capacity(0.0)
@@ -640,7 +647,8 @@ class StochasticCollisions(CollisionModel):
         guess = self.frequency.capacity_guess(max(prob, float(self.coefs[:, 3].max())), self._last_probability)
         self._ensure_capacity(1.5 * guess / self.substeps)  # one sub-step, not a fluid step
         if self.frequency.local:
-            kernels.block_counts(cloud.x, self.length, self.n, self._work, self.counts)
+            self.counts, self.count_frame = kernels.block_counts(cloud.x, self.length, self.n, self._work,
+                                                                 self.counts)
         kernel = getattr(kernels, self.frequency.collision_kernel)
         kernel(cloud.x, cloud.v, cloud.uf, cloud.ids, self.length, self.coefs,
                1 if self.cells is None else self.cells.side, self.restitution, self.key, step, substep,

@@ -282,31 +282,75 @@ class BlockDomain:
             done[ax] = slice(None)
         return g, self.frame
 
-    def _exchange(self, g: np.ndarray, ax: int, done: list) -> None:
+    def _exchange(self, g: np.ndarray, ax: int, done: list, below: int | None = None,
+                  above: int | None = None) -> None:
+        """Fill the ghost layers of ``g`` along ``ax`` (``below`` and ``above`` planes; the velocity's by default)
+        from the neighbours' edge planes, over the extent ``done`` of the other axes."""
+        below = self.below if below is None else below
+        above = self.above if above is None else above
         comm = self.comm.comm
         below_rank, above_rank = self._neighbours[ax]
-        lo = self.below
-        hi = self.below + (self.blocks[self.rank][ax][1] - self.blocks[self.rank][ax][0])
+        lo = below
+        hi = below + (self.blocks[self.rank][ax][1] - self.blocks[self.rank][ax][0])
 
         def part(a, b):
             sl = list(done)
             sl[ax] = slice(a, b)
-            return (slice(None),) + tuple(sl)
+            return (slice(None),) * (g.ndim - 3) + tuple(sl)
 
         # my top planes become the lower ghost of the rank above; mine come from the rank below
-        send = np.ascontiguousarray(g[part(hi - self.below, hi)])
+        send = np.ascontiguousarray(g[part(hi - below, hi)])
         recv = np.empty_like(send)
         with self.comm.clock(send.nbytes):
             comm.Sendrecv(send, dest=above_rank, sendtag=10 + ax, recvbuf=recv, source=below_rank,
                           recvtag=10 + ax)
         g[part(0, lo)] = recv
         # my bottom planes become the upper ghost of the rank below
-        send = np.ascontiguousarray(g[part(lo, lo + self.above)])
+        send = np.ascontiguousarray(g[part(lo, lo + above)])
         recv = np.empty_like(send)
         with self.comm.clock(send.nbytes):
             comm.Sendrecv(send, dest=below_rank, sendtag=20 + ax, recvbuf=recv, source=above_rank,
                           recvtag=20 + ax)
-        g[part(hi, hi + self.above)] = recv
+        g[part(hi, hi + above)] = recv
+
+    # ------------------------------------------------------------ cell arrays
+    def cell_frame(self, width: int) -> tuple[tuple[int, int, int], np.ndarray]:
+        """``(shape, frame)`` of a per-cell array over this rank's block with ``width`` ghost cells on each side
+        of each split axis (the whole axis along the others); ``frame`` as the velocity's, for ``_local``."""
+        mine = self.blocks[self.rank]
+        shape = tuple(mine[ax][1] - mine[ax][0] + 2 * width if ax in self.split else self.n for ax in range(3))
+        origin = [mine[ax][0] - width if ax in self.split else 0 for ax in range(3)]
+        return shape, np.array([self.n, *origin], dtype=np.int64)
+
+    def sum_ghost_cells(self, h: np.ndarray, width: int) -> None:
+        """Add every rank's ghost cells of ``h`` (a :meth:`cell_frame` array) into the cells they stand for,
+        then fill the ghost cells with the owners' totals: afterwards every cell of ``h`` holds the sum over
+        the ranks of what they put there (a per-cell count of particles, say), as one array over the whole
+        grid would, for the cells this rank holds. Collective."""
+        t = {ax: self.blocks[self.rank][ax][1] - self.blocks[self.rank][ax][0] for ax in self.split}
+        comm = self.comm.comm
+        for ax in reversed(self.split):  # the later axis first: its ghosts carry the earlier axis's corners
+            below_rank, above_rank = self._neighbours[ax]
+
+            def part(a, b, ax=ax):
+                sl = [slice(None)] * 3
+                sl[ax] = slice(a, b)
+                return tuple(sl)
+
+            low, high = part(0, width), part(t[ax] + width, t[ax] + 2 * width)
+            into_low, into_high = part(width, 2 * width), part(t[ax], t[ax] + width)
+            for send_part, dest, source, into, tag in ((low, below_rank, above_rank, into_high, 30 + ax),
+                                                       (high, above_rank, below_rank, into_low, 40 + ax)):
+                send = np.ascontiguousarray(h[send_part])
+                recv = np.empty_like(send)
+                with self.comm.clock(send.nbytes):
+                    comm.Sendrecv(send, dest=dest, sendtag=tag, recvbuf=recv, source=source, recvtag=tag)
+                h[send_part] = 0  # sent: its owner has it now
+                h[into] += recv
+        done = [slice(width, width + t[ax]) if ax in self.split else slice(None) for ax in range(3)]
+        for ax in self.split:
+            self._exchange(h, ax, done, width, width)
+            done[ax] = slice(None)
 
     def describe(self) -> str:
         """One-line description: rank count, the axes the particles are split along, and the ghost layer's
