@@ -22,13 +22,15 @@ communication (modelled; the volumes are those the code sends, checked against t
     ``Sendrecv`` each way); migration (one reduction, one pickled all-to-all of the particles that left,
     ``2 (P-1)`` messages: mpi4py sends the sizes first); DPS per sub-step two pickled all-to-alls (the halo
     and the owners' outcomes; ``152`` bytes per ghost) and two reductions, with a halo of ``h`` cells on
-    each face of each split axis; CSOP-LFA per sub-step two small reductions and, per step, the sum of the
-    ``N^3`` per-cell counts (int32) over all ranks, as implemented (and its memory, ``3 x 4 N^3`` bytes).
+    each face of each split axis; CSOP-LFA per sub-step two small reductions and, per step, the block
+    counts' two ghost cells on each face, summed into their owners and filled back (int32). Messages to
+    the neighbours along an axis stay on the node when the neighbours' rank stride is below ``r``.
 
 ``E = T_compute / (T_compute + T_communication)``: the efficiency of weak scaling against a rank that
-computes the same share without communicating. The "neighbour" columns replace what the code does with
-all-to-alls of particles (migration, DPS halos) by exchanges with the 2 (slab) or 8 (pencil) neighbouring
-ranks only, and the LFA's global count sum by one layer of ghost cells: the routes the model says to take.
+computes the same share without communicating. The "nb" columns replace what the code does with
+all-to-alls of particles (migration, DPS halos) by exchanges with the neighbouring ranks only (one
+``Sendrecv`` each way per split axis, corners forwarded as the ghost layers are): the route the model
+says to take.
 
 Not in the model: waiting for the slowest rank (load imbalance, preferential concentration, operating
 system noise), contention in the network beyond the shared node link, the statistics' gathers on rank 0
@@ -48,11 +50,11 @@ from stocoll.particles import BYTES_PER_PARTICLE
 #: per-rank costs, one thread (1 rank x 1 thread runs of benchmarks/mpi_fluid.py and mpi_particles.py,
 #: 2026-12-16, the medians of the two runs in docs/scaling.md)
 RECORDED = {
-    "fft_128": 7.3e-3,        # s per 128^3 real-to-complex transform (serial, pyFFTW, one thread)
-    "step_128": 0.58,         # s per 128^3 LES step (39 transforms + everything else)
-    "push": 0.69 / 6.25e6,    # s per particle sub-step: tricubic, Schiller-Naumann, Verlet, 625 000 on 64^3
-    "dps": 1.81 / 6.25e6,     # the same with DPS (alpha 0.044)
-    "csop-lfa": 0.99 / 6.25e6,  # the same with CSOP-LFA (local n_p)
+    "fft_128": 7.8e-3,        # s per 128^3 real-to-complex transform (serial, pyFFTW, one thread)
+    "step_128": 0.617,        # s per 128^3 LES step (39 transforms + everything else)
+    "push": 0.685 / 6.25e6,   # s per particle sub-step: tricubic, Schiller-Naumann, Verlet, 625 000 on 64^3
+    "dps": 1.85 / 6.25e6,     # the same with DPS (alpha 0.044)
+    "csop-lfa": 0.94 / 6.25e6,  # the same with CSOP-LFA (local n_p)
     "onnode": 3.6e9,          # B/s per rank of an all-to-all between two ranks of this machine (slab benchmark)
 }
 #: communication seconds per step measured on 2 ranks of this machine (comm share x step, the two runs of
@@ -106,9 +108,11 @@ def allreduce(ranks: int, nbytes: float, net: Network) -> float:
     return 2 * math.log2(ranks) * net.alpha + 2 * nbytes * (ranks - 1) / ranks / rate(ranks, net)
 
 
-def neighbour_exchange(ranks: int, neighbours: int, sent: float, net: Network) -> float:
-    """Seconds of an exchange with ``neighbours`` ranks of ``ranks``, ``sent`` bytes in all."""
-    return neighbours * net.alpha + sent / rate(ranks, net)
+def neighbour_exchange(ranks: int, stride: int, messages: int, sent: float, net: Network) -> float:
+    """Seconds of ``messages`` messages of ``sent`` bytes in all to the neighbours along one split axis,
+    ranks ``stride`` apart: on the node when ``stride`` is below its ``r`` ranks (or every rank is on it)."""
+    on_node = stride < net.r or ranks <= net.r
+    return messages * net.alpha + sent / (net.onnode if on_node else net.beta / net.r)
 
 
 def process_grid(layout: str, p: int, n: int) -> tuple[int, int] | None:
@@ -140,32 +144,35 @@ def project(n: int, p: int, layout: str, net: Network, cost: dict,
         per_fft = alltoall(p2, 1, local_bytes * (p2 - 1) / p2, net) + \
             alltoall(p1, p2, local_bytes * (p1 - 1) / p1, net)
     t_fft_comm = TRANSFORMS * per_fft + 4 * allreduce(p, 8, net)
-    # block sizes in cells; the split axes and their neighbours
+    # the split axes: block width in cells, rank stride of the neighbours, face in grid points
     b0, b1 = n / p1, (n / p2 if p2 > 1 else n)
-    split = 1 if p2 == 1 else 2
-    neighbours = 2 if split == 1 else 8
     ghost_planes = 5  # tricubic: 2 below, 3 above (stencil and one cell of displacement)
-    # the faces of the split axes, in grid points (the second axis's layer includes the first's ghosts)
-    faces = [b1 * n] if split == 1 else [b1 * n, (b0 + ghost_planes) * n]
-    t_ghost = sum(2 * net.alpha + ghost_planes * face * 24 / rate(p, net) for face in faces)
-    widths = [b0] if split == 1 else [b0, b1]
-    moving = per_rank * sum(2 * CELLS_PER_STEP / w for w in widths)
-    migrate = allreduce(p, 16, net) + alltoall(p, 1, moving * PARTICLE_BYTES, net, messages=2)
-    migrate_nb = allreduce(p, 16, net) + neighbour_exchange(p, neighbours, moving * PARTICLE_BYTES, net)
-    ghosts = per_rank * sum(2 * HALO_CELLS / w for w in widths)
-    dps = SUBSTEPS * (2 * alltoall(p, 1, ghosts * GHOST_BYTES / 2, net, messages=2) + 2 * allreduce(p, 8, net))
-    dps_nb = SUBSTEPS * (2 * neighbour_exchange(p, neighbours, ghosts * GHOST_BYTES / 2, net) + 2 * allreduce(p, 8, net))
-    lfa = SUBSTEPS * 2 * allreduce(p, 32, net) + allreduce(p, 4 * n**3, net)
-    cell_faces = 2 * (b1 * n if split == 1 else b1 * n + (b0 + 2) * n)  # one layer of cells on each face
-    lfa_nb = SUBSTEPS * 2 * allreduce(p, 32, net) + neighbour_exchange(p, neighbours, 4 * cell_faces, net)
+    axes = [(b0, p2, b1 * n)] + ([(b1, 1, (b0 + ghost_planes) * n)] if p2 > 1 else [])
+    # velocity ghost layer: one Sendrecv each way per axis
+    t_ghost = sum(neighbour_exchange(p, st, 2, ghost_planes * face * 24, net) for _, st, face in axes)
+    # migration: one reduction and a pickled all-to-all (sizes first) of the particles that left
+    moving = [per_rank * 2 * CELLS_PER_STEP / w for w, _, _ in axes]
+    migrate = allreduce(p, 16, net) + alltoall(p, 1, sum(moving) * PARTICLE_BYTES, net, messages=2)
+    migrate_nb = allreduce(p, 16, net) + sum(neighbour_exchange(p, st, 2, m * PARTICLE_BYTES, net)
+                                             for m, (_, st, _) in zip(moving, axes))
+    # DPS, per sub-step: the halo and the outcomes (two pickled all-to-alls), the reach and the check
+    ghosts = [per_rank * 2 * HALO_CELLS / w for w, _, _ in axes]
+    dps = SUBSTEPS * (2 * alltoall(p, 1, sum(ghosts) * GHOST_BYTES / 2, net, messages=2) + 2 * allreduce(p, 8, net))
+    dps_nb = SUBSTEPS * (sum(2 * neighbour_exchange(p, st, 2, g * GHOST_BYTES / 2, net)
+                             for g, (_, st, _) in zip(ghosts, axes)) + 2 * allreduce(p, 8, net))
+    # CSOP-LFA: two small reductions per sub-step; per step the block counts' two ghost cells, summed into
+    # the owners and filled back (four Sendrecv per axis, int32)
+    lfa = SUBSTEPS * 2 * allreduce(p, 32, net) + sum(neighbour_exchange(p, st, 4, 4 * 2 * 2 * 2 * face, net)
+                                                     for _, st, face in axes)
     particles = {m: SUBSTEPS * per_rank * cost[m] for m in MODELS}
     comm = {"push": t_ghost + migrate, "dps": t_ghost + migrate + dps, "csop-lfa": t_ghost + migrate + lfa}
     comm_nb = {"push": t_ghost + migrate_nb, "dps": t_ghost + migrate_nb + dps_nb,
-               "csop-lfa": t_ghost + migrate_nb + lfa_nb}
+               "csop-lfa": t_ghost + migrate_nb + lfa}
     out = {"n": n, "p": p, "layout": layout, "grid": grid, "fluid": fluid, "fluid_comm": t_fft_comm,
            "E_fluid": fluid / (fluid + t_fft_comm),
-           "memory": points * 256 + per_rank * PARTICLE_BYTES * 2.5,
-           "lfa_memory": 3 * 4 * n**3}
+           # the transforms' exchanges hidden behind the other fields' transforms (not implemented)
+           "E_fluid_overlap": fluid / max(fluid, t_fft_comm),
+           "memory": points * 256 + per_rank * PARTICLE_BYTES * 2.5}
     for m in MODELS:
         compute = fluid + particles[m]
         out[f"E_{m}"] = compute / (compute + t_fft_comm + comm[m])
@@ -212,22 +219,23 @@ def report(net: Network, cost: dict) -> list[str]:
     lines = [f"network: alpha {net.alpha * 1e6:g} us, node link {net.beta / 1e9:g} GB/s, {net.r} rank(s) per node "
              f"(on-node {net.onnode / 1e9:g} GB/s per rank); per rank {PARTICLES_PER_RANK:.0e} case-I particles", ""]
     lines.append("Weak scaling along N^3/P = 128^3 (seconds per fluid step and rank; E = compute / (compute + "
-                 "communication); 'nb': with neighbour exchanges for particles and LFA counts)")
+                 "communication); 'overlapped': each exchange hidden behind the next field's transforms, not implemented; "
+                 "'nb': migration and DPS halos exchanged with the neighbours only)")
     lines.append("")
-    lines.append(_row(["P", "N", "layout", "fluid s", "fluid comm s", "E fluid", "E push", "E DPS", "E DPS nb",
-                       "E CSOP-LFA", "E CSOP-LFA nb", "LFA counts GiB/rank"]))
-    lines.append(_row(["---"] * 12))
+    lines.append(_row(["P", "N", "layout", "fluid s", "fluid comm s", "E fluid", "E fluid overlapped", "E push",
+                       "E push nb", "E DPS", "E DPS nb", "E CSOP-LFA", "E CSOP-LFA nb"]))
+    lines.append(_row(["---"] * 13))
     for p, n in ((8, 256), (64, 512), (512, 1024), (4096, 2048)):
         for layout in ("slab", "pencil"):
             m = project(n, p, layout, net, cost)
             if m is None:
-                lines.append(_row([str(p), str(n), layout] + ["does not fit"] + [""] * 8))
+                lines.append(_row([str(p), str(n), layout] + ["does not fit"] + [""] * 9))
                 continue
             lines.append(_row([str(p), str(n), f"{layout} {m['grid'][0]}x{m['grid'][1]}" if layout == "pencil"
                                else layout, f"{m['fluid']:.3f}", f"{m['fluid_comm']:.3f}", f"{m['E_fluid']:.2f}",
-                               f"{m['E_push']:.2f}", f"{m['E_dps']:.2f}", f"{m['E_dps_nb']:.2f}",
-                               f"{m['E_csop-lfa']:.2f}", f"{m['E_csop-lfa_nb']:.2f}",
-                               f"{m['lfa_memory'] / 2**30:.2f}"]))
+                               f"{m['E_fluid_overlap']:.2f}",
+                               f"{m['E_push']:.2f}", f"{m['E_push_nb']:.2f}", f"{m['E_dps']:.2f}",
+                               f"{m['E_dps_nb']:.2f}", f"{m['E_csop-lfa']:.2f}", f"{m['E_csop-lfa_nb']:.2f}"]))
     lines.append("")
     lines.append("Every grid on every rank count: E of the LES with collision-free particles (slab / pencil), "
                  "memory per rank (GiB; '*' above 4 GiB, a core's share of a typical node)")

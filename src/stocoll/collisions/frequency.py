@@ -80,7 +80,7 @@ class LocalFrequency:
 
     def kernel_arguments(self, model) -> tuple:
         """The kernel's own arguments: ``(g0 pi d^2 dt, global n_p, weight, 1 / (27 dx^3))``, the block counts
-        (empty unless the local ``n_p`` is used) and their frame (:func:`block_counts`)."""
+        (empty unless the local ``n_p`` is used) and their frame (``block_counts``)."""
         return ((model.g0 * math.pi * model.diameter**2 * model.dtp, model.number_density,
                  float(model.settings.weight), model.inv_block_volume), model.counts, model.count_frame)
 
@@ -136,7 +136,7 @@ def collision_probability(frequency: float, dt: float) -> float:
 @njit(cache=True, nogil=True)
 def _histogram(x, inv_dx, frame, counts):
     """``counts[cell] = `` particles of ``x`` in each grid cell, the cells held as ``frame`` says
-    (:func:`stocoll.particles.kernels._local`)."""
+    (``stocoll.particles.kernels._local``)."""
     counts[...] = 0
     n = frame[0]
     m0, m1, m2 = counts.shape
@@ -175,7 +175,7 @@ def block_counts(x: np.ndarray, length: float, n: int, work: np.ndarray | None =
 
     ``x`` (3, m) positions in [0, L); cell ``(i, j, k)`` spans ``[i dx, (i+1) dx)``... A particle in cell
     ``c`` sees ``n_p = (counts[c] - 1) / (27 dx^3)`` (itself excluded), ``counts`` int32 indexed through
-    ``frame`` as the velocity is (:func:`stocoll.particles.kernels._local`). One rank: the whole grid,
+    ``frame`` as the velocity is (``stocoll.particles.kernels._local``). One rank: the whole grid,
     ``(n, n, n)`` and the whole frame. On MPI ranks (``domain`` a
     :class:`~stocoll.particles.domain.BlockDomain`): the rank's block with ``COUNT_GHOST_CELLS`` (2) ghost
     cells each side of its split axes, the particles of every rank counted (each rank's per-cell counts
