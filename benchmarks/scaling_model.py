@@ -115,6 +115,13 @@ def neighbour_exchange(ranks: int, stride: int, messages: int, sent: float, net:
     return messages * net.alpha + sent / (net.onnode if on_node else net.beta / net.r)
 
 
+def transform_bytes(n: int, p: int, group: int | None = None) -> float:
+    """Bytes one rank sends in one all-to-all of a transform: the ``(G-1)/G`` of its ``16 N^2 (N/2+1) / P``
+    bytes of spectral coefficients that go to the other ``G - 1`` ranks of its group (slab: ``G = P``)."""
+    g = p if group is None else group
+    return 16 * n * n * (n // 2 + 1) / p * (g - 1) / g
+
+
 def process_grid(layout: str, p: int, n: int) -> tuple[int, int] | None:
     """``(P1, P2)`` (slab: ``(P, 1)``) or ``None`` when the layout does not fit (as the code's own rule)."""
     if layout == "slab":
@@ -137,12 +144,10 @@ def project(n: int, p: int, layout: str, net: Network, cost: dict,
     c_fft = cost["fft_128"] / (128**3 * math.log2(128**3))
     c_point = (cost["step_128"] - TRANSFORMS * cost["fft_128"]) / 128**3
     fluid = TRANSFORMS * c_fft * points * math.log2(n**3) + c_point * points
-    local_bytes = 16 * n * n * (n // 2 + 1) / p
     if layout == "slab":
-        per_fft = alltoall(p, 1, local_bytes * (p - 1) / p, net)
+        per_fft = alltoall(p, 1, transform_bytes(n, p), net)
     else:
-        per_fft = alltoall(p2, 1, local_bytes * (p2 - 1) / p2, net) + \
-            alltoall(p1, p2, local_bytes * (p1 - 1) / p1, net)
+        per_fft = alltoall(p2, 1, transform_bytes(n, p, p2), net) + alltoall(p1, p2, transform_bytes(n, p, p1), net)
     t_fft_comm = TRANSFORMS * per_fft + 4 * allreduce(p, 8, net)
     # the split axes: block width in cells, rank stride of the neighbours, face in grid points
     b0, b1 = n / p1, (n / p2 if p2 > 1 else n)

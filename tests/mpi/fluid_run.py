@@ -32,15 +32,20 @@ def main(out, steps, decomposition, n=32):
     solver = FluidSolver(grid, backend, 0.01, Smagorinsky(0.12, box.spacing), forcing, dt=0.01)
     solver.set_state(random_isotropic(grid, 0.5, 3.0, seed=1, backend=backend if grid.is_block else None))
     energy = []
+    comm.clock.reset()
+    sent = 0
     for _ in range(steps):
+        before = comm.clock.bytes
         solver.step()
+        sent = max(sent, comm.clock.bytes - before)  # bytes this rank sends in one step (transforms, reductions)
         energy.append((solver.kinetic_energy(), solver.resolved_dissipation(), solver.subgrid_dissipation(),
                        solver.cfl, forcing.injection))
     c = backend.gather_spectral(solver.c)
     spec = energy_spectrum(solver)
     u = backend.gather_physical(solver.velocity())
+    sent = comm.allreduce_max(sent)
     if comm.is_root:
-        np.savez(out, c=c, u=u, energy=np.array(energy), spectrum=spec, ranks=comm.size,
+        np.savez(out, c=c, u=u, energy=np.array(energy), spectrum=spec, ranks=comm.size, sent=sent,
                  layout=np.array(getattr(backend, "process_grid", (1,))))
 
 

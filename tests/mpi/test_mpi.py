@@ -55,6 +55,13 @@ def test_distributed_fluid_matches_serial_over_50_steps(serial_fluid, tmp_path, 
     assert np.abs(got["u"] - ref["u"]).max() <= 1e-12 * np.abs(ref["u"]).max()
     np.testing.assert_allclose(got["energy"], ref["energy"], rtol=1e-11, atol=1e-14)
     np.testing.assert_allclose(got["spectrum"], ref["spectrum"], rtol=1e-11, atol=1e-16)
+    if layout == "slab" and 32 % ranks == 0:
+        # the volume the scaling model assumes: 39 all-to-alls of the (P-1)/P of a rank's coefficients, plus
+        # the step's few reductions (8 bytes each)
+        sys.path.insert(0, str(HERE.parents[1] / "benchmarks"))
+        from scaling_model import TRANSFORMS, transform_bytes
+
+        assert 0 <= got["sent"] - TRANSFORMS * transform_bytes(32, ranks) <= 256
 
 
 @pytest.fixture(scope="module")
