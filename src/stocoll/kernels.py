@@ -19,7 +19,9 @@ Functions of a backend (shapes: particles ``(3, n)``, grid ``(3, N, N, N)``):
   (``stocoll.collisions.stochastic.advance_lfa``, ``stocoll.collisions.stochastic.advance_gfa``);
 - ``collide_lfa``, ``collide_gfa``: the stochastic collisions of one sub-step alone, on particles pushed
   by other code (:mod:`stocoll.collide`);
-- ``block_counts``: particles in the 3x3x3 grid-cell block around each cell (the LFA's local ``n_p``).
+- ``block_counts``: particles in the 3x3x3 grid-cell block around each cell (the LFA's local ``n_p``);
+- ``spread``: particle vectors onto the grid with the interpolation's weights (a two-way cloud's drag on
+  the fluid, ``stocoll.particles.kernels.spread``).
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ class KernelBackend:
     collide_lfa: Callable
     collide_gfa: Callable
     block_counts: Callable
+    spread: Callable
 
     def __repr__(self) -> str:
         return f"KernelBackend({self.name!r})"
@@ -70,6 +73,7 @@ NUMBA = KERNEL_BACKENDS.register("numba", KernelBackend(
     collide_lfa=stochastic.collide_lfa,
     collide_gfa=stochastic.collide_gfa,
     block_counts=frequency.block_counts,
+    spread=particle_kernels.spread,
 ))
 
 

@@ -159,6 +159,7 @@ def build_cloud(cc, config: SimulationConfig) -> ParticleCloud:
     except ValueError as err:  # the placement failed: the config asks for what cannot be placed
         raise ConfigError(f"particles {cc.name!r}: {err}") from None
     cloud.initial_velocity = cc.initial_velocity
+    cloud.coupling = cc.coupling
     cloud.set_fluid(config.fluid.density, config.fluid.viscosity)
     return cloud
 
@@ -281,6 +282,8 @@ class Simulation:
             clouds = [build_cloud(cc, config) for cc in config.particles]
         self.particles = None
         if clouds:
+            for c in clouds:  # the configuration's gravity, for clouds built here or given
+                c.set_body_force(config.fluid.gravity, config.fluid.density)
             domain = None
             if self.comm.size > 1:
                 try:
@@ -679,6 +682,7 @@ class Simulation:
             while fluid.step_index < end and not self._stop_requested:
                 if self.particles is not None:
                     self._advance_particles()
+                    fluid.set_particle_force(self.particles.force, self.particles.mean_force)
                 t0 = _time.perf_counter()
                 fluid.step()
                 self.timers.fluid += _time.perf_counter() - t0

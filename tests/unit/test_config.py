@@ -105,3 +105,22 @@ def test_demo_is_the_default_run_with_a_dps_and_a_csop_cloud():
     a, b = cfg.particles
     assert (a.diameter, a.density, a.count) == (b.diameter, b.density, b.count)  # the same particles
     assert b.stochastic.start_step == 100  # the paper's hold-off
+
+
+def test_coupling_and_gravity_are_checked_before_any_work():
+    """Tracers cannot act on the fluid; two-way clouds of different collision models in one flow are refused
+    (they would not be separate experiments); gravity must be finite."""
+    smoke = load_config("smoke")
+    names = [c.name for c in smoke.particles]
+    tracer = next(i for i, c in enumerate(smoke.particles) if c.tracer)
+    with pytest.raises(ConfigError, match="tracers have no mass to act on the fluid"):
+        load_config("smoke", [f"particles.{tracer}.coupling='two-way'"])
+    models = {c.collisions: i for i, c in enumerate(smoke.particles) if not c.tracer}
+    assert len(models) >= 2, names
+    two = [f"particles.{i}.coupling='two-way'" for i in list(models.values())[:2]]
+    with pytest.raises(ConfigError, match="use different collision models"):
+        load_config("smoke", two)
+    cfg = load_config("smoke", two[:1] + ["fluid.gravity=[0, 0, -9.81]"])
+    assert cfg.fluid.gravity == (0.0, 0.0, -9.81)
+    with pytest.raises(ConfigError, match="fluid.gravity"):
+        load_config("smoke", ["fluid.gravity=[0, 0, 1e9]"])

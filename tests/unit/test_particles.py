@@ -23,7 +23,8 @@ def run(u, x, v, inv_tau, re_coef, dt, substeps, scheme=0, law=0, integrator=0):
     n = u.shape[1]
     uf = np.empty_like(x)
     K.interpolate(u, K.whole_frame(n), x, n / L, scheme, uf)
-    K.advance(x, v, uf, u, K.whole_frame(n), n / L, L, inv_tau, re_coef, dt, substeps, scheme, law, integrator)
+    K.advance(x, v, uf, u, K.whole_frame(n), n / L, L, inv_tau, re_coef, dt, substeps, scheme, law, integrator,
+              K.NO_GRAVITY, K.NO_IMPULSE)
     return uf
 
 
@@ -141,7 +142,7 @@ def test_tracers_follow_abc_pathlines_at_the_interpolation_order(scheme, order):
         K.interpolate(u, K.whole_frame(n), x, n / L, scheme, uf)
         v = uf.copy()
         K.advance(x, v, uf, u, K.whole_frame(n), n / L, L, np.full(50, 1e9), np.zeros(50), dt, steps, scheme, 0,
-                  K.EXPONENTIAL)
+                  K.EXPONENTIAL, K.NO_GRAVITY, K.NO_IMPULSE)
         errs.append(np.abs((x - ref + L / 2) % L - L / 2).max())
     assert errs[1] < 0.05 * L * (2.0 ** -order) ** 2  # small in absolute terms, too
     assert np.log2(errs[0] / errs[1]) > order - 0.3, errs

@@ -179,7 +179,7 @@ def block_counts(x: np.ndarray, length: float, n: int, work: np.ndarray | None =
     ``(n, n, n)`` and the whole frame. On MPI ranks (``domain`` a
     :class:`~stocoll.particles.domain.BlockDomain`): the rank's block with ``COUNT_GHOST_CELLS`` (2) ghost
     cells each side of its split axes, the particles of every rank counted (each rank's per-cell counts
-    exchanged with its neighbours, :meth:`~stocoll.particles.domain.BlockDomain.sum_ghost_cells`): the
+    exchanged with its neighbours, :meth:`~stocoll.particles.domain.BlockDomain.sum_ghost_layers`): the
     counts of one rank for every cell a particle of this rank can stand in within a fluid step, at the
     memory and traffic of a ghost layer. ``work`` and ``out`` may be given (of the shape returned) to avoid
     allocating.
@@ -194,7 +194,7 @@ def block_counts(x: np.ndarray, length: float, n: int, work: np.ndarray | None =
         out = np.empty(shape, dtype=np.int32)
     _histogram(x, n / length, frame, out)
     if domain is not None and domain.ranks > 1:
-        domain.sum_ghost_cells(out, COUNT_GHOST_CELLS)
+        domain.sum_ghost_layers(out, COUNT_GHOST_CELLS, COUNT_GHOST_CELLS)
     _box3(out, work, 0)
     _box3(work, out, 1)
     _box3(out, work, 2)

@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..parallel import SerialComm
-from ..particles.kernels import CHUNK, _local, drag_factor, push_one, whole_frame
+from ..particles.kernels import CHUNK, _local, add_impulse, drag_factor, push_one, whole_frame
 from ..particles.moments import cloud_moments
 from ..particles.motion import volume_fraction
 from ..philox import ZIG_F, ZIG_K, ZIG_W, counter, normal, philox4x32, uniform
@@ -229,14 +229,15 @@ def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, coefs, est_
 
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
-def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion, active, coefs,
-                est_side, restitution, key, step, zig, records, record_count, sums, capacity):
+def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion, gravity,
+                impulse, active, coefs, est_side, restitution, key, step, zig, records, record_count, sums, capacity):
     """Push every particle ``substeps`` sub-steps of ``dt_sub`` [s] and, if ``active``, try a GFA collision after
     each push.
 
     The cloud's arrays ``x, v, uf`` (3, n) and ``inv_tau_stokes, re_coef, ids`` (n,); push as
     :func:`stocoll.particles.kernels.advance` with ``motion = (interpolation, drag law, integrator)``
-    codes on the frozen ``u`` (the grid points ``frame`` says, :func:`stocoll.particles.kernels.trilinear`). ``coefs`` (est_side^3, 4): per estimate cell (one for global
+    codes on the frozen ``u`` (the grid points ``frame`` says, :func:`stocoll.particles.kernels.trilinear`), the body
+    acceleration ``gravity`` (3,) and the drag ``impulse`` (3, n) or (3, 0) as there. ``coefs`` (est_side^3, 4): per estimate cell (one for global
     estimates) the partner coefficients ``(a, b', c')`` and ``P = 1 - exp(-f_c dt)`` of Eq. 45;
     ``restitution`` ``e_c``; Philox ``key = (k0, k1)``, fluid ``step``; ziggurat tables
     ``zig = (kn, wn, fn)``. A uniform draw below ``P`` accepts a collision; only then is the
@@ -246,6 +247,7 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
     and ``sums`` (nchunks, 4) the chunk sums of ``v.v, u_f.u_f, v.u_f, 1/tau_p`` at the end.
     """
     interpolation, law, integrator = motion
+    g0, g1, g2 = gravity[0], gravity[1], gravity[2]
     kn, wn, fn = zig
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
@@ -261,7 +263,9 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
             for p in range(lo, hi):
                 x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
                     x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                    u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator)
+                    u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator,
+                    g0, g1, g2)
+                add_impulse(impulse, p, v0 - v[0, p], v1 - v[1, p], v2 - v[2, p], g0, g1, g2, dt_sub)
                 if active:
                     v0, v1, v2, hit = _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s, coefs,
                                                      est_side, length, half, k0, k1, kn, wn, fn, records, base + m,
@@ -274,9 +278,9 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
 
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
-def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion, active, coefs,
-                est_side, restitution, key, step, zig, records, record_count, sums, capacity, density, counts,
-                count_frame):
+def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion, gravity,
+                impulse, active, coefs, est_side, restitution, key, step, zig, records, record_count, sums, capacity,
+                density, counts, count_frame):
     """Push every particle ``substeps`` sub-steps of ``dt_sub`` [s] and, if ``active``, try an LFA collision after
     each push.
 
@@ -288,6 +292,7 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
     block with its ghost cells, :func:`stocoll.collisions.frequency.block_counts`), else the global one.
     """
     interpolation, law, integrator = motion
+    g0, g1, g2 = gravity[0], gravity[1], gravity[2]
     kn, wn, fn = zig
     n = frame[0]
     npart = x.shape[1]
@@ -305,7 +310,9 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
             for p in range(lo, hi):
                 x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
                     x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                    u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator)
+                    u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator,
+                    g0, g1, g2)
+                add_impulse(impulse, p, v0 - v[0, p], v1 - v[1, p], v2 - v[2, p], g0, g1, g2, dt_sub)
                 if active:
                     v0, v1, v2, hit = _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s, coefs,
                                                      est_side, length, half, k0, k1, kn, wn, fn, records, base + m,
@@ -613,7 +620,8 @@ class StochasticCollisions(CollisionModel):
             self.coefs[:] = 0.0
             self._ensure_capacity(0.0)
         common = (cloud.x, cloud.v, cloud.uf, cloud.inv_tau_stokes, cloud.re_coef, cloud.ids, ctx.velocity, ctx.frame,
-                  ctx.inv_dx, self.length, self.dtp, self.substeps, cloud.mover.codes, active, self.coefs,
+                  ctx.inv_dx, self.length, self.dtp, self.substeps, cloud.mover.codes, cloud.gravity, cloud.impulse,
+                  active, self.coefs,
                   1 if self.cells is None else self.cells.side, self.restitution, self.key, step,
                   (ZIG_K, ZIG_W, ZIG_F), self.records, self.record_count, self.sums, self.capacity)
         kernel = getattr(ctx.kernels, self.frequency.kernel)

@@ -54,6 +54,17 @@ class FluidConfig(Section):
     density: float = _field(1.17, "kg/m^3", "fluid density rho_f", gt=0, allow_inf_nan=False)
     viscosity: float = _field(1.72e-5, "Pa s", "dynamic viscosity mu_f (0 for inviscid runs)", ge=0,
                               allow_inf_nan=False)
+    gravity: tuple[float, float, float] = _field(
+        (0.0, 0.0, 0.0), "m/s^2", "gravitational acceleration g, e.g. [0, 0, -9.81]; the particles feel "
+        "g (1 - rho_f/rho_p), and the mean pressure gradient of the periodic box balances the weight of the "
+        "fluid and of the two-way coupled particles")
+
+    @field_validator("gravity")
+    @classmethod
+    def _finite_gravity(cls, g):
+        if not all(math.isfinite(x) and abs(x) <= 1e4 for x in g):
+            raise ValueError(f"gravity = {list(g)}: every component must be finite and at most 1e4 m/s^2 in size")
+        return g
 
     @property
     def kinematic_viscosity(self) -> float:
@@ -207,6 +218,9 @@ class ParticleCloudConfig(Section):
         "or a stochastic model 'sop' (Eq. 15) or 'csop' (Eq. 30) set in [particles.stochastic]")
     restitution: float = _field(1.0, "-", "restitution coefficient e_c of the collisions (paper: 1, elastic)",
                                 ge=0, le=1, allow_inf_nan=False)
+    coupling: Literal["one-way", "two-way"] = _field(
+        "one-way", "-", "'one-way' (the paper's: the fluid moves the particles) or 'two-way' (their drag acts "
+        "back on the fluid, so the flow is the cloud's own)")
     seed: int = _field(3, "-", "seed of the initial positions", ge=0)
     stochastic: StochasticConfig = Field(default_factory=StochasticConfig)
 
@@ -225,6 +239,9 @@ class ParticleCloudConfig(Section):
         if self.tracer and self.collisions != "none":
             raise ValueError(f"cloud {self.name!r}: tracers do not collide (collisions = {self.collisions!r}; "
                              f"allowed for tracers: 'none')")
+        if self.tracer and self.coupling == "two-way":
+            raise ValueError(f"cloud {self.name!r}: tracers have no mass to act on the fluid (coupling = "
+                             f"'two-way'; allowed for tracers: 'one-way')")
         check = getattr(COLLISION_MODELS[self.collisions], "check_config", None)
         if check is not None:  # what the collision model can refuse from the settings alone
             check(self)
@@ -350,6 +367,14 @@ class SimulationConfig(Section):
     @model_validator(mode="after")
     def _unique_clouds(self):
         check_cloud_names(c.name for c in self.particles)
+        two_way = [c for c in self.particles if c.coupling == "two-way"]
+        models = sorted({c.collisions for c in two_way})
+        if len(models) > 1:
+            raise ValueError(
+                f"two-way coupled clouds {', '.join(repr(c.name) for c in two_way)} use different collision models "
+                f"({', '.join(models)}): each acts on the one flow, so they are not separate experiments on it; "
+                f"run each model as its own case (allowed: two-way clouds that share one collision model, and "
+                f"one-way clouds beside them, which see the coupled flow)")
         L = self.box.length
         for c in self.particles:
             if c.diameter * 3 > L:

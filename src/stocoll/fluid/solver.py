@@ -3,7 +3,11 @@
 Equations (paper Eqs. 1–5, kinematic form, ``nu = mu_f / rho_f``):
 
     div u = 0,
-    du/dt = -div(u u) - grad(p)/rho_f + div(2 (nu + nu_sgs) S) + f.
+    du/dt = -div(u u) - grad(p)/rho_f + div(2 (nu + nu_sgs) S) + f + f_p / rho_f,
+
+with ``f`` the forcing and ``f_p`` the two-way coupled particles' force per unit
+volume (:meth:`FluidSolver.set_particle_force`: constant over a step, its mean
+including the mean pressure gradient that balances their weight).
 
 In Fourier space, with the projection ``P(k) = I - k k^T / k^2`` that removes
 the pressure,
@@ -24,6 +28,7 @@ Order of work in :meth:`FluidSolver.step`:
    when it was asked for, and records the CFL number): velocity (and strain) to physical space, flux ``T``,
    forward transform, projected divergence, forcing; the stage value from the
    integrating-factor combination;
+   the particles' force, if set;
 3. the new coefficients, ``forcing.end_step`` (its power over the step), ``t += dt``, ``step += 1``; the cached physical
    velocity is invalidated.
 """
@@ -111,6 +116,10 @@ class FluidSolver:
         self._planes = np.empty(grid.local_spectral_shape[0])
         self._planes_physical = np.empty(grid.local_physical_shape[0])
         self._velocity_valid = False
+        #: the particles' force per unit mass [m/s^2] in Fourier space, projected (None: one-way), and its
+        #: power <u . f_p> / rho_f [m^2/s^3] at the start of the step
+        self.particle_force = None
+        self.particle_power = 0.0
         forcing.prepare(self)
 
     # --------------------------------------------------------------- state
@@ -121,6 +130,30 @@ class FluidSolver:
         self.time = float(time)
         self.step_index = int(step_index)
         self._velocity_valid = False
+
+    def set_particle_force(self, force: np.ndarray | None, mean=None) -> None:
+        """The two-way coupled particles' force per unit mass of fluid [m/s^2] for the next step: ``force``
+        (3, N, N, N; on MPI ranks the rank's physical block) on the grid, ``None`` for none, and ``mean`` (3,)
+        added to the mean mode (the mean pressure gradient). Transformed, projected and dealiased once (3
+        forward transforms); the same at every stage of the step. Its power ``<u . f_p> / rho_f`` at the
+        current state goes to :attr:`particle_power`."""
+        if force is None:
+            self.particle_force, self.particle_power = None, 0.0
+            return
+        if self.particle_force is None:
+            self.particle_force = self.backend.zeros_spectral(3)
+        f = self.particle_force
+        self.backend.forward(force, f)
+        f *= self.scale
+        if mean is not None and self._holds_mean_mode:
+            f[:, 0, 0, 0] += np.asarray(mean)
+        self.project(f)
+        self.particle_power = self.dot(self.c, f)
+
+    @property
+    def _holds_mean_mode(self) -> bool:
+        """Whether this rank's spectral block holds the mode ``k = 0`` (at local index (0, 0, 0))."""
+        return bool(self.nx_int[0] == 0 and self.ny_int[0] == 0 and self.nz_int[0] == 0)
 
     def project(self, c: np.ndarray) -> None:
         """In place: remove the divergence and everything outside the dealiasing mask."""
@@ -175,6 +208,9 @@ class FluidSolver:
         ix, iy, iz, cut, k0 = self.nx_int, self.ny_int, self.nz_int, self.cutoff, self.kappa0
         b.map_slabs(lambda w, sl: kernels.projected_divergence(spec[:, sl], kx[sl], ky, kz, ix[sl], iy, iz, cut, k0,
                                                                 scale, out[:, sl]))
+        if self.particle_force is not None:
+            fp = self.particle_force
+            b.map_slabs(lambda w, sl: kernels.add_scaled(out[:, sl], fp[:, sl], 1.0))
         self.forcing.add(self, c, out)
 
     def nonlinear_term(self, c: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ attached as ``recorder``; the physics never reads it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,6 +24,8 @@ from .motion import Mover, stokes_time, volume_fraction
 
 #: bytes of state per particle: x, v, u_f (9 float64), id (int64), 1/tau_St and Re_p / |w| (2 float64)
 BYTES_PER_PARTICLE = 9 * 8 + 8 + 2 * 8
+#: how a cloud and the fluid act on each other: the fluid on the particles only, or both ways
+COUPLINGS = ("one-way", "two-way")
 
 
 @dataclass(frozen=True)
@@ -155,16 +158,24 @@ class ParticleCloud:
     mover: Mover = field(default_factory=Mover)
     collisions: Any = field(default_factory=FreeMotion)
     recorder: Any = field(default=None, repr=False)
+    coupling: str = "one-way"
     inv_tau_stokes: np.ndarray = field(init=False, repr=False)
     re_coef: np.ndarray = field(init=False, repr=False)
+    gravity: np.ndarray = field(init=False, repr=False)
+    impulse: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         n = self.ids.size
         for a, nm in ((self.x, "x"), (self.v, "v"), (self.uf, "uf")):
             if a.shape != (3, n):
                 raise ValueError(f"particle array {nm} has shape {a.shape}, expected (3, {n})")
+        if self.coupling not in COUPLINGS:
+            raise ValueError(f"coupling = {self.coupling!r}: must be one of {COUPLINGS}")
         self.inv_tau_stokes = np.full(n, np.nan)  # set by set_fluid
         self.re_coef = np.full(n, np.nan)
+        self.fluid_density = math.nan  # set by set_fluid
+        self.gravity = np.zeros(3)  # g' = g (1 - rho_f / rho_p), set by set_body_force
+        self.impulse = np.zeros((3, 0))
 
     def __repr__(self) -> str:
         return (f"ParticleCloud({self.name!r}: {self.count} x d_p = {self.diameter:g} m, rho_p = {self.density:g} "
@@ -183,6 +194,29 @@ class ParticleCloud:
         """Per-particle kernel coefficients from the fluid density [kg/m^3] and viscosity [Pa s]."""
         self.inv_tau_stokes[:], self.re_coef[:] = self.mover.coefficients(self.count, self.density, self.diameter,
                                                                            density, viscosity)
+        self.fluid_density = float(density)
+
+    def set_body_force(self, gravity, fluid_density: float) -> None:
+        """The particles' body acceleration ``g' = g (1 - rho_f / rho_p)`` [m/s^2] from gravity ``g`` (3,)
+        [m/s^2]: weight less buoyancy. Tracers follow the fluid: none."""
+        g = np.asarray(gravity, dtype=np.float64).reshape(3)
+        self.gravity = np.zeros(3) if self.mover.tracer else g * (1.0 - fluid_density / self.density)
+
+    @property
+    def two_way(self) -> bool:
+        """Whether the cloud's drag acts on the fluid (``coupling = 'two-way'``)."""
+        return self.coupling == "two-way"
+
+    @property
+    def particle_mass(self) -> float:
+        """Mass [kg] of the real particles one computational particle stands for: ``rho_p pi d^3 / 6`` times
+        the collision model's parcel weight (1 unless the model has one)."""
+        weight = float(getattr(getattr(self.collisions, "settings", None), "weight", 1.0))
+        return self.density * math.pi * self.diameter**3 / 6.0 * weight
+
+    def begin_step(self) -> None:
+        """Before a fluid step: a two-way cloud's drag impulse starts from zero (one slot per particle)."""
+        self.impulse = np.zeros((3, self.count if self.two_way else 0))
 
     def stokes_time(self, viscosity: float) -> float:
         """``tau_St`` for ``f_D = 1`` [s] (0 for tracers)."""
@@ -312,14 +346,16 @@ def random_positions(count: int, box_length: float, diameter: float, seed: int) 
 
 
 def make_cloud(count: int, box_length: float, diameter: float, density: float, seed: int,
-               name: str = "particles", mover: Mover | None = None, collisions=None) -> ParticleCloud:
+               name: str = "particles", mover: Mover | None = None, collisions=None,
+               coupling: str = "one-way") -> ParticleCloud:
     """A cloud at rest at random non-overlapping positions (velocities are set by :meth:`ParticleCloud.initialize`).
 
     ``count`` particles of ``diameter`` [m] and ``density`` [kg/m^3] in the cube of side ``box_length`` [m];
-    ``mover`` and ``collisions`` default to Schiller–Naumann/tricubic/Verlet and no collisions.
+    ``mover`` and ``collisions`` default to Schiller–Naumann/tricubic/Verlet and no collisions; ``coupling``
+    ``'one-way'`` or ``'two-way'`` (:data:`COUPLINGS`).
     """
     x = random_positions(count, box_length, diameter, seed)
     z = np.zeros_like(x)
     return ParticleCloud(x=x, v=z.copy(), uf=z.copy(), ids=np.arange(count, dtype=np.int64), diameter=diameter,
                          density=density, name=name, mover=mover or Mover(),
-                         collisions=collisions if collisions is not None else FreeMotion())
+                         collisions=collisions if collisions is not None else FreeMotion(), coupling=coupling)

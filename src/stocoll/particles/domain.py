@@ -322,11 +322,14 @@ class BlockDomain:
         origin = [mine[ax][0] - width if ax in self.split else 0 for ax in range(3)]
         return shape, np.array([self.n, *origin], dtype=np.int64)
 
-    def sum_ghost_cells(self, h: np.ndarray, width: int) -> None:
-        """Add every rank's ghost cells of ``h`` (a :meth:`cell_frame` array) into the cells they stand for,
-        then fill the ghost cells with the owners' totals: afterwards every cell of ``h`` holds the sum over
-        the ranks of what they put there (a per-cell count of particles, say), as one array over the whole
-        grid would, for the cells this rank holds. Collective."""
+    def sum_ghost_layers(self, h: np.ndarray, below: int, above: int, fill: bool = True) -> None:
+        """Add every rank's ghost layers of ``h`` into the grid points or cells they stand for: ``h`` (..., e0,
+        e1, e2) over this rank's block with ``below`` and ``above`` ghost planes on each split axis (a
+        :meth:`cell_frame` array, ``below = above``, or one shaped as the velocity's ghosted block). Afterwards
+        the block's own points hold the sum over the ranks of what they put there (particle counts per cell,
+        a force spread from the particles), as one array over the whole grid would; with ``fill`` the ghost
+        layers then hold the owners' totals too, else zeros. Collective."""
+        lead = (slice(None),) * (h.ndim - 3)
         t = {ax: self.blocks[self.rank][ax][1] - self.blocks[self.rank][ax][0] for ax in self.split}
         comm = self.comm.comm
         for ax in reversed(self.split):  # the later axis first: its ghosts carry the earlier axis's corners
@@ -335,22 +338,31 @@ class BlockDomain:
             def part(a, b, ax=ax):
                 sl = [slice(None)] * 3
                 sl[ax] = slice(a, b)
-                return tuple(sl)
+                return lead + tuple(sl)
 
-            low, high = part(0, width), part(t[ax] + width, t[ax] + 2 * width)
-            into_low, into_high = part(width, 2 * width), part(t[ax], t[ax] + width)
-            for send_part, dest, source, into, tag in ((low, below_rank, above_rank, into_high, 30 + ax),
-                                                       (high, above_rank, below_rank, into_low, 40 + ax)):
+            # my lower ghost planes are the top planes of the rank below; my upper ones its bottom planes
+            low, high = part(0, below), part(below + t[ax], below + t[ax] + above)
+            into_top, into_bottom = part(t[ax], t[ax] + below), part(below, below + above)
+            for send_part, dest, source, into, tag in ((low, below_rank, above_rank, into_top, 30 + ax),
+                                                       (high, above_rank, below_rank, into_bottom, 40 + ax)):
                 send = np.ascontiguousarray(h[send_part])
                 recv = np.empty_like(send)
                 with self.comm.clock(send.nbytes):
                     comm.Sendrecv(send, dest=dest, sendtag=tag, recvbuf=recv, source=source, recvtag=tag)
                 h[send_part] = 0  # sent: its owner has it now
                 h[into] += recv
-        done = [slice(width, width + t[ax]) if ax in self.split else slice(None) for ax in range(3)]
+        if not fill:
+            return
+        done = [slice(below, below + t[ax]) if ax in self.split else slice(None) for ax in range(3)]
         for ax in self.split:
-            self._exchange(h, ax, done, width, width)
+            self._exchange(h, ax, done, below, above)
             done[ax] = slice(None)
+
+    def interior(self, h: np.ndarray) -> np.ndarray:
+        """The block's own points of ``h`` (..., e0, e1, e2), an array shaped as the velocity's ghosted block."""
+        t = [self.blocks[self.rank][ax][1] - self.blocks[self.rank][ax][0] for ax in range(3)]
+        sl = tuple(slice(self.below, self.below + t[ax]) if ax in self.split else slice(None) for ax in range(3))
+        return h[(slice(None),) * (h.ndim - 3) + sl]
 
     def describe(self) -> str:
         """One-line description: rank count, the axes the particles are split along, and the ghost layer's

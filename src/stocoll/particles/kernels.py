@@ -214,35 +214,57 @@ def interpolate(u, frame, x, inv_dx, interpolation, out):
 
 @njit(**_INL)
 def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, interpolation, law,
-             integrator):
-    """One sub-step of one particle (see :func:`advance`): returns ``(x', v', u_f(x'))`` as nine floats."""
+             integrator, g0, g1, g2):
+    """One sub-step of one particle (see :func:`advance`): returns ``(x', v', u_f(x'))`` as nine floats.
+    ``(g0, g1, g2)`` [m/s^2]: the body acceleration (gravity less buoyancy), constant over the sub-step."""
     w0 = f0 - v0
     w1 = f1 - v1
     w2 = f2 - v2
     fd = drag_factor(re_coef * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), law)
     inv_tau = fd * inv_tau_stokes
     if integrator == EXPONENTIAL:
+        # dv/dt = (u_f + g tau - v) / tau: relaxation towards u_f + g tau
+        tau = 1.0 / inv_tau
+        w0 += g0 * tau
+        w1 += g1 * tau
+        w2 += g2 * tau
         e = math.exp(-dt * inv_tau)
-        g = (1.0 - e) / inv_tau
-        x0 = _periodic(x0 + f0 * dt - w0 * g, length)
-        x1 = _periodic(x1 + f1 * dt - w1 * g, length)
-        x2 = _periodic(x2 + f2 * dt - w2 * g, length)
-        v0 = f0 - w0 * e
-        v1 = f1 - w1 * e
-        v2 = f2 - w2 * e
+        g = (1.0 - e) * tau
+        x0 = _periodic(x0 + (f0 + g0 * tau) * dt - w0 * g, length)
+        x1 = _periodic(x1 + (f1 + g1 * tau) * dt - w1 * g, length)
+        x2 = _periodic(x2 + (f2 + g2 * tau) * dt - w2 * g, length)
+        v0 = f0 + g0 * tau - w0 * e
+        v1 = f1 + g1 * tau - w1 * e
+        v2 = f2 + g2 * tau - w2 * e
         f0, f1, f2 = interpolate_one(u, frame, x0, x1, x2, inv_dx, interpolation)
     else:
         c = 0.5 * dt * inv_tau
         h = c * dt
-        x0 = _periodic(x0 + v0 * dt + h * w0, length)
-        x1 = _periodic(x1 + v1 * dt + h * w1, length)
-        x2 = _periodic(x2 + v2 * dt + h * w2, length)
+        q = 0.5 * dt * dt
+        x0 = _periodic(x0 + v0 * dt + h * w0 + q * g0, length)
+        x1 = _periodic(x1 + v1 * dt + h * w1 + q * g1, length)
+        x2 = _periodic(x2 + v2 * dt + h * w2 + q * g2, length)
         f0, f1, f2 = interpolate_one(u, frame, x0, x1, x2, inv_dx, interpolation)
         den = 1.0 / (1.0 + c)
-        v0 = (v0 + c * (w0 + f0)) * den
-        v1 = (v1 + c * (w1 + f1)) * den
-        v2 = (v2 + c * (w2 + f2)) * den
+        v0 = (v0 + c * (w0 + f0) + g0 * dt) * den
+        v1 = (v1 + c * (w1 + f1) + g1 * dt) * den
+        v2 = (v2 + c * (w2 + f2) + g2 * dt) * den
     return x0, x1, x2, v0, v1, v2, f0, f1, f2
+
+
+#: the ``gravity`` and ``impulse`` arguments of :func:`advance` for a one-way cloud without a body force
+NO_GRAVITY = np.zeros(3)
+NO_IMPULSE = np.zeros((3, 0))
+
+
+@njit(**_INL)
+def add_impulse(impulse, p, dv0, dv1, dv2, g0, g1, g2, dt):
+    """``impulse[:, p] += dv - g dt``: the velocity change of a push less the body force's, the drag's part
+    [m/s] (with ``impulse`` of zero length, nothing: a one-way cloud)."""
+    if impulse.shape[1] > 0:
+        impulse[0, p] += dv0 - g0 * dt
+        impulse[1, p] += dv1 - g1 * dt
+        impulse[2, p] += dv2 - g2 * dt
 
 
 #: particles advanced together through all sub-steps: their state stays in L1 (a chunk of 9 x 256
@@ -252,37 +274,45 @@ CHUNK = 256
 
 
 @njit(**_PAR)
-def advance(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, interpolation, law, integrator):
+def advance(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, interpolation, law, integrator,
+            gravity, impulse):
     """Advance every particle by ``substeps`` sub-steps of ``dt`` on the frozen grid velocity ``u``.
 
-    Equation of motion (paper Eqs. 6–10): ``dx/dt = v``, ``dv/dt = (u_f - v) / tau_p``,
-    ``tau_p = tau_stokes / f_D(Re_p)``, ``Re_p = re_coef |u_f - v|``, given per particle
-    (arrays of length n) as ``inv_tau_stokes = 18 mu_f / (rho_p d^2)`` [1/s] and
-    ``re_coef = rho_f d / mu_f`` [s/m].
+    Equation of motion (paper Eqs. 6–10, with a body force): ``dx/dt = v``,
+    ``dv/dt = (u_f - v) / tau_p + g'``, ``tau_p = tau_stokes / f_D(Re_p)``,
+    ``Re_p = re_coef |u_f - v|``, given per particle (arrays of length n) as
+    ``inv_tau_stokes = 18 mu_f / (rho_p d^2)`` [1/s] and ``re_coef = rho_f d / mu_f``
+    [s/m]; ``gravity`` (3,) = ``g' = g (1 - rho_f / rho_p)`` [m/s^2] (zeros without).
 
     Integrators, per sub-step with ``u_f`` and ``tau_p`` taken at its start:
 
     - Verlet (velocity Verlet with the drag at the new position taken
-      implicitly in ``v'``): ``x' = x + v dt + a dt^2/2``, ``a = (u_f - v)/tau``;
-      ``v' = (v + dt/2 (a + u_f(x')/tau)) / (1 + dt/(2 tau))``; one
+      implicitly in ``v'``): ``x' = x + v dt + a dt^2/2``, ``a = (u_f - v)/tau + g'``;
+      ``v' = (v + dt/2 (u_f/tau + u_f(x')/tau - v/tau) + g' dt) / (1 + dt/(2 tau))``; one
       interpolation per sub-step (at ``x'``, reused by the next sub-step).
-    - exponential (exact for frozen ``u_f`` and ``tau_p``):
-      ``v' = u_f + (v - u_f) e``, ``x' = x + u_f dt + (v - u_f) tau (1 - e)``, ``e = exp(-dt/tau)``.
+    - exponential (exact for frozen ``u_f``, ``tau_p`` and ``g'``), with ``a = u_f + g' tau``:
+      ``v' = a + (v - a) e``, ``x' = x + a dt + (v - a) tau (1 - e)``, ``e = exp(-dt/tau)``.
 
     ``uf`` must hold the fluid velocity at ``x`` on entry (see :func:`interpolate`);
     on return it holds it at the final position, so the statistics see ``v`` and
     ``u_f`` at the same point, and ``x`` is in [0, L)^3. ``frame`` says which grid
-    points ``u`` holds (:func:`trilinear`).
+    points ``u`` holds (:func:`trilinear`). ``impulse`` (3, n) or (3, 0): when not
+    empty, each particle's drag velocity change over the sub-steps is added to it
+    (:func:`add_impulse`; a two-way coupled cloud's momentum given to the fluid is
+    minus its mass times that).
     """
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
+    g0, g1, g2 = gravity[0], gravity[1], gravity[2]
     for ch in prange(nchunks):
         lo = ch * CHUNK
         hi = min(lo + CHUNK, npart)
         for _ in range(substeps):
             for p in range(lo, hi):
                 r = push_one(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                             u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt, interpolation, law, integrator)
+                             u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt, interpolation, law, integrator,
+                             g0, g1, g2)
+                add_impulse(impulse, p, r[3] - v[0, p], r[4] - v[1, p], r[5] - v[2, p], g0, g1, g2, dt)
                 x[0, p] = r[0]
                 x[1, p] = r[1]
                 x[2, p] = r[2]
@@ -292,6 +322,50 @@ def advance(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, sub
                 uf[0, p] = r[6]
                 uf[1, p] = r[7]
                 uf[2, p] = r[8]
+
+
+@njit(cache=True, nogil=True)
+def spread(x, q, frame, inv_dx, interpolation, out):
+    """``out[:, grid] += W(grid - x_p) q[:, p]``: each particle's vector ``q`` (3, n) onto the grid points
+    ``frame`` says ``out`` (3, m0, m1, m2) holds, with the weights ``W`` of the interpolation (the
+    transpose of :func:`trilinear` or :func:`tricubic`). The weights of a particle sum to one, so
+    ``sum(out)`` grows by ``sum(q)`` exactly (to round-off): momentum spread this way is conserved.
+    Serial: particles of one cell add to the same grid points."""
+    n = frame[0]
+    m0, m1, m2 = out.shape[1], out.shape[2], out.shape[3]
+    for p in range(x.shape[1]):
+        i, tx = _cell(x[0, p], inv_dx, n)
+        j, ty = _cell(x[1, p], inv_dx, n)
+        k, tz = _cell(x[2, p], inv_dx, n)
+        q0, q1, q2 = q[0, p], q[1, p], q[2, p]
+        if interpolation == TRICUBIC:
+            wx = _lagrange4(tx)
+            wy = _lagrange4(ty)
+            wz = _lagrange4(tz)
+            for a in range(4):
+                ia = _local(i + a - 1, frame[1], m0, n)
+                for b in range(4):
+                    jb = _local(j + b - 1, frame[2], m1, n)
+                    wab = wx[a] * wy[b]
+                    for c in range(4):
+                        kc = _local(k + c - 1, frame[3], m2, n)
+                        w = wab * wz[c]
+                        out[0, ia, jb, kc] += w * q0
+                        out[1, ia, jb, kc] += w * q1
+                        out[2, ia, jb, kc] += w * q2
+        else:
+            for a in range(2):
+                ia = _local(i + a, frame[1], m0, n)
+                wa = 1.0 - tx if a == 0 else tx
+                for b in range(2):
+                    jb = _local(j + b, frame[2], m1, n)
+                    wab = wa * (1.0 - ty if b == 0 else ty)
+                    for c in range(2):
+                        kc = _local(k + c, frame[3], m2, n)
+                        w = wab * (1.0 - tz if c == 0 else tz)
+                        out[0, ia, jb, kc] += w * q0
+                        out[1, ia, jb, kc] += w * q1
+                        out[2, ia, jb, kc] += w * q2
 
 
 @njit(cache=True, nogil=True)

@@ -152,11 +152,12 @@ class Mover:
 
     def advance(self, cloud, ctx, substeps: int | None = None) -> None:
         """``substeps`` (default: the step's ``ctx.substeps``) sub-steps of ``ctx.dt`` [s] of every particle on
-        the frozen ``ctx.velocity`` (a :class:`~stocoll.particles.cloud.StepContext`)."""
+        the frozen ``ctx.velocity`` (a :class:`~stocoll.particles.cloud.StepContext`), with the cloud's body
+        acceleration; a two-way cloud's drag impulse accumulates in ``cloud.impulse``."""
         interpolation, law, integrator = self.codes
         ctx.kernels.advance(cloud.x, cloud.v, cloud.uf, ctx.velocity, ctx.frame, ctx.inv_dx, ctx.length,
                             cloud.inv_tau_stokes, cloud.re_coef, ctx.dt, ctx.substeps if substeps is None else substeps,
-                            interpolation, law, integrator)
+                            interpolation, law, integrator, cloud.gravity, cloud.impulse)
 
     def end_step(self, cloud) -> None:
         """After a fluid step: a tracer's velocity is the fluid's where it is now, not one sub-step ago."""

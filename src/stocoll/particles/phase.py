@@ -1,13 +1,29 @@
 """The particle phase: a thin sequence of clouds sharing one flow.
 
-One-way coupled: the clouds read the fluid velocity on the grid and never
-act on it, so any number of clouds (the paper's four cases, tracers, one per
-collision model) share one turbulent flow.
+One-way coupled clouds read the fluid velocity on the grid and never act on
+it, so any number of them (the paper's four cases, tracers, one per
+collision model) share one turbulent flow. A two-way coupled cloud's drag
+acts back on the fluid: the force on the fluid per unit mass,
+
+    f(x_g) / rho_f = - sum_p m_p J_p W(x_g - x_p) / (rho_f dV dt_f),
+
+with ``J_p`` the particle's drag velocity change over the fluid step
+(:func:`~stocoll.particles.kernels.add_impulse`), ``W`` the weights of its
+interpolation (:func:`~stocoll.particles.kernels.spread`, the transpose of
+the interpolation: they sum to one, so the fluid gains exactly the momentum
+the particles lose), ``x_p`` the midpoint of its path over the step and
+``dV = (L/N)^3``. With gravity, the mean pressure gradient that balances the
+mixture's weight in the periodic box adds ``- sum_p m_p g' / (rho_f L^3)``
+to the mean mode: the total momentum of fluid and particles is conserved.
 
 Order of work in :meth:`ParticlePhase.advance` (called before the fluid
 step, with the velocity at ``t_n`` frozen): for each cloud, its collision
 model's ``substeps`` sub-steps of ``dt_f / substeps`` (push and collisions);
-clouds are re-sorted by grid cell every ``sort_every`` steps.
+a two-way cloud's impulse spread onto the grid; migration to the owning
+ranks; clouds are re-sorted by grid cell every ``sort_every`` steps. The
+force of the two-way clouds over the step is :attr:`ParticlePhase.force`
+(this rank's block, ghost layers summed into their owners), for the fluid
+step that follows.
 """
 
 from __future__ import annotations
@@ -88,6 +104,11 @@ class ParticlePhase:
         for cloud in self.clouds:
             cloud.collisions.bind(cloud, length, grid_points, dt, substeps, comm=self.domain.comm)
             cloud.sort_by_cell(grid_points, length, kernels)
+        #: the two-way clouds' force on the fluid per unit mass [m/s^2] over the last step, (3, this rank's
+        #: block), and the mean pressure gradient's share (3,); None without two-way clouds
+        self.force = None
+        self.mean_force = np.zeros(3)
+        self._spread = None
 
     def __len__(self) -> int:
         return len(self.clouds)
@@ -128,7 +149,8 @@ class ParticlePhase:
 
     def advance(self, velocity: np.ndarray, step: int) -> dict[str, list]:
         """Advance every cloud over one fluid step on the frozen ``velocity`` (3, N, N, N; on MPI ranks the
-        rank's physical block), then migrate the particles that left the rank's block.
+        rank's physical block), then migrate the particles that left the rank's block; the two-way clouds'
+        force on the fluid over the step into :attr:`force` (see the module docstring).
 
         Returns each cloud's collision records of the step (name -> list of
         :class:`~stocoll.collisions.CollisionRecords`).
@@ -136,15 +158,49 @@ class ParticlePhase:
         u, frame = self.domain.field(velocity)
         ctx = StepContext(u, self.inv_dx, self.length, self.dt / self.substeps, self.substeps, step,
                           step * self.dt, self.kernels, frame, self.domain if self.domain.ranks > 1 else None)
+        coupled = [c for c in self.clouds if c.two_way]
+        if coupled:
+            if self._spread is None or self._spread.shape != u.shape:
+                self._spread = np.zeros(u.shape)
+            self._spread[...] = 0.0
         records = {}
         for cloud in self.clouds:
             t0 = _time.perf_counter()
+            cloud.begin_step()
+            start = cloud.x.copy() if cloud.two_way else None
             records[cloud.name] = cloud.advance(ctx)
+            if cloud.two_way:
+                self._spread_impulse(cloud, start, ctx.frame)
             self.domain.migrate(cloud)
             if self.sort_every and (step + 1) % self.sort_every == 0:
                 cloud.sort_by_cell(self.n, self.length, self.kernels)
             self.seconds[cloud.name] += _time.perf_counter() - t0
+        if coupled:
+            self._finish_force(coupled)
         return records
+
+    def _spread_impulse(self, cloud, start: np.ndarray, frame: np.ndarray) -> None:
+        """Add ``-m_p J_p / (rho_f dV dt_f)`` of every particle of ``cloud`` at the midpoint of its path."""
+        path = cloud.x - start
+        path -= self.length * np.round(path / self.length)  # across the periodic boundary: the short way
+        mid = np.mod(start + 0.5 * path, self.length)
+        dv = (self.length / self.n) ** 3
+        q = cloud.impulse * (-cloud.particle_mass / (cloud.fluid_density * dv * self.dt))
+        self.kernels.spread(mid, q, frame, self.inv_dx, cloud.mover.codes[0], self._spread)
+
+    def _finish_force(self, coupled) -> None:
+        """The spread force summed over the ranks' ghost layers into :attr:`force`, and the mean pressure
+        gradient balancing the two-way clouds' weight (less buoyancy) into :attr:`mean_force`."""
+        d = self.domain
+        if d.ranks > 1:
+            d.sum_ghost_layers(self._spread, d.below, d.above, fill=False)
+            self.force = np.ascontiguousarray(d.interior(self._spread))
+        else:
+            self.force = self._spread
+        weight = sum(c.particle_mass * c.count * c.gravity for c in coupled)
+        weight = np.asarray(d.comm.allreduce_sum(np.asarray(weight, dtype=np.float64)))
+        rho_f = coupled[0].fluid_density
+        self.mean_force = -weight / (rho_f * self.length**3)
 
     def collision_seconds(self) -> dict[str, float]:
         """Wall seconds in collisions per cloud, for the models that time them separately and are known."""
