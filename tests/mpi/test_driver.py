@@ -105,6 +105,16 @@ def test_the_smoke_preset_with_dps_on_ranks(tmp_path):
 
 
 @needs_mpi
+def test_two_way_coupling_with_gravity_on_ranks_writes_the_files_of_one(tmp_path):
+    """A settling two-way DPS cloud and one-way tracers in the flow it changes: the spread force summed over
+    the ranks' ghost layers, the mean pressure gradient reduced over them; 2 ranks write the files of one."""
+    case = HERE / "two_way_case.toml"
+    stocoll_run(tmp_path / "one", 1, case=case)
+    stocoll_run(tmp_path / "two", 2, case=case)
+    assert_same_output(tmp_path / "one", tmp_path / "two")
+
+
+@needs_mpi
 def test_blocks_thinner_than_the_ghost_layer_are_refused(tmp_path):
     """8^3 on 3 slabs (3, 3, 2 planes) with tricubic particles (ghost layer 2 below, 3 above): one message."""
     proc = launch([STOCOLL, "run", str(CASE), "--set", "numerics.grid_points=8", "--output",

@@ -150,6 +150,11 @@ class FluidSolver:
         self.project(f)
         self.particle_power = self.dot(self.c, f)
 
+    def mean_velocity(self) -> np.ndarray:
+        """The mean velocity ``<u>`` [m/s], (3,): the mode ``k = 0`` (every rank gets it)."""
+        local = self.c[:, 0, 0, 0].real.copy() if self._holds_mean_mode else np.zeros(3)
+        return np.asarray(self.backend.sum_over_ranks(local), dtype=np.float64)
+
     @property
     def _holds_mean_mode(self) -> bool:
         """Whether this rank's spectral block holds the mode ``k = 0`` (at local index (0, 0, 0))."""

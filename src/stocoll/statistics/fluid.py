@@ -29,7 +29,7 @@ from ..backend import SerialBackend
 
 #: name -> (units, long name) of every scalar statistic written to the time series
 FLUID_VARIABLES: dict[str, tuple[str, str]] = {
-    "q_f2": ("m^2/s^2", "resolved turbulence kinetic energy q_f^2 = <u.u>/2"),
+    "q_f2": ("m^2/s^2", "resolved turbulence kinetic energy q_f^2 = <u'.u'>/2 (u' = u - <u>)"),
     "u_rms": ("m/s", "rms velocity per component u' = sqrt(2 q_f^2 / 3)"),
     "eps_res": ("m^2/s^3", "resolved dissipation 2 nu <S:S>"),
     "eps_sgs": ("m^2/s^3", "sub-grid dissipation <2 nu_sgs S:S>"),
@@ -49,6 +49,11 @@ FLUID_VARIABLES: dict[str, tuple[str, str]] = {
     "eulerian_integral_time": ("s", "Eulerian integral time T_E from the temporal autocorrelation (running)"),
     "max_divergence": ("1/s", "max |div u| on the grid"),
     "cfl": ("1", "CFL number dt max(|u|+|v|+|w|) / dx"),
+    "coupling_power": ("m^2/s^3", "power <u.f_p>/rho_f of the two-way coupled particles' force of the last step, at "
+                                  "its start (negative: they take energy from the flow)"),
+    "mean_u_x": ("m/s", "mean fluid velocity <u_x> (zero unless two-way coupled particles settle)"),
+    "mean_u_y": ("m/s", "mean fluid velocity <u_y>"),
+    "mean_u_z": ("m/s", "mean fluid velocity <u_z>"),
 }
 
 
@@ -76,7 +81,8 @@ class FluidStatistics:
         """
         nu = solver.viscosity
         grid = solver.grid
-        q = solver.kinetic_energy()
+        mean = solver.mean_velocity()
+        q = solver.kinetic_energy() - 0.5 * float(mean @ mean)
         urms = np.sqrt(2.0 * q / 3.0)
         eps_res = solver.resolved_dissipation()
         eps_sgs = solver.subgrid_dissipation()
@@ -108,6 +114,10 @@ class FluidStatistics:
                 "v_eta": (nu * eps) ** 0.25,
                 "kmax_eta": grid.kmax_dealiased * eta,
                 "eulerian_integral_time": self.autocorrelation.integral_time() if self.autocorrelation else np.nan,
+                "coupling_power": float(solver.particle_power),
+                "mean_u_x": float(mean[0]),
+                "mean_u_y": float(mean[1]),
+                "mean_u_z": float(mean[2]),
                 "max_divergence": solver.max_divergence(),
                 "cfl": solver.cfl,
             }

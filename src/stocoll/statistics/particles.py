@@ -41,6 +41,13 @@ PARTICLE_VARIABLES: dict[str, tuple[str, str]] = {
     "qfp_ratio": ("1", "q_fp / (2 q_f@p^2), Eq. 49 left side"),
     "qfp_ratio_theory": ("1", "eta_r / (1 + eta_r), Eq. 49 right side"),
     "qp2_theory": ("m^2/s^2", "q_fp / 2, Eq. 50"),
+    "mean_v_x": ("m/s", "mean particle velocity <v_x> (with gravity: the settling velocity is the fluid's mean_u_x "
+                        "minus this, along g)"),
+    "mean_v_y": ("m/s", "mean particle velocity <v_y>"),
+    "mean_v_z": ("m/s", "mean particle velocity <v_z>"),
+    "mean_uf_x": ("m/s", "mean fluid velocity seen <u_f,x> (preferential sweeping makes it differ from the fluid's)"),
+    "mean_uf_y": ("m/s", "mean fluid velocity seen <u_f,y>"),
+    "mean_uf_z": ("m/s", "mean fluid velocity seen <u_f,z>"),
 }
 
 COMPONENT_EDGES = np.linspace(-6.0, 6.0, 121)
@@ -91,6 +98,9 @@ class ParticleStatistics:
             "qfp_ratio_theory": eta / (1.0 + eta) if np.isfinite(eta) else 1.0,
             "qp2_theory": 0.5 * vf,
         }
+        for i, axis in enumerate("xyz"):
+            out[f"mean_v_{axis}"] = float(np.mean(cloud.v[i])) if cloud.count else np.nan
+            out[f"mean_uf_{axis}"] = float(np.mean(cloud.uf[i])) if cloud.count else np.nan
         return out
 
     def accumulate_pdfs(self, cloud) -> None:
