@@ -21,7 +21,8 @@ Functions of a backend (shapes: particles ``(3, n)``, grid ``(3, N, N, N)``):
   by other code (:mod:`stocoll.collide`);
 - ``block_counts``: particles in the 3x3x3 grid-cell block around each cell (the LFA's local ``n_p``);
 - ``spread``: particle vectors onto the grid with the interpolation's weights (a two-way cloud's drag on
-  the fluid, ``stocoll.particles.kernels.spread``).
+  the fluid, ``stocoll.particles.kernels.spread``); ``midpoints``: the midpoints of the particles' paths
+  over a step, where it is spread.
 """
 
 from __future__ import annotations
@@ -55,6 +56,7 @@ class KernelBackend:
     collide_gfa: Callable
     block_counts: Callable
     spread: Callable
+    midpoints: Callable
 
     def __repr__(self) -> str:
         return f"KernelBackend({self.name!r})"
@@ -74,6 +76,7 @@ NUMBA = KERNEL_BACKENDS.register("numba", KernelBackend(
     collide_gfa=stochastic.collide_gfa,
     block_counts=frequency.block_counts,
     spread=particle_kernels.spread,
+    midpoints=particle_kernels.midpoints,
 ))
 
 

@@ -253,3 +253,30 @@ def test_integrator_order_in_a_nonuniform_flow(integrator, order):
     errs = [np.abs(f - finals[-1]).max() for f in finals[:-1]]
     rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     np.testing.assert_allclose(rates, order, atol=0.25)
+
+
+@pytest.mark.parametrize("scheme", [K.TRILINEAR, K.TRICUBIC])
+@pytest.mark.parametrize("n", [16, 20])  # 4 and 5 slabs: the odd count meets slab 0 across the boundary
+def test_spread_is_the_transpose_of_the_interpolation(scheme, n):
+    """<spread(q), u> = sum_p q_p . u(x_p) for any field u (the adjoint), sum(spread(q)) = sum(q), and the
+    result is the same bit for bit on 1 and 2 threads."""
+    rng = np.random.default_rng(n + scheme)
+    L = 0.5
+    x = rng.random((3, 4000)) * L
+    q = rng.standard_normal((3, 4000))
+    u = rng.standard_normal((3, n, n, n))
+    frame = K.whole_frame(n)
+    out = np.zeros((3, n, n, n))
+    K.spread(x, q, 1.0, frame, n / L, scheme, out)
+    uf = np.empty_like(x)
+    K.interpolate(u, frame, x, n / L, scheme, uf)
+    assert np.sum(out * u) == pytest.approx(np.sum(q * uf), rel=1e-12)
+    np.testing.assert_allclose(out.sum(axis=(1, 2, 3)), q.sum(axis=1), rtol=0, atol=1e-12)
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = np.zeros_like(out)
+        K.spread(x, q, 1.0, frame, n / L, scheme, one)
+    finally:
+        numba.set_num_threads(threads)
+    np.testing.assert_array_equal(one, out)

@@ -324,48 +324,109 @@ def advance(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, sub
                 uf[2, p] = r[8]
 
 
-@njit(cache=True, nogil=True)
-def spread(x, q, frame, inv_dx, interpolation, out):
-    """``out[:, grid] += W(grid - x_p) q[:, p]``: each particle's vector ``q`` (3, n) onto the grid points
+#: planes of axis 0 per slab of :func:`spread`: a particle's stencil reaches 1 plane below its cell and 2
+#: above, so slabs two apart never touch the same grid point
+SPREAD_SLAB = 4
+
+
+@njit(**_INL)
+def _spread_one(x0, x1, x2, q0, q1, q2, frame, inv_dx, interpolation, out):
+    """One particle's ``q`` onto the grid points of its stencil (the transpose of its interpolation)."""
+    n = frame[0]
+    m0, m1, m2 = out.shape[1], out.shape[2], out.shape[3]
+    i, tx = _cell(x0, inv_dx, n)
+    j, ty = _cell(x1, inv_dx, n)
+    k, tz = _cell(x2, inv_dx, n)
+    if interpolation == TRICUBIC:
+        wx = _lagrange4(tx)
+        wy = _lagrange4(ty)
+        wz = _lagrange4(tz)
+        for a in range(4):
+            ia = _local(i + a - 1, frame[1], m0, n)
+            for b in range(4):
+                jb = _local(j + b - 1, frame[2], m1, n)
+                wab = wx[a] * wy[b]
+                for c in range(4):
+                    kc = _local(k + c - 1, frame[3], m2, n)
+                    w = wab * wz[c]
+                    out[0, ia, jb, kc] += w * q0
+                    out[1, ia, jb, kc] += w * q1
+                    out[2, ia, jb, kc] += w * q2
+    else:
+        for a in range(2):
+            ia = _local(i + a, frame[1], m0, n)
+            wa = 1.0 - tx if a == 0 else tx
+            for b in range(2):
+                jb = _local(j + b, frame[2], m1, n)
+                wab = wa * (1.0 - ty if b == 0 else ty)
+                for c in range(2):
+                    kc = _local(k + c, frame[3], m2, n)
+                    w = wab * (1.0 - tz if c == 0 else tz)
+                    out[0, ia, jb, kc] += w * q0
+                    out[1, ia, jb, kc] += w * q1
+                    out[2, ia, jb, kc] += w * q2
+
+
+@njit(**_PAR)
+def midpoints(start, x, length):
+    """In place, ``start <- start + (x - start)/2`` taken the short way across the periodic boundary and
+    wrapped into [0, L): the midpoint of each particle's path from ``start`` to ``x`` (3, n)."""
+    half = 0.5 * length
+    for p in prange(x.shape[1]):
+        for a in range(3):
+            d = x[a, p] - start[a, p]
+            if d > half:
+                d -= length
+            elif d < -half:
+                d += length
+            start[a, p] = _periodic(start[a, p] + 0.5 * d, length)
+
+
+@njit(**_PAR)
+def spread(x, q, scale, frame, inv_dx, interpolation, out):
+    """``out[:, grid] += scale W(grid - x_p) q[:, p]``: each particle's vector ``q`` (3, n) onto the grid points
     ``frame`` says ``out`` (3, m0, m1, m2) holds, with the weights ``W`` of the interpolation (the
     transpose of :func:`trilinear` or :func:`tricubic`). The weights of a particle sum to one, so
     ``sum(out)`` grows by ``sum(q)`` exactly (to round-off): momentum spread this way is conserved.
-    Serial: particles of one cell add to the same grid points."""
+
+    Parallel without races and in a fixed order: the particles are grouped (stably) by slabs of
+    ``SPREAD_SLAB`` planes of axis 0; slabs of one parity never touch the same grid point, so each
+    parity's slabs run concurrently, even ones first (a last slab that meets the first across the
+    periodic boundary runs on its own). Every grid point receives its additions in the same order
+    whatever the thread count.
+    """
     n = frame[0]
-    m0, m1, m2 = out.shape[1], out.shape[2], out.shape[3]
-    for p in range(x.shape[1]):
-        i, tx = _cell(x[0, p], inv_dx, n)
-        j, ty = _cell(x[1, p], inv_dx, n)
-        k, tz = _cell(x[2, p], inv_dx, n)
-        q0, q1, q2 = q[0, p], q[1, p], q[2, p]
-        if interpolation == TRICUBIC:
-            wx = _lagrange4(tx)
-            wy = _lagrange4(ty)
-            wz = _lagrange4(tz)
-            for a in range(4):
-                ia = _local(i + a - 1, frame[1], m0, n)
-                for b in range(4):
-                    jb = _local(j + b - 1, frame[2], m1, n)
-                    wab = wx[a] * wy[b]
-                    for c in range(4):
-                        kc = _local(k + c - 1, frame[3], m2, n)
-                        w = wab * wz[c]
-                        out[0, ia, jb, kc] += w * q0
-                        out[1, ia, jb, kc] += w * q1
-                        out[2, ia, jb, kc] += w * q2
-        else:
-            for a in range(2):
-                ia = _local(i + a, frame[1], m0, n)
-                wa = 1.0 - tx if a == 0 else tx
-                for b in range(2):
-                    jb = _local(j + b, frame[2], m1, n)
-                    wab = wa * (1.0 - ty if b == 0 else ty)
-                    for c in range(2):
-                        kc = _local(k + c, frame[3], m2, n)
-                        w = wab * (1.0 - tz if c == 0 else tz)
-                        out[0, ia, jb, kc] += w * q0
-                        out[1, ia, jb, kc] += w * q1
-                        out[2, ia, jb, kc] += w * q2
+    m0 = out.shape[1]
+    npart = x.shape[1]
+    nslab = (m0 + SPREAD_SLAB - 1) // SPREAD_SLAB
+    slab = np.empty(npart, dtype=np.int64)
+    starts = np.zeros(nslab + 1, dtype=np.int64)
+    for p in range(npart):
+        i, _ = _cell(x[0, p], inv_dx, n)
+        s = _local(i, frame[1], m0, n) // SPREAD_SLAB
+        slab[p] = s
+        starts[s + 1] += 1
+    for s in range(nslab):
+        starts[s + 1] += starts[s]
+    order = np.empty(npart, dtype=np.int64)
+    fill = starts[:-1].copy()
+    for p in range(npart):
+        s = slab[p]
+        order[fill[s]] = p
+        fill[s] += 1
+    # an odd slab count on a whole periodic axis: the last slab meets slab 0 across the boundary
+    alone = nslab - 1 if (nslab % 2 == 1 and m0 == n and nslab > 1) else -1
+    for parity in range(3):
+        for h in prange((nslab + 1) // 2):
+            s = 2 * h + parity if parity < 2 else alone
+            if parity == 2 and h > 0:
+                continue
+            if s < 0 or s >= nslab or (parity < 2 and s == alone):
+                continue
+            for r in range(starts[s], starts[s + 1]):
+                p = order[r]
+                _spread_one(x[0, p], x[1, p], x[2, p], scale * q[0, p], scale * q[1, p], scale * q[2, p], frame,
+                            inv_dx, interpolation, out)
 
 
 @njit(cache=True, nogil=True)

@@ -180,13 +180,12 @@ class ParticlePhase:
         return records
 
     def _spread_impulse(self, cloud, start: np.ndarray, frame: np.ndarray) -> None:
-        """Add ``-m_p J_p / (rho_f dV dt_f)`` of every particle of ``cloud`` at the midpoint of its path."""
-        path = cloud.x - start
-        path -= self.length * np.round(path / self.length)  # across the periodic boundary: the short way
-        mid = np.mod(start + 0.5 * path, self.length)
+        """Add ``-m_p J_p / (rho_f dV dt_f)`` of every particle of ``cloud`` at the midpoint of its path from
+        ``start`` (overwritten with the midpoints)."""
+        self.kernels.midpoints(start, cloud.x, self.length)
         dv = (self.length / self.n) ** 3
-        q = cloud.impulse * (-cloud.particle_mass / (cloud.fluid_density * dv * self.dt))
-        self.kernels.spread(mid, q, frame, self.inv_dx, cloud.mover.codes[0], self._spread)
+        scale = -cloud.particle_mass / (cloud.fluid_density * dv * self.dt)
+        self.kernels.spread(start, cloud.impulse, scale, frame, self.inv_dx, cloud.mover.codes[0], self._spread)
 
     def _finish_force(self, coupled) -> None:
         """The spread force summed over the ranks' ghost layers into :attr:`force`, and the mean pressure
