@@ -96,3 +96,18 @@ def test_linear_forcing_holds_energy(solver_factory):
     # dq/dt = (q_t - q)/T holds exactly in continuous time: after 40 T only time-stepping error remains
     assert s.kinetic_energy() == pytest.approx(0.5, rel=1e-4)
     assert f.coefficient > 0
+
+
+def test_constant_power_forcing_injects_exactly_its_power(solver_factory):
+    """<f . u> = P at any state, only band modes forced; unforced, the energy rate is the dissipation alone."""
+    from stocoll.fluid.forcing import ConstantPowerForcing
+
+    f = ConstantPowerForcing(2.25, 170.0, 550.0)
+    s = solver_factory(n=32, length=0.128, viscosity=1.47e-5, forcing=f, dt=6.75e-4)
+    s.set_state(random_isotropic(s.grid, 0.1, 250.0, seed=1))
+    rate = np.zeros_like(s.c)
+    f.add(s, s.c, rate)
+    assert s.dot(s.c, rate) == pytest.approx(2.25, rel=1e-12)
+    k = s.grid.kmag
+    assert np.all(rate[:, (k < 170.0) | (k > 550.0)] == 0)
+    assert f.injection == 2.25

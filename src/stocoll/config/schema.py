@@ -86,7 +86,8 @@ class ForcingConfig(Section):
     """Forcing that sustains the turbulence."""
 
     scheme: str = _field(
-        "triggered", "-", "'triggered' (paper Eq. 4), 'linear' (Lundgren, fixed energy) or 'none' (decaying)")
+        "triggered", "-", "'triggered' (paper Eq. 4), 'linear' (Lundgren, fixed energy), 'power' (fixed injected "
+        "power into the band, for the attenuation by two-way coupled particles) or 'none' (decaying)")
     target_energy: float = _field(0.135, "m^2/s^2", "turbulence kinetic energy q_f^2 to hold (paper: 0.135)",
                                   gt=0, allow_inf_nan=False)
     kappa_min: float = _field(170.0, "1/m", "lower edge of the triggered band (paper: 170)", gt=0,
@@ -102,6 +103,8 @@ class ForcingConfig(Section):
                               gt=0, le=100, allow_inf_nan=False)
     relaxation_time: float = _field(0.01, "s", "linear forcing: relaxation time of q_f^2 to the target",
                                     gt=0, allow_inf_nan=False)
+    power: float = _field(2.25, "m^2/s^3", "power forcing: the power injected into the band (default: the "
+                          "dissipation of the paper's flow as measured)", gt=0, allow_inf_nan=False)
     seed: int = _field(1, "-", "seed of the v_trig random stream", ge=0)
 
     _names = _registered(("scheme", FORCINGS))

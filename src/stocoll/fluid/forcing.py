@@ -221,7 +221,8 @@ class TriggeredForcing(Forcing):
         self.z *= a
         self.z += np.sqrt(1.0 - a * a) * self._draw()
         self._shape_velocity()
-        q = solver.kinetic_energy(c)
+        mean = solver.mean_velocity(c)
+        q = solver.kinetic_energy(c) - 0.5 * float(mean @ mean)  # the turbulence's: a mean flow is not forced
         qw = self.target_energy
         self.gain = (np.sqrt(qw) - np.sqrt(q)) / (np.sqrt(qw) * dt)
         self._work_start = self._band_dot(solver, c)
@@ -321,6 +322,62 @@ class LinearForcing(Forcing):
         return f"linear (Lundgren): q_target={self.target_energy:g} m^2/s^2, T_relax={self.relaxation_time:g} s"
 
 
+class ConstantPowerForcing(Forcing):
+    """Energy injected at a fixed rate ``P`` into the band ``kappa_min <= |k| <= kappa_max``.
+
+    ``f(k) = A u(k)`` on the band modes, ``A = P / (2 E_band)`` at every stage with ``E_band`` the band's
+    kinetic energy, so ``<f . u> = P`` exactly (Alvelius's constant power, deterministic). The kinetic
+    energy is not held: it settles where the viscous, sub-grid and (with two-way coupled particles) drag
+    dissipations together balance ``P``. The forcing to measure the attenuation of turbulence with.
+    """
+
+    name = "power"
+    parameters = ("power", "kappa_min", "kappa_max")
+
+    def __init__(self, power: float, kappa_min: float, kappa_max: float):
+        self.power = float(power)
+        self.kappa_min = float(kappa_min)
+        self.kappa_max = float(kappa_max)
+        self.injection = 0.0
+        self.coefficient = 0.0
+
+    def prepare(self, solver) -> None:
+        """The band modes of this rank's block, as a mask on its spectral arrays (``ValueError`` if the band
+        holds no resolved mode of the whole grid)."""
+        grid = solver.grid
+        if band_modes(grid.whole, self.kappa_min, self.kappa_max)[0].size == 0:
+            raise ValueError(f"forcing band {self.kappa_min}..{self.kappa_max} 1/m holds no resolved mode")
+        k = grid.kmag
+        self.mask = ((k >= self.kappa_min) & (k <= self.kappa_max)).astype(np.float64) * solver.mask
+
+    def add(self, solver, c_stage, rate) -> None:
+        """Add ``A c_stage`` on the band modes to ``rate`` (both (3, N, N, N//2+1)), in place, with
+        ``A = P / (2 E_band)`` [1/s] (nothing while the band holds no energy)."""
+        band = c_stage * self.mask
+        energy = 0.5 * solver.dot(band, band)
+        if energy <= 0.0:
+            self.coefficient = 0.0
+            return
+        self.coefficient = self.power / (2.0 * energy)
+        self.injection = self.power
+        a = self.coefficient
+        solver.backend.map_slabs(lambda w, sl: kernels.add_scaled(rate[:, sl], band[:, sl], a))
+
+    def state(self) -> dict:
+        """Checkpoint state: the last coefficient ``A`` [1/s]."""
+        return {"coefficient": self.coefficient, "injection": self.injection}
+
+    def load_state(self, d: dict) -> None:
+        """Restore the checkpoint state of :meth:`state`."""
+        self.coefficient = float(d["coefficient"])
+        self.injection = float(d["injection"])
+
+    def describe(self) -> str:
+        """One-line description: power [m^2/s^3] and band [1/m]."""
+        return f"constant power: P={self.power:g} m^2/s^3 into {self.kappa_min:g}..{self.kappa_max:g} 1/m"
+
+
 FORCINGS.register("triggered", TriggeredForcing)
 FORCINGS.register("linear", LinearForcing)
+FORCINGS.register("power", ConstantPowerForcing)
 FORCINGS.register("none", NoForcing)

@@ -150,9 +150,11 @@ class FluidSolver:
         self.project(f)
         self.particle_power = self.dot(self.c, f)
 
-    def mean_velocity(self) -> np.ndarray:
-        """The mean velocity ``<u>`` [m/s], (3,): the mode ``k = 0`` (every rank gets it)."""
-        local = self.c[:, 0, 0, 0].real.copy() if self._holds_mean_mode else np.zeros(3)
+    def mean_velocity(self, c: np.ndarray | None = None) -> np.ndarray:
+        """The mean velocity ``<u>`` [m/s], (3,): the mode ``k = 0`` of ``c`` (default: the state's; every rank
+        gets it)."""
+        c = self.c if c is None else c
+        local = c[:, 0, 0, 0].real.copy() if self._holds_mean_mode else np.zeros(3)
         return np.asarray(self.backend.sum_over_ranks(local), dtype=np.float64)
 
     @property
