@@ -60,7 +60,7 @@ from .io.rundir import claim_run_directory, default_run_directory
 from .io.snapshots import Snapshots
 from .kernels import kernel_backend
 from .parallel import world
-from .particles import Mover, ParticleCloud, ParticlePhase, make_cloud
+from .particles import Mover, ParticleCloud, ParticlePhase, make_cloud, stokes_time
 from .particles.domain import MARGIN, BlockDomain
 from .statistics.fluid import FLUID_VARIABLES, EulerianAutocorrelation, FluidStatistics, energy_spectrum
 from .statistics.recorder import CloudRecorder
@@ -98,13 +98,18 @@ def check_ranks(config: SimulationConfig, comm) -> None:
         process_grid(n.decomposition, comm.size, n.grid_points)
     except DecompositionError as err:
         raise ConfigError(str(err)) from None
-    cells = cfl_estimate(config)
+    # the flow's CFL estimate, plus the fastest Stokes terminal velocity tau_p |g'| (an upper bound on settling)
+    g = float(np.linalg.norm(config.fluid.gravity))
+    settling = max((stokes_time(cc.density, cc.diameter, config.fluid.viscosity) * g
+                    * abs(1.0 - config.fluid.density / cc.density) for cc in config.particles if not cc.tracer),
+                   default=0.0)
+    cells = cfl_estimate(config) + n.time_step * settling * n.grid_points / config.box.length
     if config.particles and cells > MARGIN:
         raise ConfigError(
             f"numerics.time_step = {n.time_step:g} s: a particle moving with this flow may cross {cells:.3g} grid "
-            f"cells in one fluid step (the CFL estimate dt max(|u|+|v|+|w|)/dx), more than the {MARGIN} cell of "
-            f"displacement the velocity's ghost layer allows on {comm.size} ranks; allowed: time_step below "
-            f"{n.time_step * MARGIN / cells:.3g} s")
+            f"cells in one fluid step (the CFL estimate dt max(|u|+|v|+|w|)/dx, plus dt tau_p |g'|/dx of the "
+            f"fastest settling cloud), more than the {MARGIN} cell of displacement the velocity's ghost layer "
+            f"allows on {comm.size} ranks; allowed: time_step below {n.time_step * MARGIN / cells:.3g} s")
 
 
 def _on_root(comm, action):
@@ -682,8 +687,9 @@ class Simulation:
             while fluid.step_index < end and not self._stop_requested:
                 if self.particles is not None:
                     self._advance_particles()
-                    fluid.set_particle_force(self.particles.force, self.particles.mean_force)
                 t0 = _time.perf_counter()
+                if self.particles is not None:
+                    fluid.set_particle_force(self.particles.force, self.particles.mean_force)
                 fluid.step()
                 self.timers.fluid += _time.perf_counter() - t0
                 step = fluid.step_index

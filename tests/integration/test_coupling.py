@@ -142,3 +142,31 @@ def test_energy_budget_of_forced_two_way_turbulence_closes():
     change = solver.kinetic_energy() - q_start
     assert drag < -0.05 * injected  # the particles take a share of the energy worth checking
     assert abs(change - (injected - dissipated + drag)) < 0.01 * injected, (change, injected, dissipated, drag)
+
+
+@pytest.mark.parametrize("frequency", ["gfa", "lfa"])
+def test_stochastic_kernels_push_with_gravity_and_impulse_as_the_plain_push(frequency):
+    """Before its collisions start, a CSOP cloud's fused kernel moves its particles, feels gravity and sums
+    the drag impulse exactly as the plain push: the same positions, velocities and force on the fluid."""
+    from stocoll.collisions import CSOP
+
+    n, length, dt = 16, 0.128, 6.75e-4
+    rng = np.random.default_rng(5)
+    c = np.zeros((3, n, n, n // 2 + 1), complex)
+    c[:, :4, :4, :4] = rng.standard_normal((3, 4, 4, 4)) + 1j * rng.standard_normal((3, 4, 4, 4))
+    u = np.fft.irfftn(c, s=(n, n, n), axes=(1, 2, 3))
+    u *= 0.5 / np.abs(u).max()
+    results = []
+    for model in (None, CSOP(frequency=frequency, lagrangian_time=0.024, r_fp=0.8, start_step=10**6)):
+        cloud = make_cloud(3000, length, 6.56e-4, 25.0, seed=3, collisions=model, coupling="two-way")
+        cloud.set_fluid(RHO_F, MU_F)
+        cloud.set_body_force(G, RHO_F)
+        phase = ParticlePhase([cloud], length=length, grid_points=n, dt=dt, substeps=5, sort_every=0,
+                              kernels=kernel_backend())
+        phase.initialize(u)
+        for step in range(4):
+            phase.advance(u, step)
+        results.append((cloud.x.copy(), cloud.v.copy(), phase.force.copy(), phase.mean_force.copy()))
+    for a, b in zip(*results):
+        np.testing.assert_array_equal(a, b)
+    assert np.abs(results[0][2]).max() > 0 and results[0][3][2] > 0  # a force, and the weight's balance upward

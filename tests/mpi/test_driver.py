@@ -105,10 +105,12 @@ def test_the_smoke_preset_with_dps_on_ranks(tmp_path):
 
 
 @needs_mpi
-def test_two_way_coupling_with_gravity_on_ranks_writes_the_files_of_one(tmp_path):
-    """A settling two-way DPS cloud and one-way tracers in the flow it changes: the spread force summed over
-    the ranks' ghost layers, the mean pressure gradient reduced over them; 2 ranks write the files of one."""
-    case = HERE / "two_way_case.toml"
+@pytest.mark.parametrize("case", ["two_way_case.toml", "two_way_csop_case.toml"])
+def test_two_way_coupling_with_gravity_on_ranks_writes_the_files_of_one(tmp_path, case):
+    """A settling two-way cloud (DPS; CSOP-LFA with the local n_p) and one-way tracers in the flow it
+    changes: the spread force summed over the ranks' ghost layers, the mean pressure gradient reduced over
+    them; 2 ranks write the files of one."""
+    case = HERE / case
     stocoll_run(tmp_path / "one", 1, case=case)
     stocoll_run(tmp_path / "two", 2, case=case)
     assert_same_output(tmp_path / "one", tmp_path / "two")

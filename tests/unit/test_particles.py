@@ -256,7 +256,7 @@ def test_integrator_order_in_a_nonuniform_flow(integrator, order):
 
 
 @pytest.mark.parametrize("scheme", [K.TRILINEAR, K.TRICUBIC])
-@pytest.mark.parametrize("n", [16, 20])  # 4 and 5 slabs: the odd count meets slab 0 across the boundary
+@pytest.mark.parametrize("n", [14, 16, 20, 22])
 def test_spread_is_the_transpose_of_the_interpolation(scheme, n):
     """<spread(q), u> = sum_p q_p . u(x_p) for any field u (the adjoint), sum(spread(q)) = sum(q), and the
     result is the same bit for bit on 1 and 2 threads."""
@@ -280,3 +280,17 @@ def test_spread_is_the_transpose_of_the_interpolation(scheme, n):
     finally:
         numba.set_num_threads(threads)
     np.testing.assert_array_equal(one, out)
+
+
+def test_spread_slabs_of_one_parity_never_share_a_plane():
+    """The slabs ``spread`` runs concurrently (same parity) touch disjoint planes of axis 0, across the
+    periodic boundary too, for every grid size: the stencil of a particle in plane i reaches i-1 .. i+2."""
+    for m in range(1, 70):
+        nslab = max(1, (m // K.SPREAD_SLAB) // 2 * 2)
+        touched = [set() for _ in range(nslab)]
+        for i in range(m):
+            s = i * nslab // m
+            touched[s] |= {(i + a) % m for a in (-1, 0, 1, 2)}
+        for s in range(nslab):
+            for t in range(s + 2, nslab, 2):
+                assert not touched[s] & touched[t], (m, s, t)

@@ -222,7 +222,7 @@ class TriggeredForcing(Forcing):
         self.z += np.sqrt(1.0 - a * a) * self._draw()
         self._shape_velocity()
         mean = solver.mean_velocity(c)
-        q = solver.kinetic_energy(c) - 0.5 * float(mean @ mean)  # the turbulence's: a mean flow is not forced
+        q = max(solver.kinetic_energy(c) - 0.5 * float(mean @ mean), 0.0)  # the turbulence's, not a mean flow's
         qw = self.target_energy
         self.gain = (np.sqrt(qw) - np.sqrt(q)) / (np.sqrt(qw) * dt)
         self._work_start = self._band_dot(solver, c)
@@ -297,16 +297,20 @@ class LinearForcing(Forcing):
         ``A`` [1/s] is chosen for this stage so that ``dq/dt = (q_target - q) / T_relax`` (nothing is added when the
         stage's energy ``q`` is 0); the injected power is ``2 A q`` [m^2/s^3].
         """
-        q = solver.kinetic_energy(c_stage)
+        # the turbulence's energy and energy rate: a mean flow (settling two-way particles) is not forced
+        mean = solver.mean_velocity(c_stage)
+        q = solver.kinetic_energy(c_stage) - 0.5 * float(mean @ mean)
         if q <= 0.0:
             self.coefficient = 0.0
             return
         # energy rate of the unforced equations, viscous part included
-        p = solver.energy_rate(c_stage, rate)
+        p = solver.energy_rate(c_stage, rate) - float(mean @ solver.mean_velocity(rate))
         a = (-p + (self.target_energy - q) / self.relaxation_time) / (2.0 * q)
         self.coefficient = a
         self.injection = 2.0 * a * q
         solver.backend.map_slabs(lambda w, sl: kernels.add_scaled(rate[:, sl], c_stage[:, sl], a))
+        if solver.holds_mean_mode:
+            rate[:, 0, 0, 0] -= a * c_stage[:, 0, 0, 0]
 
     def state(self) -> dict:
         """Checkpoint state: the last coefficient ``A`` [1/s] and injected power ``2 A q`` [m^2/s^3]."""

@@ -145,7 +145,7 @@ class FluidSolver:
         f = self.particle_force
         self.backend.forward(force, f)
         f *= self.scale
-        if mean is not None and self._holds_mean_mode:
+        if mean is not None and self.holds_mean_mode:
             f[:, 0, 0, 0] += np.asarray(mean)
         self.project(f)
         self.particle_power = self.dot(self.c, f)
@@ -154,11 +154,11 @@ class FluidSolver:
         """The mean velocity ``<u>`` [m/s], (3,): the mode ``k = 0`` of ``c`` (default: the state's; every rank
         gets it)."""
         c = self.c if c is None else c
-        local = c[:, 0, 0, 0].real.copy() if self._holds_mean_mode else np.zeros(3)
+        local = c[:, 0, 0, 0].real.copy() if self.holds_mean_mode else np.zeros(3)
         return np.asarray(self.backend.sum_over_ranks(local), dtype=np.float64)
 
     @property
-    def _holds_mean_mode(self) -> bool:
+    def holds_mean_mode(self) -> bool:
         """Whether this rank's spectral block holds the mode ``k = 0`` (at local index (0, 0, 0))."""
         return bool(self.nx_int[0] == 0 and self.ny_int[0] == 0 and self.nz_int[0] == 0)
 

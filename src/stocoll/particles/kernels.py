@@ -223,19 +223,22 @@ def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, frame, inv_dx, length, inv_t
     fd = drag_factor(re_coef * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), law)
     inv_tau = fd * inv_tau_stokes
     if integrator == EXPONENTIAL:
-        # dv/dt = (u_f + g tau - v) / tau: relaxation towards u_f + g tau
-        tau = 1.0 / inv_tau
-        w0 += g0 * tau
-        w1 += g1 * tau
-        w2 += g2 * tau
+        # dv/dt = (u_f + g tau - v) / tau: relaxation towards a = u_f + g tau (without gravity the same
+        # operations as without the term, so one-way results keep their bits)
+        a0 = f0 + g0 / inv_tau
+        a1 = f1 + g1 / inv_tau
+        a2 = f2 + g2 / inv_tau
+        w0 = a0 - v0
+        w1 = a1 - v1
+        w2 = a2 - v2
         e = math.exp(-dt * inv_tau)
-        g = (1.0 - e) * tau
-        x0 = _periodic(x0 + (f0 + g0 * tau) * dt - w0 * g, length)
-        x1 = _periodic(x1 + (f1 + g1 * tau) * dt - w1 * g, length)
-        x2 = _periodic(x2 + (f2 + g2 * tau) * dt - w2 * g, length)
-        v0 = f0 + g0 * tau - w0 * e
-        v1 = f1 + g1 * tau - w1 * e
-        v2 = f2 + g2 * tau - w2 * e
+        g = (1.0 - e) / inv_tau
+        x0 = _periodic(x0 + a0 * dt - w0 * g, length)
+        x1 = _periodic(x1 + a1 * dt - w1 * g, length)
+        x2 = _periodic(x2 + a2 * dt - w2 * g, length)
+        v0 = a0 - w0 * e
+        v1 = a1 - w1 * e
+        v2 = a2 - w2 * e
         f0, f1, f2 = interpolate_one(u, frame, x0, x1, x2, inv_dx, interpolation)
     else:
         c = 0.5 * dt * inv_tau
@@ -324,8 +327,8 @@ def advance(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, sub
                 uf[2, p] = r[8]
 
 
-#: planes of axis 0 per slab of :func:`spread`: a particle's stencil reaches 1 plane below its cell and 2
-#: above, so slabs two apart never touch the same grid point
+#: fewest planes of axis 0 in a slab of :func:`spread`: a particle's stencil reaches 1 plane below its cell
+#: and 2 above, so two slabs with a whole slab between them never touch the same grid point
 SPREAD_SLAB = 4
 
 
@@ -389,21 +392,21 @@ def spread(x, q, scale, frame, inv_dx, interpolation, out):
     transpose of :func:`trilinear` or :func:`tricubic`). The weights of a particle sum to one, so
     ``sum(out)`` grows by ``sum(q)`` exactly (to round-off): momentum spread this way is conserved.
 
-    Parallel without races and in a fixed order: the particles are grouped (stably) by slabs of
-    ``SPREAD_SLAB`` planes of axis 0; slabs of one parity never touch the same grid point, so each
-    parity's slabs run concurrently, even ones first (a last slab that meets the first across the
-    periodic boundary runs on its own). Every grid point receives its additions in the same order
+    Parallel without races and in a fixed order: the particles are grouped (stably) by slabs of axis 0,
+    an even number of them, each at least ``SPREAD_SLAB`` planes thick; slabs of one parity are separated
+    by a whole slab of the other (across the periodic boundary too), so they never touch the same grid
+    point and run concurrently, even ones first. Every grid point receives its additions in the same order
     whatever the thread count.
     """
     n = frame[0]
     m0 = out.shape[1]
     npart = x.shape[1]
-    nslab = (m0 + SPREAD_SLAB - 1) // SPREAD_SLAB
+    nslab = max(1, (m0 // SPREAD_SLAB) // 2 * 2)
     slab = np.empty(npart, dtype=np.int64)
     starts = np.zeros(nslab + 1, dtype=np.int64)
     for p in range(npart):
         i, _ = _cell(x[0, p], inv_dx, n)
-        s = _local(i, frame[1], m0, n) // SPREAD_SLAB
+        s = _local(i, frame[1], m0, n) * nslab // m0
         slab[p] = s
         starts[s + 1] += 1
     for s in range(nslab):
@@ -414,14 +417,10 @@ def spread(x, q, scale, frame, inv_dx, interpolation, out):
         s = slab[p]
         order[fill[s]] = p
         fill[s] += 1
-    # an odd slab count on a whole periodic axis: the last slab meets slab 0 across the boundary
-    alone = nslab - 1 if (nslab % 2 == 1 and m0 == n and nslab > 1) else -1
-    for parity in range(3):
+    for parity in range(2):
         for h in prange((nslab + 1) // 2):
-            s = 2 * h + parity if parity < 2 else alone
-            if parity == 2 and h > 0:
-                continue
-            if s < 0 or s >= nslab or (parity < 2 and s == alone):
+            s = 2 * h + parity
+            if s >= nslab:
                 continue
             for r in range(starts[s], starts[s + 1]):
                 p = order[r]

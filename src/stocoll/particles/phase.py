@@ -170,6 +170,8 @@ class ParticlePhase:
             start = cloud.x.copy() if cloud.two_way else None
             records[cloud.name] = cloud.advance(ctx)
             if cloud.two_way:
+                if self.domain.ranks > 1:  # a particle beyond the ghost layer would spread outside the array
+                    self.domain.check_reach(cloud)
                 self._spread_impulse(cloud, start, ctx.frame)
             self.domain.migrate(cloud)
             if self.sort_every and (step + 1) % self.sort_every == 0:
