@@ -10,7 +10,7 @@ number (130 for Ctrl-C).
     stocoll check CONFIG
     stocoll presets
     stocoll plot RUN_DIR
-    stocoll reproduce [--scale full|reduced|smoke] [--cases I,II,III,IV] [--output DIR]
+    stocoll reproduce [--scale full|reduced|smoke] [--cases I,II,III,IV] [--coupling one-way|two-way] [--output DIR]
     stocoll report RUN_DIR [RUN_DIR ...] [--sweep FILE] [--output DIR]
 """
 
@@ -207,9 +207,12 @@ def plot(run_dir):
 @click.option("--output", "run_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Run directory (default: <output_dir>/reproduce-<scale>-<UTC time>). If it holds a checkpoint "
                    "of the same reproduction, the run resumes from it.")
+@click.option("--coupling", type=click.Choice(["one-way", "two-way"]), default="one-way", show_default=True,
+              help="two-way: every case and model in a flow of its own (its drag acts on it), one run each in "
+                   "RUN_DIR/<case>-<model>/, one report of them all.")
 @click.option("--progress/--no-progress", default=None)
 @click.option("-v", "--verbose", is_flag=True)
-def reproduce(scale, cases, run_dir, progress, verbose):
+def reproduce(scale, cases, run_dir, coupling, progress, verbose):
     """Run the paper's four cases with DPS, SOP and CSOP (LFA, GFA) on one flow, then write the report.
 
     Under ``mpiexec -n P`` the run is spread over P ranks; rank 0 writes the files and the report."""
@@ -220,6 +223,9 @@ def reproduce(scale, cases, run_dir, progress, verbose):
     chosen = tuple(c.strip() for c in cases.split(",") if c.strip())
     if not chosen:
         raise click.ClickException(f"--cases {cases!r}: choose at least one of I, II, III, IV (comma-separated)")
+    if coupling == "two-way":
+        _reproduce_two_way(scale, chosen, run_dir, progress, verbose)
+        return
     try:
         cfg = load_config(build_config(scale, chosen))
     except ValueError as err:
@@ -245,6 +251,54 @@ def reproduce(scale, cases, run_dir, progress, verbose):
 
     plot_run(sim.run_dir)
     click.echo(f"report: {write_report(sim.run_dir).resolve()}")
+
+
+def _reproduce_two_way(scale, cases, run_dir, progress, verbose) -> None:
+    """``stocoll reproduce --coupling two-way``: one run per case and model under ``run_dir``, run (or resumed,
+    or skipped when finished) in turn, then one report of them all in ``run_dir/report``."""
+    from .config import load_config
+    from .io.rundir import default_run_directory
+    from .reproduction import build_two_way_configs
+    from .simulation import Simulation, _on_root
+
+    try:
+        configs = {key: load_config(d) for key, d in build_two_way_configs(scale, cases).items()}
+    except ValueError as err:
+        raise click.ClickException(str(err)) from None
+    first = next(iter(configs.values()))
+    from .parallel import world
+
+    comm = world()
+    if run_dir is None:
+        run_dir = _on_root(comm, lambda: default_run_directory(first.run.output_dir, first.name))
+    run_dir = Path(run_dir)
+    subs = []
+    for key, cfg in configs.items():
+        sub = run_dir / key
+        subs.append(sub)
+        if (sub / "summary.json").exists():
+            continue  # finished earlier: resuming the reproduction skips it
+        try:
+            if (sub / "checkpoint.npz").exists():
+                sim = Simulation.resume(sub)
+                if sim.config.name != cfg.name:
+                    raise click.ClickException(f"{sub} holds another run ({sim.config.name!r}); choose a new --output")
+            else:
+                sim = Simulation(cfg, run_dir=sub)
+            _setup_logging(sim.run_dir, verbose)
+            log.info("two-way reproduction: %s (%d of %d)", key, len(subs), len(configs))
+        except _setup_errors() as err:
+            _quiet_unless_rank0()
+            raise click.ClickException(str(err)) from None
+        _execute(sim, progress)
+    if not comm.is_root:
+        return
+    from .plotting import plot_run
+    from .report import write_report
+
+    for sub in subs:
+        plot_run(sub)
+    click.echo(f"report: {write_report(subs, output=run_dir / 'report').resolve()}")
 
 
 @main.command()

@@ -89,7 +89,8 @@ def _load_part(run_dir: Path) -> dict:
 
 
 def _check_same_flow(a: dict, b: dict) -> None:
-    """Clouds of two runs may share a report only if both runs computed the same flow over the same times."""
+    """Clouds of two runs may share a report only if both runs computed the same flow over the same times
+    (two-way runs: the same flow settings and times; each run's flow is its cloud's own)."""
     ca, cb = a["config"], b["config"]
     for sec in FLOW_SECTIONS:
         skip = EXECUTION_ONLY.get(sec, ())
@@ -107,6 +108,12 @@ def _check_same_flow(a: dict, b: dict) -> None:
     if ea != eb:
         raise ValueError(f"{a['dir']} ended at step {ea} and {b['dir']} at step {eb}; a report joins runs "
                          "that ran to the same time (resume the shorter with 'stocoll reproduce --output DIR')")
+
+
+def _two_way(cfg) -> bool:
+    """Whether the run's collision clouds are two-way coupled (each one's flow is its own)."""
+    clouds = [c for c in cfg.particles if not c.tracer]
+    return bool(clouds) and all(c.coupling == "two-way" for c in clouds)
 
 
 def _flow_difference(parts: list[dict]) -> tuple[str, float | None]:
@@ -135,7 +142,9 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
 
     A reproduction may be run in parts (``--cases I,II`` then ``--cases III,IV``):
     one-way coupling and a seeded flow make each part compute the same flow, so
-    their clouds share one report. The runs must agree on every flow setting
+    their clouds share one report. A two-way reproduction (``stocoll reproduce
+    --coupling two-way``) runs every cloud in a flow of its own: its runs join one
+    report with the same settings and times, each case's models from several runs. The runs must agree on every flow setting
     (the sections of ``FLOW_SECTIONS``: ``box``, ``fluid``, ``sgs``, ``forcing``, ``initial``, ``numerics``;
     less the execution settings of ``stocoll.config.changes.EXECUTION_ONLY``), the averaging times
     and the last step, hold disjoint clouds, and each case's clouds must come
@@ -149,6 +158,9 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
     if twice is not None:
         raise ValueError(f"{twice} is given twice")
     parts = [_load_part(d) for d in dirs]
+    two_way = all(_two_way(p["config"]) for p in parts)
+    if any(_two_way(p["config"]) for p in parts) and not two_way:
+        raise ValueError("a report joins either one-way runs of one flow or two-way runs, not both")
     if len(parts) > 1:
         for p in parts:
             if not p["summary"]:
@@ -157,7 +169,7 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
         for other in parts[1:]:
             _check_same_flow(parts[0], other)
     case_owner: dict[str, Path] = {}
-    for p in parts:
+    for p in parts if not two_way else ():  # two-way: every model of a case in its own run, by design
         for case in sorted({c for c, _ in p["clouds"]}):
             prev = case_owner.setdefault(case, p["dir"])
             if prev != p["dir"]:
@@ -179,6 +191,7 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
             "contacts": {name: a["contact_seconds"] for p in parts
                          for name, a in p["summary"].get("particles", {}).items() if "contact_seconds" in a},
             "flow_difference": _flow_difference(parts) if len(parts) > 1 else ("identical", 0.0),
+            "two_way": two_way,
             "hold_steps": max((cc.stochastic.start_step for p in parts for cc in p["config"].particles
                                if cc.is_stochastic), default=0),
             "sweep": json.loads(sweep_file.read_text()) if sweep_file.exists() else None,
@@ -583,8 +596,15 @@ def _provenance(run: dict) -> list[str]:
         same = ("q_f^2(t) identical to the last bit in every run" if verdict == "identical" else
                 f"q_f^2(t) differs between the runs by at most {worst:.2e} (relative)" if verdict == "differs"
                 else f"q_f^2(t) {verdict}")
-        md += [f"The clouds come from {len(parts)} runs of one flow (same settings of "
-               f"{', '.join(FLOW_SECTIONS)}; {same}); stocoll {', '.join(run['versions'])}.", ""]
+        if run.get("two_way"):
+            md += [f"The clouds are two-way coupled and come from {len(parts)} runs, each cloud acting on a flow "
+                   f"of its own (the same settings of {', '.join(FLOW_SECTIONS)}, the same start; "
+                   f"{same.replace('identical to the last bit in every run', 'the same in every run')}): "
+                   f"every model is compared with DPS as each changes its own flow; stocoll "
+                   f"{', '.join(run['versions'])}.", ""]
+        else:
+            md += [f"The clouds come from {len(parts)} runs of one flow (same settings of "
+                   f"{', '.join(FLOW_SECTIONS)}; {same}); stocoll {', '.join(run['versions'])}.", ""]
         if len(run["versions"]) > 1:
             md += ["**The runs were made with different versions of stocoll.**", ""]
     for p in parts:

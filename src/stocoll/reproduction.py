@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Scale", "build_config"]
+__all__ = ["Scale", "build_config", "build_two_way_configs"]
 
 CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
 MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")
@@ -116,6 +116,24 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
         run["stop_steps"] = sc.stop_steps
     base["run"] = run
     return base
+
+
+def build_two_way_configs(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODELS) -> dict[str, dict]:
+    """The two-way coupled variant of a reproduction: one configuration per case and model (name
+    ``'caseI-dps'``, ...), each with that cloud two-way coupled and the tracers, since a two-way cloud's flow
+    is its own; the same flow settings, times and counts as :func:`build_config` otherwise."""
+    out = {}
+    for case in cases:
+        for model in models:
+            cfg = build_config(scale, (case,), (model,), name=f"reproduce-{scale if isinstance(scale, str) else 'custom'}"
+                               f"-two-way")
+            for cloud in cfg["particles"]:
+                if not cloud.get("tracer"):
+                    cloud["coupling"] = "two-way"
+            cfg["description"] = (f"The paper's case {case} with {model}, two-way coupled: the cloud in a flow of "
+                                  f"its own")
+            out[f"{CASES[case]}-{model}"] = cfg
+    return out
 
 
 def split_name(cloud_name: str) -> tuple[str, str] | None:

@@ -102,3 +102,32 @@ def test_a_reproduction_run_in_parts_joins_one_report(tmp_path):
     cfg.write_text(cfg.read_text().replace("seed = 1\n", "seed = 2\n", 1))
     r = CliRunner().invoke(main, ["report", *map(str, parts), "--output", str(joined)])
     assert r.exit_code != 0 and "ran different flows: [forcing] seed = 1 vs 2" in r.output
+
+
+def test_two_way_reproduction_runs_each_model_in_its_own_flow(tmp_path):
+    """--coupling two-way: one run per model of case I, each cloud two-way coupled in a flow of its own (the
+    flows part as the clouds act on them), one report of them all; a second call finds them done."""
+    import numpy as np
+    import xarray as xr
+
+    from stocoll.config import load_config
+
+    out = tmp_path / "r2w"
+    r = CliRunner().invoke(main, ["reproduce", "--scale", "smoke", "--cases", "I", "--coupling", "two-way",
+                                  "--output", str(out), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    runs = sorted(p for p in out.iterdir() if p.name.startswith("caseI-"))
+    assert [p.name for p in runs] == sorted(f"caseI-{m}" for m in ("dps", "sop-lfa", "sop-gfa", "csop-lfa",
+                                                                   "csop-gfa"))
+    q = {}
+    for p in runs:
+        cfg = load_config(p / "config.toml")
+        assert [c.coupling for c in cfg.particles if not c.tracer] == ["two-way"]
+        with xr.open_dataset(p / "statistics.nc", engine="h5netcdf") as ds:
+            q[p.name] = ds["q_f2"].values
+    assert not np.array_equal(q["caseI-dps"], q["caseI-csop-gfa"])  # each cloud changed its own flow
+    report = (out / "report" / "report.md").read_text()
+    assert "two-way coupled and come from 5 runs" in report and "caseI | csop-gfa" in report
+    again = CliRunner().invoke(main, ["reproduce", "--scale", "smoke", "--cases", "I", "--coupling", "two-way",
+                                      "--output", str(out), "--no-progress"])
+    assert again.exit_code == 0, again.output
