@@ -116,9 +116,9 @@ class FluidSolver:
         self._planes = np.empty(grid.local_spectral_shape[0])
         self._planes_physical = np.empty(grid.local_physical_shape[0])
         self._velocity_valid = False
-        #: the particles' force per unit mass [m/s^2] in Fourier space, projected (None: one-way), and its
-        #: power <u . f_p> / rho_f [m^2/s^3] at the start of the step
+        #: the two-way coupled particles' force per unit mass [m/s^2], projected Fourier coefficients, or None
         self.particle_force = None
+        #: its power <u . f_p> / rho_f [m^2/s^3] at the start of the step
         self.particle_power = 0.0
         forcing.prepare(self)
 
@@ -136,7 +136,7 @@ class FluidSolver:
         (3, N, N, N; on MPI ranks the rank's physical block) on the grid, ``None`` for none, and ``mean`` (3,)
         added to the mean mode (the mean pressure gradient). Transformed, projected and dealiased once (3
         forward transforms); the same at every stage of the step. Its power ``<u . f_p> / rho_f`` at the
-        current state goes to :attr:`particle_power`."""
+        current state goes to ``particle_power``."""
         if force is None:
             self.particle_force, self.particle_power = None, 0.0
             return

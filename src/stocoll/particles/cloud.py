@@ -209,8 +209,8 @@ class ParticleCloud:
 
     @property
     def particle_mass(self) -> float:
-        """Mass [kg] of the real particles one computational particle stands for: ``rho_p pi d^3 / 6`` times
-        the collision model's parcel weight (1 unless the model has one)."""
+        """The mass [kg] one computational particle stands for, ``rho_p pi d^3 / 6`` times the collision
+        model's parcel weight (1 unless the model has one)."""
         weight = float(getattr(getattr(self.collisions, "settings", None), "weight", 1.0))
         return self.density * math.pi * self.diameter**3 / 6.0 * weight
 
@@ -352,7 +352,7 @@ def make_cloud(count: int, box_length: float, diameter: float, density: float, s
 
     ``count`` particles of ``diameter`` [m] and ``density`` [kg/m^3] in the cube of side ``box_length`` [m];
     ``mover`` and ``collisions`` default to Schiller–Naumann/tricubic/Verlet and no collisions; ``coupling``
-    ``'one-way'`` or ``'two-way'`` (:data:`COUPLINGS`).
+    ``'one-way'`` or ``'two-way'`` (``COUPLINGS``).
     """
     x = random_positions(count, box_length, diameter, seed)
     z = np.zeros_like(x)
