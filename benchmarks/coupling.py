@@ -21,6 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from limits import fft_time, triad_bandwidth  # noqa: E402
+from mpi_particles import frozen_field  # noqa: E402  (the same frozen field)
 
 from stocoll.backend import SerialBackend  # noqa: E402
 from stocoll.fluid import FluidSolver  # noqa: E402
@@ -32,15 +33,7 @@ from stocoll.particles import Mover, ParticlePhase, make_cloud  # noqa: E402
 from stocoll.particles.kernels import whole_frame  # noqa: E402
 from stocoll.threads import set_threads  # noqa: E402
 
-L, N, DT, D, RHO_P = 0.128, 64, 6.75e-4, 6.56e-4, 25.0
-
-
-def frozen_field() -> np.ndarray:
-    rng = np.random.default_rng(7)
-    c = np.zeros((3, N, N, N // 2 + 1), complex)
-    c[:, :6, :6, :6] = rng.standard_normal((3, 6, 6, 6)) + 1j * rng.standard_normal((3, 6, 6, 6))
-    u = np.fft.irfftn(c, s=(N, N, N), axes=(1, 2, 3))
-    return u / np.abs(u).max()
+from mpi_particles import D, DT, L, N, RHO_P  # noqa: E402
 
 
 def step_seconds(count: int, steps: int, coupling: str, gravity, solver) -> tuple[float, float]:

@@ -313,7 +313,7 @@ class LinearForcing(Forcing):
             rate[:, 0, 0, 0] -= a * c_stage[:, 0, 0, 0]
 
     def state(self) -> dict:
-        """Checkpoint state: the last coefficient ``A`` [1/s] and injected power ``2 A q`` [m^2/s^3]."""
+        """Checkpoint state: the last coefficient ``A`` [1/s] and the injected power [m^2/s^3]."""
         return {"coefficient": self.coefficient, "injection": self.injection}
 
     def load_state(self, d: dict) -> None:
@@ -367,14 +367,9 @@ class ConstantPowerForcing(Forcing):
         a = self.coefficient
         solver.backend.map_slabs(lambda w, sl: kernels.add_scaled(rate[:, sl], band[:, sl], a))
 
-    def state(self) -> dict:
-        """Checkpoint state: the last coefficient ``A`` [1/s]."""
-        return {"coefficient": self.coefficient, "injection": self.injection}
-
-    def load_state(self, d: dict) -> None:
-        """Restore the checkpoint state of :meth:`state`."""
-        self.coefficient = float(d["coefficient"])
-        self.injection = float(d["injection"])
+    # the same checkpoint state as the linear forcing's: its coefficient and power
+    state = LinearForcing.state
+    load_state = LinearForcing.load_state
 
     def describe(self) -> str:
         """One-line description: power [m^2/s^3] and band [1/m]."""
