@@ -253,6 +253,17 @@ def reproduce(scale, cases, run_dir, coupling, progress, verbose):
     click.echo(f"report: {write_report(sim.run_dir).resolve()}")
 
 
+def _finished(run_dir: Path, steps: int) -> bool:
+    """Whether ``run_dir`` holds a run that ran all its ``steps`` (an interrupted one writes its summary too)."""
+    import json
+
+    try:
+        s = json.loads((run_dir / "summary.json").read_text())
+    except (FileNotFoundError, ValueError):
+        return False
+    return not s.get("interrupted") and int(s.get("final_step", -1)) >= steps
+
+
 def _reproduce_two_way(scale, cases, run_dir, progress, verbose) -> None:
     """``stocoll reproduce --coupling two-way``: one run per case and model under ``run_dir``, run (or resumed,
     or skipped when finished) in turn, then one report of them all in ``run_dir/report``."""
@@ -276,7 +287,7 @@ def _reproduce_two_way(scale, cases, run_dir, progress, verbose) -> None:
     for key, cfg in configs.items():
         sub = run_dir / key
         subs.append(sub)
-        if (sub / "summary.json").exists():
+        if _finished(sub, cfg.total_steps):
             continue  # finished earlier: resuming the reproduction skips it
         try:
             if (sub / "checkpoint.npz").exists():

@@ -128,6 +128,14 @@ def test_two_way_reproduction_runs_each_model_in_its_own_flow(tmp_path):
     assert not np.array_equal(q["caseI-dps"], q["caseI-csop-gfa"])  # each cloud changed its own flow
     report = (out / "report" / "report.md").read_text()
     assert "two-way coupled and come from 5 runs" in report and "caseI | csop-gfa" in report
+    # a run whose summary says it was interrupted is not taken as done: mark one so, and it runs again
+    summary = out / "caseI-dps" / "summary.json"
+    marked = json.loads(summary.read_text())
+    marked["interrupted"] = "SIGTERM"
+    summary.write_text(json.dumps(marked))
+    done = (out / "caseI-sop-lfa" / "summary.json").stat().st_mtime_ns
     again = CliRunner().invoke(main, ["reproduce", "--scale", "smoke", "--cases", "I", "--coupling", "two-way",
                                       "--output", str(out), "--no-progress"])
     assert again.exit_code == 0, again.output
+    assert json.loads(summary.read_text())["interrupted"] is None  # rerun from its checkpoint to the end
+    assert (out / "caseI-sop-lfa" / "summary.json").stat().st_mtime_ns == done  # finished runs are skipped

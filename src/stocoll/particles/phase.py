@@ -161,7 +161,7 @@ class ParticlePhase:
         coupled = [c for c in self.clouds if c.two_way]
         if coupled:
             if self._spread is None or self._spread.shape != u.shape:
-                self._spread = np.zeros(u.shape)
+                self._spread = np.empty(u.shape)
             self._spread[...] = 0.0
         records = {}
         for cloud in self.clouds:
