@@ -10,7 +10,8 @@ number (130 for Ctrl-C).
     stocoll check CONFIG
     stocoll presets
     stocoll plot RUN_DIR
-    stocoll reproduce [--scale full|reduced|smoke] [--cases I,II,III,IV] [--coupling one-way|two-way] [--output DIR]
+    stocoll reproduce [--scale full|reduced|smoke] [--cases I,II,III,IV] [--coupling one-way|two-way]
+                      [--flow paper|calibrated] [--output DIR]
     stocoll report RUN_DIR [RUN_DIR ...] [--sweep FILE] [--output DIR]
 """
 
@@ -210,9 +211,12 @@ def plot(run_dir):
 @click.option("--coupling", type=click.Choice(["one-way", "two-way"]), default="one-way", show_default=True,
               help="two-way: every case and model in a flow of its own (its drag acts on it), one run each in "
                    "RUN_DIR/<case>-<model>/, one report of them all.")
+@click.option("--flow", type=click.Choice(["paper", "calibrated"]), default="paper", show_default=True,
+              help="paper: the hit preset's forcing; calibrated: hit-calibrated's, whose unstated forcing settings "
+                   "give the longest Lagrangian time of the fluid seen within the paper's band.")
 @click.option("--progress/--no-progress", default=None)
 @click.option("-v", "--verbose", is_flag=True)
-def reproduce(scale, cases, run_dir, coupling, progress, verbose):
+def reproduce(scale, cases, run_dir, coupling, flow, progress, verbose):
     """Run the paper's four cases with DPS, SOP and CSOP (LFA, GFA) on one flow, then write the report.
 
     Under ``mpiexec -n P`` the run is spread over P ranks; rank 0 writes the files and the report."""
@@ -224,10 +228,10 @@ def reproduce(scale, cases, run_dir, coupling, progress, verbose):
     if not chosen:
         raise click.ClickException(f"--cases {cases!r}: choose at least one of I, II, III, IV (comma-separated)")
     if coupling == "two-way":
-        _reproduce_two_way(scale, chosen, run_dir, progress, verbose)
+        _reproduce_two_way(scale, chosen, run_dir, progress, verbose, flow)
         return
     try:
-        cfg = load_config(build_config(scale, chosen))
+        cfg = load_config(build_config(scale, chosen, flow=flow))
     except ValueError as err:
         raise click.ClickException(str(err)) from None
     try:
@@ -264,7 +268,7 @@ def _finished(run_dir: Path, steps: int) -> bool:
     return not s.get("interrupted") and int(s.get("final_step", -1)) >= steps
 
 
-def _reproduce_two_way(scale, cases, run_dir, progress, verbose) -> None:
+def _reproduce_two_way(scale, cases, run_dir, progress, verbose, flow="paper") -> None:
     """``stocoll reproduce --coupling two-way``: one run per case and model under ``run_dir``, run (or resumed,
     or skipped when finished) in turn, then one report of them all in ``run_dir/report``."""
     from .config import load_config
@@ -273,7 +277,7 @@ def _reproduce_two_way(scale, cases, run_dir, progress, verbose) -> None:
     from .simulation import Simulation, _on_root
 
     try:
-        configs = {key: load_config(d) for key, d in build_two_way_configs(scale, cases).items()}
+        configs = {key: load_config(d) for key, d in build_two_way_configs(scale, cases, flow=flow).items()}
     except ValueError as err:
         raise click.ClickException(str(err)) from None
     first = next(iter(configs.values()))

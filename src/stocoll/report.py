@@ -34,7 +34,9 @@ from .collisions import correlation
 from .config.changes import EXECUTION_ONLY
 from .reproduction import CASES, MODELS, split_name
 
-__all__ = ["write_report", "load_run", "load_runs"]
+__all__ = ["write_report", "rebuild_report", "load_run", "load_runs"]
+
+SOURCES = "sources.json"  # beside a report: the run directories (and sweep) it was built from
 
 #: the paper's Table 3 (LES-DPS): R_fp and R_fp of colliding particles
 TABLE3 = {"caseI": (0.82, 0.77), "caseII": (0.74, 0.69), "caseIII": (0.61, 0.56), "caseIV": (0.46, 0.42)}
@@ -195,6 +197,7 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
             "hold_steps": max((cc.stochastic.start_step for p in parts for cc in p["config"].particles
                                if cc.is_stochastic), default=0),
             "sweep": json.loads(sweep_file.read_text()) if sweep_file.exists() else None,
+            "sweep_file": sweep_file,
             "cases": sorted({c for c, _ in clouds}, key=list(CASES.values()).index),
             "averages": {key: averages(ds, start) for key, ds in clouds.items()}}
 
@@ -680,4 +683,29 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
     with atomic_write(out / "report.html") as tmp:
         tmp.write_text(html_page("\n".join(md), out, title=f"stocoll reproduction report: {cfg.name}"))
     write_json(out / "table.json", rows, indent=1)  # strict JSON: missing values are null
+    # relative to the report, so that a report committed with its runs rebuilds from any clone
+    write_json(out / SOURCES, {"runs": [_relative(d, out) for d in run["dirs"]],
+                               "sweep": _relative(run["sweep_file"], out) if run["sweep"] is not None else None},
+               indent=1)
     return path
+
+
+def _relative(path: Path, folder: Path) -> str:
+    import os
+
+    return Path(os.path.relpath(Path(path).resolve(), Path(folder).resolve())).as_posix()
+
+
+def rebuild_report(folder: str | Path, output: str | Path) -> Path:
+    """Write the report of ``folder`` again into ``output`` from the runs its ``sources.json`` names
+    (paths relative to ``folder``); returns the new report's path. Comparing the two ``table.json``
+    checks that a committed report follows from its committed runs."""
+    folder = Path(folder)
+    try:
+        src = json.loads((folder / SOURCES).read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{folder} holds no {SOURCES}: it was not written by write_report, or by an "
+                                "older stocoll; build it again with 'stocoll report RUN_DIR... --output "
+                                f"{folder}'") from None
+    sweep = folder / src["sweep"] if src.get("sweep") else None
+    return write_report([folder / r for r in src["runs"]], sweep, output)

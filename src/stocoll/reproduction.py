@@ -22,10 +22,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Scale", "build_config", "build_two_way_configs"]
+__all__ = ["FLOWS", "Scale", "build_config", "build_two_way_configs"]
 
 CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
 MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")
+# the flow presets a reproduction runs on: the paper's Table 1 with our choices for its unstated forcing
+# settings (``hit``), or those settings calibrated on the Lagrangian time of the fluid seen (``hit-calibrated``)
+FLOWS = {"paper": "hit", "calibrated": "hit-calibrated"}
 
 
 @dataclass(frozen=True)
@@ -53,13 +56,14 @@ SMOKE_START_STEP = 5
 
 
 def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODELS, r_fp: dict | None = None,
-                 name: str | None = None) -> dict:
+                 name: str | None = None, flow: str = "paper") -> dict:
     """The configuration (a dict for :func:`stocoll.config.load_config`) of a reproduction.
 
     ``scale``: a name of ``SCALES`` (``'full'``, ``'reduced'``, ``'smoke'``) or a :class:`Scale` of one's own;
     ``cases``: subset of 'I'..'IV'; ``models``: subset of ``MODELS`` (``'dps'``, ``'sop-lfa'``, ``'sop-gfa'``,
     ``'csop-lfa'``, ``'csop-gfa'``); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
-    stochastic clouds instead of the on-line estimate.
+    stochastic clouds instead of the on-line estimate; ``flow``: a name of ``FLOWS`` (``'paper'``: the
+    ``hit`` preset's forcing, ``'calibrated'``: ``hit-calibrated``'s).
     """
     from .config import load_config
     from .config.loading import config_to_dict
@@ -77,7 +81,11 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
     bad = [m for m in models if m not in MODELS]
     if bad:
         raise ValueError(f"models {bad}: must be among {', '.join(MODELS)}")
+    if flow not in FLOWS:
+        raise ValueError(f"flow {flow!r}: must be one of {', '.join(FLOWS)}")
     base = config_to_dict(load_config("cases-dps", list(sc.overrides)))
+    if flow != "paper":
+        base["forcing"] = config_to_dict(load_config(FLOWS[flow]))["forcing"]
     clouds = []
     for cloud in base["particles"]:
         if cloud.get("tracer"):
@@ -106,9 +114,9 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
                     c["stochastic"]["r_fp"] = r_fp[cloud["name"]]
             clouds.append(c)
     base["particles"] = clouds
-    base["name"] = name or f"reproduce-{scale}"
+    base["name"] = name or (f"reproduce-{scale}" + ("" if flow == "paper" else f"-{flow}"))
     base["description"] = (f"The paper's cases {', '.join(cases)} with {', '.join(models)} on one flow, "
-                           f"scale '{scale}'")
+                           f"scale '{scale}'" + ("" if flow == "paper" else f", flow '{FLOWS[flow]}'"))
     run = {k: v for k, v in base["run"].items() if k not in ("stop_time", "stop_steps")}
     if sc.stop_time is not None:
         run["stop_time"] = sc.stop_time
@@ -118,15 +126,17 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
     return base
 
 
-def build_two_way_configs(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODELS) -> dict[str, dict]:
+def build_two_way_configs(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODELS,
+                          flow: str = "paper") -> dict[str, dict]:
     """The two-way coupled variant of a reproduction: one configuration per case and model (name
     ``'caseI-dps'``, ...), each with that cloud two-way coupled and the tracers, since a two-way cloud's flow
     is its own; the same flow settings, times and counts as :func:`build_config` otherwise."""
     out = {}
     for case in cases:
         for model in models:
-            cfg = build_config(scale, (case,), (model,), name=f"reproduce-{scale if isinstance(scale, str) else 'custom'}"
-                               f"-two-way")
+            cfg = build_config(scale, (case,), (model,), flow=flow,
+                               name=f"reproduce-{scale if isinstance(scale, str) else 'custom'}-two-way"
+                               + ("" if flow == "paper" else f"-{flow}"))
             for cloud in cfg["particles"]:
                 if not cloud.get("tracer"):
                     cloud["coupling"] = "two-way"

@@ -7,7 +7,7 @@ from pathlib import Path
 from click.testing import CliRunner
 
 from stocoll.cli import main
-from stocoll.report import FIGURES
+from stocoll.report import FIGURES, rebuild_report
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 
@@ -84,6 +84,14 @@ def test_a_reproduction_run_in_parts_joins_one_report(tmp_path):
     assert "All 2 runs together" in text and text.count("## Configuration of") == 2
     for name in FIGURES:
         assert (joined / f"{name}.png").exists(), name
+    # the report names its runs relative to itself: moved together with them, it rebuilds to the same table
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    for d in (*parts, joined):
+        shutil.copytree(d, moved / d.name, ignore=shutil.ignore_patterns("checkpoint*"))
+    assert json.loads((moved / "joined" / "sources.json").read_text())["runs"] == ["../caseI", "../caseIII"]
+    rebuild_report(moved / "joined", tmp_path / "rebuilt")
+    assert (tmp_path / "rebuilt" / "table.json").read_text() == (joined / "table.json").read_text()
     # a joined report needs its own folder; a run given twice, a case in two runs, runs of different flows
     # or of different lengths are refused with the reason
     r = CliRunner().invoke(main, ["report", *map(str, parts)])
@@ -139,3 +147,26 @@ def test_two_way_reproduction_runs_each_model_in_its_own_flow(tmp_path):
     assert again.exit_code == 0, again.output
     assert json.loads(summary.read_text())["interrupted"] is None  # rerun from its checkpoint to the end
     assert (out / "caseI-sop-lfa" / "summary.json").stat().st_mtime_ns == done  # finished runs are skipped
+
+
+def test_the_calibrated_flow_changes_the_forcing_only():
+    """``--flow calibrated`` runs the cases on the ``hit-calibrated`` forcing; every other setting is the
+    reproduction's, and an unknown flow is refused by name."""
+    import pytest
+
+    from stocoll.config import load_config
+    from stocoll.config.loading import config_to_dict
+    from stocoll.reproduction import build_config
+
+    paper = build_config("full")
+    calibrated = build_config("full", flow="calibrated")
+    preset = config_to_dict(load_config("hit-calibrated"))["forcing"]
+    assert calibrated["forcing"] == preset and preset != paper["forcing"]
+    assert preset["correlation_time"] == 0.208 and preset["spectrum_exponent"] == -5.0
+    same = {k for k in paper if k not in ("forcing", "name", "description")}
+    assert all(calibrated[k] == paper[k] for k in same)
+    assert calibrated["name"] == "reproduce-full-calibrated"
+    with pytest.raises(ValueError, match="flow 'wavy': must be one of paper, calibrated"):
+        build_config("full", flow="wavy")
+    r = CliRunner().invoke(main, ["reproduce", "--flow", "wavy"])
+    assert r.exit_code != 0 and "'wavy' is not one of 'paper', 'calibrated'" in r.output
