@@ -241,9 +241,33 @@ def table_rows(run: dict) -> list[dict]:
             "Eq. 45 g(d) [1/s]": a.get("collision_frequency_eq45_g"),
             "ghost f [1/s]": a.get("ghost_collision_frequency"),
         })
+        r = rows[-1]
+        # the collision rate taken apart: Eq. 45 (g0 = 1) times the excluded volume of a hard-sphere gas
+        # (Carnahan-Starling g0 at the cloud's volume fraction) times what the flow adds to it (preferential
+        # concentration, g(d)/g_CS); what is left is the relative velocity's departure from Eq. 45's
+        r["g_CS"] = _ratio(r["Eq. 45 CS g0 [1/s]"], r["Eq. 45 [1/s]"])
+        r["g(d) / g_CS"] = _ratio(r["g(d)"], r["g_CS"])
+        r["f_c / Eq. 45 g(d)"] = _ratio(r["f_c [1/s]"], r["Eq. 45 g(d) [1/s]"])
+        # the collisions in the budgets (statistics/collisions.py): with linear drag of time tau = tau_fp^F,
+        # dq_p^2/dt = (q_fp - 2 q_p^2)/tau + S_p and dq_fp/dt = (2 q_f@p^2 - q_fp)/tau - q_fp/tau_f@p^t + S_fp,
+        # so in a steady state q_p^2 - q_fp/2 = S_p tau/2 and S_fp moves q_fp by S_fp tau eta_r/(1 + eta_r)
+        s_fp, s_p = a.get("collision_source_qfp"), a.get("collision_source_qp2")
+        tau, eta = a.get("tau_fp_f"), a.get("eta_r")
+        r["S_fp [m^2/s^3]"], r["S_p [m^2/s^3]"] = s_fp, s_p
+        r["q_p^2 - q_fp/2"] = (a["q_p2"] - a["q_fp"] / 2) if "q_p2" in a and "q_fp" in a else math.nan
+        r["S_p tau/2"] = s_p * tau / 2 if _all_finite(s_p, tau) else math.nan
+        r["S_fp tau_eff"] = s_fp * tau * eta / (1 + eta) if _all_finite(s_fp, tau, eta) else math.nan
     order = {m: i for i, m in enumerate(MODELS)}
     rows.sort(key=lambda r: (list(CASES.values()).index(r["case"]), order[r["model"]]))
     return rows
+
+
+def _all_finite(*values) -> bool:
+    return all(isinstance(v, numbers.Real) and math.isfinite(v) for v in values)
+
+
+def _ratio(a, b) -> float:
+    return a / b if _all_finite(a, b) and b != 0 else math.nan
 
 
 def _last(ds, name: str) -> float:
@@ -663,13 +687,23 @@ def write_report(run_dirs, sweep: str | Path | None = None, output: str | Path |
           "cloud's volume fraction. `cost / DPS`: wall time spent advancing the cloud (push and collisions) over "
           "the DPS cloud of the same case, in the same run.", "",
           "## Pair statistics: the collision kernel", "",
-          markdown_table(rows, ["case", "model", "f_c [1/s]", "n Gamma [1/s]", "g(d)", "Eq. 45 [1/s]",
-                                "Eq. 45 g(d) [1/s]", "ghost f [1/s]"]), "",
+          markdown_table(rows, ["case", "model", "f_c [1/s]", "n Gamma [1/s]", "g(d)", "g_CS", "g(d) / g_CS",
+                                "Eq. 45 [1/s]", "Eq. 45 g(d) [1/s]", "f_c / Eq. 45 g(d)", "ghost f [1/s]"]), "",
           "`g(d)`: the radial distribution function in [d_p, 1.05 d_p); `n Gamma`: the collision frequency of the "
           "kinetic kernel `Gamma = 2 pi d_p^2 g(d) <|w_r|>(d)` (Sundaram & Collins 1997; Wang et al. 2000); "
+          "`g_CS`: the Carnahan-Starling `g0` of a hard-sphere gas at the cloud's volume fraction (the excluded "
+          "volume); `g(d) / g_CS`: what the flow adds to it (preferential concentration); "
           "`Eq. 45 g(d)`: Eq. 45 with the measured `g(d)` for `g0`; `ghost f`: contacts per particle and second "
           "the straight paths would have had without collisions (DPS). Running estimates from the pair "
           "statistics' samples (`output.pair_statistics`).", "",
+          "## The collisions in the budgets of q_fp and q_p^2", "",
+          markdown_table(rows, ["case", "model", "S_fp [m^2/s^3]", "S_p [m^2/s^3]", "S_p tau/2", "q_p^2 - q_fp/2",
+                                "S_fp tau_eff", "q_fp/(2 q_f@p^2)", "q_p^2 [m^2/s^2]"]), "",
+          "`S_fp`, `S_p`: the rates at which the collisions change `q_fp = <v.u_f>` and `q_p^2`, from each "
+          "real participant's change in the records. With linear drag (`tau = tau_fp^F`) a steady state has "
+          "`q_p^2 - q_fp/2 = S_p tau/2` (Eq. 50 plus the collisions' energy) and the collisions move `q_fp` by "
+          "`S_fp tau_eff`, `tau_eff = tau eta_r/(1 + eta_r)`; pairs of the cloud (DPS) keep the energy, "
+          "`S_p = 0`.", "",
           "## The stochastic models against DPS", "",
           "Difference from the DPS cloud of the same case (the same particles on the same flow):", "",
           markdown_table(versus_dps_rows(rows), ["case", "model", *VERSUS_DPS, "cost / DPS"]), "",

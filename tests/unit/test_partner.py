@@ -133,3 +133,39 @@ def test_csop_collisions_keep_energy_and_fluid_covariance_where_sop_loses_covari
             assert abs(m_c) < 4 * s_c, (model, m_c, s_c)
         else:
             assert m_c < -10 * s_c, (model, m_c, s_c)
+
+
+@pytest.mark.parametrize("model", ["sop", "csop"])
+def test_the_collision_budget_of_uniformly_chosen_partners(model):
+    """Collisions chosen without regard to ``|w|`` (the GFA): ``E[dv | w] = -w/2`` for impact points uniform on
+    the cross-section, so per collision ``<d(v.u_f)> = -<(v - v2).u_f>/2``: ``-3/2 s_fp (1 - R_pp)`` for SOP's
+    partner (it ignores the fluid), 0 for CSOP's (``v2.u_f`` as ``v.u_f``); and ``E[d|v|^2 | v, v2] =
+    (|v2|^2 - |v|^2)/2``, zero on average for both (the partner has the particle's variance). The statistics'
+    budget (``CollisionStatistics``) of the same collisions gives the same means."""
+    from stocoll.statistics.collisions import CollisionStatistics
+
+    n, r_fp, r_pp = 400_000, 0.8, 0.6
+    v, f, w2 = draw(model, r_fp, r_pp, n=n, seed=5)
+    de, dc, _ = elastic_changes(v, w2, f, np.random.default_rng(12))
+    s_fp = r_fp * math.sqrt(SP2 * SF2)
+    expected = -1.5 * s_fp * (1 - r_pp) if model == "sop" else 0.0
+    se_c, se_e = np.std(dc) / math.sqrt(n), np.std(de) / math.sqrt(n)
+    assert abs(dc.mean() - expected) < 4 * se_c, (dc.mean(), expected, se_c)
+    assert abs(de.mean()) < 4 * se_e
+    if model == "sop":
+        assert abs(expected) > 20 * se_c  # the test tells the two partners apart
+    # the same collisions through the statistics: the partner from the records, the real particle updated
+    rng = np.random.default_rng(12)
+    ww = v - w2
+    wh = ww / np.linalg.norm(ww, axis=0)
+    beta = rng.random(n)
+    t = rng.standard_normal(v.shape)
+    t -= np.sum(t * wh, axis=0) * wh
+    t /= np.linalg.norm(t, axis=0)
+    k = np.sqrt(1.0 - beta) * wh + np.sqrt(beta) * t
+    st = CollisionStatistics(participants=1)
+    st.add_records(v, w2, k, f, f, n, factors=np.array([[1.0], [0.0]]))
+    assert st.budget[0] / st.budget[2] == pytest.approx(dc.mean(), rel=1e-12)
+    assert st.budget[1] / st.budget[2] == pytest.approx(de.mean(), rel=1e-9, abs=1e-15)
+    out = st.compute(count=n, interval_time=1.0, volume=1.0, diameter=1e-3, q_p2=1.5 * SP2, r_fp=r_fp)
+    assert out["collision_source_qfp"] == pytest.approx(dc.mean() * out["collision_frequency"], rel=1e-12)

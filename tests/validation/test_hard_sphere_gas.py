@@ -155,6 +155,33 @@ def test_collision_statistics_of_a_maxwellian_gas():
     wgt = np.linalg.norm(a - b, axis=0)
     ang = np.arccos(np.sum(a * b, axis=0) / (np.linalg.norm(a, axis=0) * np.linalg.norm(b, axis=0)))
     assert s["mean_collision_angle"] == pytest.approx(np.sum(wgt * ang) / np.sum(wgt), abs=0.7 * err)
+    # elastic pairs keep the energy: the collisions' source of q_p^2 is zero to rounding
+    assert abs(s["collision_source_qp2"]) < 1e-12 * s["collision_frequency"] * sigma**2
+
+
+def test_collision_budget_is_the_change_of_the_energy():
+    """The q_p^2 budget of the collision records of an inelastic gas is the energy the collisions took:
+    summed over every recorded participant, ``d|v|^2`` equals the change of ``sum |v|^2`` (free flight keeps
+    it otherwise), and its rate is ``-(1 - e^2)/4 <(w.k)^2>`` per collision of either partner."""
+    from stocoll.statistics.collisions import CollisionStatistics
+
+    e = 0.8
+    x, v = gas(0.044, seed=6)
+    sigma = np.sqrt(np.mean(v * v))
+    dt = 0.02 * D / sigma
+    cs = CollisionStatistics()
+    e0 = np.sum(v * v)
+    wk2 = []
+    for _ in range(40):
+        x1 = (x + v * dt) % L
+        rec = collide_substep(x, x1, v, D, L, dt, restitution=e)
+        cs.add_records(rec["v1"], rec["v2"], rec["k"], np.zeros_like(rec["v1"]), np.zeros_like(rec["v2"]),
+                       rec["collisions"], factors=np.full((2, 1), 0.5 * (1 + e)))
+        wk2.append(np.sum((rec["v1"] - rec["v2"]) * rec["k"], axis=0) ** 2)
+        x = x1
+    assert cs.total > 1000 and cs.budget[2] == 2 * cs.total
+    assert cs.budget[1] == pytest.approx(np.sum(v * v) - e0, rel=1e-9)
+    assert cs.budget[1] / cs.budget[2] == pytest.approx(-(1 - e**2) / 4 * np.mean(np.concatenate(wk2)), rel=1e-9)
 
 
 @pytest.mark.parametrize("n,length,speed,sizes", [(2000, 1.0, 0.5, 1), (60, 0.1, 2.0, 1), (2000, 1.0, 0.5, 2)])

@@ -80,7 +80,7 @@ class DeterministicCollisions(CollisionModel):
                                     workspace=ws, mass=mass)
             if rec["candidates"]:  # contacts along the straight paths: collisions, or ghosts of them
                 records.append(_records(rec, cloud.ids, cloud.uf, rec["collisions"], ctx.time, rec["candidates"],
-                                        cloud.size_class if cloud.polydisperse else None))
+                                        cloud.size_class if cloud.polydisperse else None, self.restitution, mass))
             if rec["collisions"]:
                 moved = np.unique(np.concatenate([rec["p"], rec["q"]]))
                 k.interpolate_subset(ctx.velocity, ctx.frame, cloud.x, moved, ctx.inv_dx, interpolation, cloud.uf)
@@ -153,7 +153,8 @@ class DeterministicCollisions(CollisionModel):
             candidates = int(np.count_nonzero(_recorded_here(rec["candidate_p"], rec["candidate_q"], ids, n)))
             if candidates:
                 mine = {key: (a[..., keep]) for key, a in rec.items() if key in ("p", "q", "v1", "v2", "k")}
-                records.append(_records(mine, ids, uf, int(np.count_nonzero(keep)), ctx.time, candidates, classes))
+                records.append(_records(mine, ids, uf, int(np.count_nonzero(keep)), ctx.time, candidates, classes,
+                                        self.restitution, mass))
             if rec["collisions"]:
                 moved = np.unique(np.concatenate([rec["p"], rec["q"]]))
                 moved = moved[moved < n]
@@ -191,7 +192,8 @@ def _recorded_here(p: np.ndarray, q: np.ndarray, ids: np.ndarray, owned: int) ->
 
 
 def _records(rec: dict, ids: np.ndarray, uf: np.ndarray, collisions: int, time: float,
-             candidates: int, size_class: np.ndarray | None = None) -> CollisionRecords:
+             candidates: int, size_class: np.ndarray | None = None, restitution: float = 1.0,
+             mass: np.ndarray | None = None) -> CollisionRecords:
     """The sub-step's records with partner 1 the particle of the lower id (the normal ``k`` from 1 to 2), so
     that the statistics that tell the partners apart (``R_pp``, each partner's slip) do not depend on the order
     in which the contact search met the pair, nor on the number of ranks."""
@@ -202,5 +204,10 @@ def _records(rec: dict, ids: np.ndarray, uf: np.ndarray, collisions: int, time: 
     v2 = np.where(swap, rec["v1"], rec["v2"])
     k = np.where(swap, -rec["k"], rec["k"])
     classes = None if size_class is None else np.stack([size_class[first], size_class[second]])
+    if mass is None:
+        factors = np.full((2, 1), 0.5 * (1.0 + restitution))
+    else:  # (1 + e_c) times the other's share of the pair's mass
+        m1, m2 = mass[first], mass[second]
+        factors = (1.0 + restitution) * np.stack([m2, m1]) / (m1 + m2)
     return CollisionRecords(v1, v2, k, uf[:, first], uf[:, second], collisions, time, ghosts=candidates,
-                            classes=classes)
+                            classes=classes, factors=factors)

@@ -48,7 +48,10 @@ class CollisionRecords:
     ``f1``, ``f2`` the fluid velocity each partner sees [m/s]; ``count`` collisions that happened
     (``>= m`` when some were not recorded); ``time`` [s] of the batch; ``ghosts``: for pairs of the cloud,
     the pairs that would have come into contact had no collision been resolved (ghost collisions,
-    Voßkuhle et al. 2014); ``classes`` (2, m) int64 the size classes of partners 1 and 2 (``None``: one class).
+    Voßkuhle et al. 2014); ``classes`` (2, m) int64 the size classes of partners 1 and 2 (``None``: one class);
+    ``factors`` (2, 1) or (2, m) each partner's update factor ``F_1 = (1 + e_c) m_2 / (m_1 + m_2)`` (and
+    ``F_2`` with ``m_1``): the collision changed ``v1`` by ``-F_1 (w.k) k`` and ``v2`` by ``+F_2 (w.k) k``,
+    ``w = v1 - v2`` (``None``: 1, equal elastic spheres).
     """
 
     v1: np.ndarray
@@ -60,6 +63,7 @@ class CollisionRecords:
     time: float
     ghosts: int = 0
     classes: np.ndarray | None = None
+    factors: np.ndarray | None = None
 
 
 class CollisionModel(FreeMotion):

@@ -202,5 +202,14 @@ def elastic_changes(v: np.ndarray, v2: np.ndarray, uf: np.ndarray, rng: np.rando
     t -= np.sum(t * wh, axis=0) * wh
     t /= np.linalg.norm(t, axis=0)
     k = np.sqrt(1.0 - beta) * wh + np.sqrt(beta) * t
-    v1 = v - np.sum(w * k, axis=0) * k
-    return np.sum(v1 * v1, axis=0) - np.sum(v * v, axis=0), np.sum((v1 - v) * uf, axis=0), wa
+    de, dc = collision_changes(v, w, k, uf)
+    return de, dc, wa
+
+
+def collision_changes(v: np.ndarray, w: np.ndarray, k: np.ndarray, uf: np.ndarray, factor=1.0):
+    """Changes of ``|v|^2`` and of ``v . u_f`` [m^2/s^2], each (n,), of a particle of velocity ``v`` hit along
+    the normal ``k`` at the relative velocity ``w``: ``dv = -F (w.k) k`` (``F = (1 + e_c) m_2 / (m_1 + m_2)``;
+    1 for equal elastic spheres; the other partner of a pair has ``-F`` with its own ``F``), so
+    ``d|v|^2 = 2 v.dv + |dv|^2`` and ``d(v.u_f) = dv.u_f``. All arrays (3, n); ``factor`` a number or (n,)."""
+    dv = -factor * np.sum(w * k, axis=0) * k
+    return np.sum(2.0 * v * dv + dv * dv, axis=0), np.sum(dv * uf, axis=0)

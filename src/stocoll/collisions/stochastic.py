@@ -967,7 +967,10 @@ class StochasticCollisions(CollisionModel):
         rec = self.records[:, mask]
         f = rec[9:12]
         classes = rec[12:14].astype(np.int64) if self.classes > 1 else None
-        out = [CollisionRecords(rec[0:3], rec[3:6], rec[6:9], f, f, total, time, classes=classes)]
+        # the real particle's update factor (1 + e_c) m_k / (m_i + m_k); the partner is not updated
+        factors = (np.stack([self.pairs[classes[0], classes[1], 3], np.zeros(classes.shape[1])])
+                   if classes is not None else np.array([[0.5 * (1.0 + self.restitution)], [0.0]]))
+        out = [CollisionRecords(rec[0:3], rec[3:6], rec[6:9], f, f, total, time, classes=classes, factors=factors)]
         dropped = total - int(kept.sum())
         if dropped:
             self.unrecorded += dropped

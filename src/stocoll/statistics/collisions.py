@@ -16,7 +16,13 @@ from 1 to 2):
 - ``R_pp = <v1.v2> / sqrt(<v1^2><v2^2>)`` over colliding pairs (Eq. 16, Fig. 10);
 - ``R_fp^coll`` over colliding particles (Table 3);
 - PDFs of ``|v1 - u_f1|`` and ``|v2 - u_f2|`` (Fig. 8); for a stochastic cloud particle 1 is the
-  real one and 2 its fictitious partner, both against the fluid the real one sees.
+  real one and 2 its fictitious partner, both against the fluid the real one sees;
+- the collisions' share of the budgets of ``q_fp = <v.u_f>`` and ``q_p^2 = <v.v>/2``: each real
+  participant's change ``dv = -+F (w.k) k`` gives ``d(v.u_f) = dv.u_f`` and ``d|v|^2 = 2 v.dv + |dv|^2``;
+  their mean per participant times ``f_c`` is the rate [m^2/s^3] at which the collisions change the
+  cloud's ``q_fp`` and ``q_p^2``. Pairs of the cloud keep ``q_p^2`` (elastic) and change ``q_fp`` only as
+  far as the partners see different fluid; a stochastic collision updates the real particle alone, and
+  its rates are the model's departure from a pair's.
 
 Theory (per component variance ``sigma_p^2 = 2 q_p^2 / 3``, number density ``n``):
 Eq. 45 ``f = 4 sqrt(pi) g0 d^2 n sigma_p sqrt(1 - R_fp^2)``; Eq. 42 (Abrahamson) the same
@@ -28,6 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..collisions.frequency import radial_distribution
+from ..collisions.partner import collision_changes
 
 W_EDGES = np.linspace(0.0, 3.0, 151)        # m/s
 ANGLE_EDGES = np.linspace(0.0, np.pi, 91)   # rad
@@ -51,6 +58,9 @@ COLLISION_VARIABLES: dict[str, tuple[str, str]] = {
     "ghost_collision_frequency": ("1/s", "contacts per particle per second the straight paths would have had with "
                                   "no collision resolved (ghost collisions), pairs of the cloud only"),
     "collision_frequency_eq45_g": ("1/s", "Eq. 45 times the measured g(d_p) (pair statistics) instead of g0"),
+    "collision_source_qfp": ("m^2/s^3", "rate of change of q_fp = <v.u_f> by the collisions over the last interval"),
+    "collision_source_qp2": ("m^2/s^3", "rate of change of q_p^2 = <v.v>/2 by the collisions over the last "
+                             "interval"),
 }
 
 #: overlaps above this (in d_p) at a sampling time are reported as warnings
@@ -79,25 +89,31 @@ class CollisionStatistics:
         self.h_slip1 = np.zeros(SLIP_EDGES.size - 1, dtype=np.int64)
         self.h_slip2 = np.zeros(SLIP_EDGES.size - 1, dtype=np.int64)
         self.h_impact = np.zeros((IMPACT_EDGES.size - 1,) * 2, dtype=np.int64)
+        self.budget = np.zeros(3)  # this interval: sum of d(v.u_f), of d|v|^2, recorded participants
 
     def add(self, rec: dict, uf: np.ndarray, time: float = np.inf) -> None:
         """Add the DPS records of one sub-step; ``uf`` (3, n) the fluid velocity seen at the end of the push."""
         self.add_records(rec["v1"], rec["v2"], rec["k"], uf[:, rec["p"]], uf[:, rec["q"]], rec["collisions"], time,
                          rec["candidates"])
 
-    def add_records(self, v1, v2, k, f1, f2, collisions: int, time: float = np.inf, ghosts: int = 0) -> None:
+    def add_records(self, v1, v2, k, f1, f2, collisions: int, time: float = np.inf, ghosts: int = 0,
+                    factors=None) -> None:
         """Add recorded collisions: pre-collision velocities ``v1, v2``, normals ``k`` (1 to 2), fluid seen
         ``f1, f2``, all (3, m); ``collisions`` the number that happened (>= m if some were not recorded);
-        ``time`` [s] of the records (before ``start_time`` only the count is kept); ``ghosts`` the contacts
-        the straight paths would have had without collisions."""
+        ``time`` [s] of the records (before ``start_time`` only the count and the budget are kept); ``ghosts``
+        the contacts the straight paths would have had without collisions; ``factors`` (2, 1) or (2, m) the
+        partners' update factors (:class:`~stocoll.collisions.model.CollisionRecords`; ``None``: 1)."""
         m = v1.shape[1]
         self.total += int(collisions)
         self.interval_count += int(collisions)
         self.ghosts += int(ghosts)
         self.interval_ghosts += int(ghosts)
-        if m == 0 or time < self.start_time:
+        if m == 0:
             return
         w = v1 - v2
+        self._add_budget(v1, v2, k, f1, f2, w, np.ones((2, 1)) if factors is None else np.asarray(factors))
+        if time < self.start_time:
+            return
         wn = np.sqrt(np.sum(w * w, axis=0))
         n1 = np.sqrt(np.sum(v1 * v1, axis=0))
         n2 = np.sqrt(np.sum(v2 * v2, axis=0))
@@ -125,6 +141,12 @@ class CollisionStatistics:
         self.h_slip1 += np.histogram(np.sqrt(np.sum((v1 - f1) ** 2, axis=0)), SLIP_EDGES)[0]
         self.h_slip2 += np.histogram(np.sqrt(np.sum((v2 - f2) ** 2, axis=0)), SLIP_EDGES)[0]
 
+    def _add_budget(self, v1, v2, k, f1, f2, w, factors) -> None:
+        """The changes of ``v.u_f`` and ``|v|^2`` of the real participants (see the module docstring)."""
+        for v, f, factor in ((v1, f1, factors[0]), (v2, f2, -factors[1]))[:self.participants]:
+            de, dc = collision_changes(v, w, k, f, factor)
+            self.budget += [dc.sum(), de.sum(), v.shape[1]]
+
     def compute(self, count: int, interval_time: float, volume: float, diameter: float, q_p2: float,
                 r_fp: float, q_fatp2: float = np.nan, eta_r: float = np.nan) -> dict[str, float]:
         """Scalars for the time series; resets the interval counter."""
@@ -147,6 +169,11 @@ class CollisionStatistics:
             "r_fp_coll": s[5] / np.sqrt(s[6] * s[7]) if pairs and s[6] * s[7] > 0 else np.nan,
             "collisions_total": float(self.total),
         }
+        fc = out["collision_frequency"]
+        b = self.budget
+        out["collision_source_qfp"] = fc * b[0] / b[2] if b[2] else (0.0 if fc == 0 else np.nan)
+        out["collision_source_qp2"] = fc * 0.5 * b[1] / b[2] if b[2] else (0.0 if fc == 0 else np.nan)
+        self.budget[...] = 0.0
         if self.participants == 2:
             out["ghost_collision_frequency"] = (2 * self.interval_ghosts / (count * interval_time)
                                                 if interval_time > 0 else np.nan)
@@ -193,6 +220,7 @@ class CollisionStatistics:
 
     def state(self) -> dict:
         return {"total": self.total, "interval_count": self.interval_count, "sums": self.sums.copy(),
+                "budget": self.budget.copy(),
                 "ghosts": self.ghosts, "interval_ghosts": self.interval_ghosts,
                 **{k: getattr(self, k).copy() for k in _HISTOGRAMS}}
 
@@ -201,6 +229,7 @@ class CollisionStatistics:
         self.interval_count = int(d["interval_count"])
         self.ghosts = int(d.get("ghosts", 0))  # absent in checkpoints of earlier versions
         self.interval_ghosts = int(d.get("interval_ghosts", 0))
+        self.budget[...] = d.get("budget", 0.0)
         for k in ("sums", *_HISTOGRAMS):
             getattr(self, k)[...] = d[k]
 

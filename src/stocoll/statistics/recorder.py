@@ -55,7 +55,7 @@ class CloudRecorder:
     def add_collisions(self, records) -> None:
         """Hand a step's :class:`~stocoll.collisions.CollisionRecords` to the collision statistics, in order."""
         for r in records:
-            self.collisions.add_records(r.v1, r.v2, r.k, r.f1, r.f2, r.count, r.time, r.ghosts)
+            self.collisions.add_records(r.v1, r.v2, r.k, r.f1, r.f2, r.count, r.time, r.ghosts, r.factors)
         if self.classes is not None:
             self.classes.add_records(records)
 
