@@ -143,9 +143,15 @@ class CollisionStatistics:
 
     def _add_budget(self, v1, v2, k, f1, f2, w, factors) -> None:
         """The changes of ``v.u_f`` and ``|v|^2`` of the real participants (see the module docstring)."""
-        for v, f, factor in ((v1, f1, factors[0]), (v2, f2, -factors[1]))[:self.participants]:
-            de, dc = collision_changes(v, w, k, f, factor)
-            self.budget += [dc.sum(), de.sum(), v.shape[1]]
+        de, dc = collision_changes(v1, w, k, f1, factors[0])
+        if self.participants == 2:
+            # the pair's |v1|^2 + |v2|^2 from v1 = v2 + w: 2 (F2 - F1) j (v2.k) + (F1^2 + F2^2 - 2 F1) j^2,
+            # j = w.k, which is exactly 0 for equal elastic spheres (F = 1) rather than a rounding residue
+            f_1, f_2 = factors[0], factors[1]
+            j = np.sum(w * k, axis=0)
+            de = 2.0 * (f_2 - f_1) * j * np.sum(v2 * k, axis=0) + (f_1 * f_1 + f_2 * f_2 - 2.0 * f_1) * j * j
+            dc = dc + collision_changes(v2, w, k, f2, -f_2)[1]
+        self.budget += [dc.sum(), de.sum(), self.participants * v1.shape[1]]
 
     def compute(self, count: int, interval_time: float, volume: float, diameter: float, q_p2: float,
                 r_fp: float, q_fatp2: float = np.nan, eta_r: float = np.nan) -> dict[str, float]:
