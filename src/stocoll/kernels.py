@@ -17,6 +17,8 @@ Functions of a backend (shapes: particles ``(3, n)``, grid ``(3, N, N, N)``):
 - ``worst_overlap``: the largest overlap of a cloud, in diameters;
 - ``stochastic_lfa``, ``stochastic_gfa``: fused push and stochastic collisions
   (``stocoll.collisions.stochastic.advance_lfa``, ``stocoll.collisions.stochastic.advance_gfa``);
+- ``stochastic_neighbour``, ``neighbour_lists``: fused push and LFA collisions with a real neighbour, and
+  the per-cell lists it draws the neighbour from (``stocoll.collisions.neighbour``);
 - ``collide_lfa``, ``collide_gfa``: the stochastic collisions of one sub-step alone, on particles pushed
   by other code (:mod:`stocoll.collide`);
 - ``block_counts``: particles in the 3x3x3 grid-cell block around each cell (the LFA's local ``n_p``);
@@ -30,7 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from .collisions import dps, frequency, stochastic
+from .collisions import dps, frequency, neighbour, stochastic
 from .particles import kernels as particle_kernels
 from .registry import Registry
 
@@ -52,6 +54,8 @@ class KernelBackend:
     worst_overlap: Callable
     stochastic_lfa: Callable
     stochastic_gfa: Callable
+    stochastic_neighbour: Callable
+    neighbour_lists: Callable
     collide_lfa: Callable
     collide_gfa: Callable
     block_counts: Callable
@@ -72,6 +76,8 @@ NUMBA = KERNEL_BACKENDS.register("numba", KernelBackend(
     worst_overlap=dps.worst_overlap,
     stochastic_lfa=stochastic.advance_lfa,
     stochastic_gfa=stochastic.advance_gfa,
+    stochastic_neighbour=neighbour.advance_neighbour,
+    neighbour_lists=neighbour.neighbour_lists,
     collide_lfa=stochastic.collide_lfa,
     collide_gfa=stochastic.collide_gfa,
     block_counts=frequency.block_counts,

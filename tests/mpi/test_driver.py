@@ -138,6 +138,25 @@ def test_polydisperse_clouds_on_ranks_write_the_files_of_one(tmp_path):
 
 
 @needs_mpi
+@pytest.mark.parametrize("ranks", [2, 3])
+def test_neighbour_partners_on_ranks_write_the_files_of_one(tmp_path, ranks):
+    """The neighbour model (``neighbour_case.toml``): partners listed per cell over each rank's block and its
+    ghost cells, in id order, so every particle draws the partner it draws on one process; a run on 2 or 3
+    ranks writes the files of one, and half of it resumed from its checkpoint on another count too."""
+    case = HERE / "neighbour_case.toml"
+    stocoll_run(tmp_path / "one", 1, case=case)
+    stocoll_run(tmp_path / "many", ranks, case=case)
+    assert_same_output(tmp_path / "one", tmp_path / "many")
+    with xr.open_dataset(tmp_path / "one" / "particles_neighbour.nc", engine="h5netcdf") as ds:
+        assert float(ds["collisions_total"][-1]) > 100  # they collide
+    out = tmp_path / "resumed"
+    run_part(out, ranks, 12, case=case)
+    proc = launch([STOCOLL, "run", "--resume", str(out), "--no-plot", "--no-progress"], 1, tmp_path)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert_same_output(tmp_path / "one", out)
+
+
+@needs_mpi
 def test_blocks_thinner_than_the_ghost_layer_are_refused(tmp_path):
     """8^3 on 3 slabs (3, 3, 2 planes) with tricubic particles (ghost layer 2 below, 3 above): one message."""
     proc = launch([STOCOLL, "run", str(CASE), "--set", "numerics.grid_points=8", "--output",

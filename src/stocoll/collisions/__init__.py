@@ -3,7 +3,8 @@
 - ``none``: :class:`~stocoll.particles.cloud.FreeMotion`;
 - ``dps``: :class:`DeterministicCollisions`, hard spheres resolved in time order (LES–DPS);
 - ``sop``, ``csop``: :class:`SOP`, :class:`CSOP`, stochastic one-particle models with the frequency
-  algorithms of :data:`FREQUENCY_ALGORITHMS` (LFA, GFA) and the ``R_pp`` models of :data:`RPP_MODELS`.
+  algorithms of :data:`FREQUENCY_ALGORITHMS` (LFA, GFA) and the ``R_pp`` models of :data:`RPP_MODELS`;
+- ``neighbour``: :class:`NeighbourCollisions`, LFA collisions with a real neighbour as the partner.
 
 The same models on NumPy arrays from one's own code: :mod:`stocoll.collide`.
 """
@@ -16,8 +17,9 @@ from .model import COLLISION_MODELS, CollisionModel, CollisionRecords
 from .partner import PARTNER_MODELS, CovarianceError
 from .settings import StochasticConfig
 from .stochastic import CSOP, SOP, StochasticCollisions
+from .neighbour import NeighbourCollisions  # noqa: E402  (after the stochastic model it extends)
 
 __all__ = ["COLLISION_MODELS", "CSOP", "CollisionModel", "CollisionRecords", "CovarianceError",
            "DeterministicCollisions", "FREQUENCY_ALGORITHMS", "G0_MODELS", "GlobalFrequency", "LocalFrequency",
-           "PARTNER_MODELS", "RPP_MODELS", "SOP", "StochasticCollisions", "StochasticConfig", "collide_pair",
+           "NeighbourCollisions", "PARTNER_MODELS", "RPP_MODELS", "SOP", "StochasticCollisions", "StochasticConfig", "collide_pair",
            "contact_time"]

@@ -878,13 +878,10 @@ class StochasticCollisions(CollisionModel):
         """One fluid step of the cloud: ``substeps`` pushes, each followed by the stochastic collisions."""
         if self._bound is None:  # used without a phase: meet the cloud now (dt_sub x substeps is dt to round-off)
             self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
-        s = self.settings
-        comm = self.comm
         self._size_work(cloud.count)
         step, time = ctx.step, ctx.time
-        active = step >= s.start_step and time >= s.start_time - 1e-12
-        names = ("a", "b", "c", "r_fp", "r_pp", "st_t", "q_p2", "f_gfa")
-        inp = self.model_inputs() if active else dict.fromkeys(names, 0.0)
+        active = self._active(step, time)
+        inp = self._inputs_or_nothing(active)
         if active:
             prob = collision_probability(inp["f_gfa"], self.dtp)
             guess = self.frequency.capacity_guess(max(prob, float(self.coefs[:, 3].max())), self._last_probability)
@@ -901,6 +898,22 @@ class StochasticCollisions(CollisionModel):
                   (ZIG_K, ZIG_W, ZIG_F), self.records, self.record_count, self.sums, self.capacity)
         kernel = getattr(ctx.kernels, self.frequency.kernel)
         kernel(*common, *self.frequency.kernel_arguments(self))
+        return self._finish_step(cloud, active, inp, time)
+
+    def _active(self, step: int, time: float) -> bool:
+        """Whether the collisions are on in fluid step ``step`` at ``time`` [s] (``start_step``, ``start_time``)."""
+        s = self.settings
+        return step >= s.start_step and time >= s.start_time - 1e-12
+
+    def _inputs_or_nothing(self, active: bool) -> dict[str, float]:
+        """The model's inputs (:meth:`model_inputs`) while the collisions are on, zeros before."""
+        names = ("a", "b", "c", "r_fp", "r_pp", "st_t", "q_p2", "f_gfa")
+        return self.model_inputs() if active else dict.fromkeys(names, 0.0)
+
+    def _finish_step(self, cloud, active: bool, inp: dict, time: float) -> list[CollisionRecords]:
+        """After a step's kernel: its records, the whole cloud's collision count and time-step check, the
+        on-line estimates from the chunk sums, and the inputs written to the time series."""
+        comm = self.comm
         here = int(self.record_count.sum())
         records = []
         if active:
