@@ -132,6 +132,11 @@ def measure_stochastic(u, count: int, steps: int) -> None:
             sc.bind(c, L, 64, DT * substeps, substeps)
             sc.initialize(c, NUMBA)
             models[name] = sc
+    if density == "local":  # the neighbour model draws from the local cells only
+        sc = COLLISION_MODELS["neighbour"](lagrangian_time=0.026, seed=3, stream="neighbour-lfa")
+        sc.bind(c, L, 64, DT * substeps, substeps)
+        sc.initialize(c, NUMBA)
+        models["neighbour-lfa"] = sc
 
     def advance(sc, step, time):
         c.collisions = sc
@@ -166,7 +171,7 @@ def measure_stochastic(u, count: int, steps: int) -> None:
     print(f"{count} particles, stochastic models ({density} n_p for the LFA), fluid step of {substeps} sub-steps")
     print(f"  push (collision-free, {substeps} sub-steps)  {tp * 1e3:8.2f} ms   "
           f"{count * substeps / tp / 1e6:6.1f} M particle sub-steps/s")
-    targets = {"csop-gfa": 1.2, "csop-lfa": 1.5}
+    targets = {"csop-gfa": 1.2, "csop-lfa": 1.5, "neighbour-lfa": 1.3}
     for name in models:
         t = times[name] / steps
         tgt = f"  (target: {targets[name]})" if name in targets else ""

@@ -175,7 +175,10 @@ class FlowTimescales:
 
     ``T_L`` is the Eulerian integral time ``T_E`` from ``autocorrelation`` (an
     :class:`~stocoll.statistics.fluid.EulerianAutocorrelation`), or the large-eddy
-    time ``L_11/u'`` while ``T_E`` is not yet known; the Taylor time
+    time ``L_11/u'`` while ``T_E`` is not yet known: until the autocorrelation has
+    fallen below ``1/e`` or its window is full, the integral over the lags so far
+    is a fraction of ``T_E`` (a first sample a few steps after its start would give a
+    time far too short, and with it a far too large ``St_t``); the Taylor time
     ``lambda/u'`` serves Zaichik's ``z``.
     """
 
@@ -205,10 +208,18 @@ class FlowTimescales:
         """Whether the Eulerian autocorrelation samples at ``step`` (from its first sample, on its interval)."""
         return step >= self.first_sample and step % self.autocorrelation.interval == 0
 
+    def _integral_time_known(self) -> bool:
+        """Whether the autocorrelation holds ``T_E``: its window is full or it fell below ``1/e``."""
+        ac = self.autocorrelation
+        if ac.samples >= ac.lags:
+            return True
+        _, r = ac.correlation()
+        return bool(r.size and np.nanmin(r) < np.exp(-1.0))
+
     def compute(self, fluid) -> tuple[float, float, dict]:
         """``(T_L [s], Taylor time [s], the fluid statistics they come from)``."""
         values = self.statistics.compute(fluid)
-        t_l = values.get("eulerian_integral_time", np.nan)
+        t_l = values.get("eulerian_integral_time", np.nan) if self._integral_time_known() else np.nan
         if not (np.isfinite(t_l) and t_l > 0):
             t_l = values.get("eddy_turnover_time", np.nan)
         return float(t_l), float(values.get("taylor_time", np.nan)), values

@@ -34,6 +34,7 @@ layers around it, the others' sent by one exchange per fluid step).
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -47,6 +48,8 @@ from .stochastic import (_TWO_PI, _chunk_sums, _collide, _count_cell, _relative_
                          StochasticCollisions)
 
 __all__ = ["NeighbourCollisions", "advance_neighbour", "neighbour_lists"]
+
+log = logging.getLogger("stocoll")
 
 
 @njit(cache=True, nogil=True)
@@ -97,13 +100,22 @@ def neighbour_lists(x, v, ids, inv_dx, frame, shape, starts, order, entry_v, ent
 @njit(cache=True, inline="always")
 def _block_entry(i, j, k, r, starts, m1, m2, m0):
     """The ``r``-th entry of the 3x3x3 block of cells around local cell ``(i, j, k)``: cells in the order of
-    ``(di, dj, dk)`` from -1 to 1, entries of a cell in the lists' order; -1 if the block has fewer."""
+    ``(di, dj, dk)`` from -1 to 1, entries of a cell in the lists' order; -1 if the block has fewer. The three
+    cells along the last axis are one run of entries unless the block wraps there."""
+    inner = 1 <= k <= m2 - 2
     for di in range(-1, 2):
         a = (i + di) % m0
         for dj in range(-1, 2):
-            b = (j + dj) % m1
+            base = (a * m1 + (j + dj) % m1) * m2
+            if inner:
+                lo = starts[base + k - 1]
+                size = starts[base + k + 2] - lo
+                if r < size:
+                    return lo + r
+                r -= size
+                continue
             for dk in range(-1, 2):
-                c = (a * m1 + b) * m2 + (k + dk) % m2
+                c = base + (k + dk) % m2
                 size = starts[c + 1] - starts[c]
                 if r < size:
                     return starts[c] + r
@@ -113,39 +125,48 @@ def _block_entry(i, j, k, r, starts, m1, m2, m0):
 
 @njit(cache=True, inline="always")
 def _neighbour_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, half, k0, k1, records, o, record,
-                         inv_dx, n, rate, counts, count_frame, starts, entry_v, entry_id):
+                         inv_dx, n, rate, w_max, counts, count_frame, starts, entry_v, entry_id):
     """One try of one particle after its push in sub-step ``s`` (see the module docstring); ``rate`` =
-    ``g0 pi d^2 dt / V_b`` [m]. Returns the new velocity and whether it collided."""
+    ``g0 pi d^2 dt / V_b`` [m], ``w_max`` [m/s] a bound of ``|w|``. A first draw below ``P_max = 1 -
+    exp(-rate N_b w_max)`` picks the partner (most particles stop there: the block is not walked), a
+    second below ``P(|w|) / P_max`` accepts, so a collision has probability ``P(|w|)`` exactly while
+    ``|w| <= w_max``. Returns the new velocity, whether it collided and whether ``|w|`` exceeded the bound."""
     i, j, k = _count_cell(x0, x1, x2, inv_dx, n, counts, count_frame)
     size = counts[0, i, j, k]
     if size < 2:
-        return v0, v1, v2, False
+        return v0, v1, v2, False, False
     c0, c1, c2, c3 = counter(pid, step, s, 0)
     r = philox4x32(c0, c1, c2, c3, k0, k1)
-    e = _block_entry(i, j, k, min(int(uniform(r[0]) * size), size - 1), starts, counts.shape[2], counts.shape[3],
+    p_max = -math.expm1(-rate * size * w_max)
+    if uniform(r[0]) >= p_max:
+        return v0, v1, v2, False, False
+    e = _block_entry(i, j, k, min(int(uniform(r[1]) * size), size - 1), starts, counts.shape[2], counts.shape[3],
                      counts.shape[1])
     if e < 0 or entry_id[e] == pid:
-        return v0, v1, v2, False
+        return v0, v1, v2, False, False
     p0, p1, p2 = entry_v[0, e], entry_v[1, e], entry_v[2, e]
     w0, w1, w2, wabs = _relative_velocity(v0, v1, v2, p0, p1, p2)
-    if uniform(r[1]) < -math.expm1(-rate * size * wabs) and wabs > 0.0:
-        beta = uniform(r[2])
-        alpha = _TWO_PI * uniform(r[3])
+    over = wabs > w_max
+    if uniform(r[2]) * p_max < -math.expm1(-rate * size * wabs) and wabs > 0.0:
+        q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
+        beta = uniform(q[0])
+        alpha = _TWO_PI * uniform(q[1])
         v0, v1, v2 = _collide(v0, v1, v2, p0, p1, p2, f0, f1, f2, w0, w1, w2, wabs, beta, alpha, half, records, o,
                               record)
-        return v0, v1, v2, True
-    return v0, v1, v2, False
+        return v0, v1, v2, True, over
+    return v0, v1, v2, False, over
 
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def advance_neighbour(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion,
                       gravity, impulse, active, restitution, key, step, records, record_count, sums, capacity,
-                      rate, counts, count_frame, starts, entry_v, entry_id, size_class):
+                      rate, w_max, counts, count_frame, starts, entry_v, entry_id, size_class, exceeded):
     """Push every particle ``substeps`` sub-steps of ``dt_sub`` [s] and, if ``active``, try a collision with a
     neighbour after each push (see the module docstring).
 
     Arguments as :func:`stocoll.collisions.stochastic.advance_lfa`; ``rate`` = ``g0 pi d^2 dt_sub / (27 dx^3)``
-    [m], ``counts`` (1, m0, m1, m2) the block counts and ``count_frame`` their frame
+    [m], ``w_max`` [m/s] a bound of the relative velocities (``exceeded`` (nchunks,) counts the tries above
+    it, whose probability was capped at ``P_max``), ``counts`` (1, m0, m1, m2) the block counts and ``count_frame`` their frame
     (:func:`~stocoll.collisions.frequency.block_counts`), ``starts``, ``entry_v``, ``entry_id`` the lists of
     :func:`neighbour_lists` over the same cells. Outputs as there."""
     interpolation, law, integrator = motion
@@ -160,6 +181,7 @@ def advance_neighbour(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, 
         lo = ch * CHUNK
         hi = min(lo + CHUNK, npart)
         m = 0
+        over = 0
         base = ch * capacity
         for s in range(substeps):
             for p in range(lo, hi):
@@ -169,13 +191,16 @@ def advance_neighbour(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, 
                     g0, g1, g2)
                 add_impulse(impulse, p, v0 - v[0, p], v1 - v[1, p], v2 - v[2, p], g0, g1, g2, dt_sub)
                 if active:
-                    v0, v1, v2, hit = _neighbour_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s,
-                                                           half, k0, k1, records, base + m, m < capacity, inv_dx, n,
-                                                           rate, counts, count_frame, starts, entry_v, entry_id)
+                    v0, v1, v2, hit, above = _neighbour_collision(
+                        x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s, half, k0, k1, records, base + m,
+                        m < capacity, inv_dx, n, rate, w_max, counts, count_frame, starts, entry_v, entry_id)
                     if hit:
                         m += 1
+                    if above:
+                        over += 1
                 _store(x, v, uf, p, x0, x1, x2, v0, v1, v2, f0, f1, f2)
         record_count[ch] = m
+        exceeded[ch] = over
         _chunk_sums(v, uf, re_coef, inv_tau_stokes, law, lo, hi, size_class, sums, ch)
 
 
@@ -215,6 +240,18 @@ class NeighbourCollisions(StochasticCollisions):
         self.starts = np.zeros(1, dtype=np.int64)
         self.entry_v = np.zeros((3, 0))
         self.entry_id = np.zeros(0, dtype=np.int64)
+        self.w_max = 0.0
+        self._exceeded = np.zeros(0, dtype=np.int64)
+        self.exceeded = 0  # tries whose |w| was above the bound, since the start
+
+    def _bound_relative_velocity(self, cloud) -> float:
+        """A bound of ``|w|`` over the step [m/s]: twice the largest of the cloud's speeds and fluid speeds seen
+        (drag moves ``v`` towards ``u_f``), over all ranks, with a margin of a quarter for the step's changes."""
+        here = 0.0
+        if cloud.count:
+            here = max(float(np.sqrt(np.max(np.sum(cloud.v * cloud.v, axis=0)))),
+                       float(np.sqrt(np.max(np.sum(cloud.uf * cloud.uf, axis=0)))))
+        return 2.5 * float(self.comm.allreduce_max(here))
 
     def _list_neighbours(self, cloud, kernels, domain) -> None:
         """This fluid step's lists: the cloud's particles, and on MPI ranks the others' within
@@ -243,6 +280,8 @@ class NeighbourCollisions(StochasticCollisions):
         if self._bound is None:
             self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
         self._size_work(cloud.count)
+        if self._exceeded.size != self.nchunks:
+            self._exceeded = np.zeros(self.nchunks, dtype=np.int64)
         step, time = ctx.step, ctx.time
         active = self._active(step, time)
         inp = self._inputs_or_nothing(active)
@@ -252,14 +291,22 @@ class NeighbourCollisions(StochasticCollisions):
                                             else 0.0))
             self._count_blocks(cloud, ctx.kernels, ctx.domain)
             self._list_neighbours(cloud, ctx.kernels, ctx.domain)
+            self.w_max = self._bound_relative_velocity(cloud)
         else:
             self._ensure_capacity(0.0)
         ctx.kernels.stochastic_neighbour(cloud.x, cloud.v, cloud.uf, cloud.inv_tau_stokes, cloud.re_coef, cloud.ids, ctx.velocity,
                                          ctx.frame, ctx.inv_dx, self.length, self.dtp, self.substeps,
                                          cloud.mover.codes, cloud.gravity, cloud.impulse, active, self.restitution,
                                          self.key, step, self.records, self.record_count, self.sums, self.capacity,
-                                         self.rate, self.counts, self.count_frame, self.starts, self.entry_v,
-                                         self.entry_id, cloud.size_class)
+                                         self.rate, self.w_max, self.counts, self.count_frame, self.starts,
+                                         self.entry_v, self.entry_id, cloud.size_class, self._exceeded)
+        over = int(self.comm.allreduce_sum(int(self._exceeded.sum()))) if active else 0
+        if over:
+            if not self.exceeded:
+                log.warning("cloud %s: %d tries with |w| above the bound %.3g m/s at step %d: their collision "
+                            "probability was capped (the bound is 2.5 times the largest speed)", self.stream, over,
+                            self.w_max, step)
+            self.exceeded += over
         return self._finish_step(cloud, active, inp, time)
 
     def collide(self, cloud, step, substep, kernels):
