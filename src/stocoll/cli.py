@@ -11,7 +11,7 @@ number (130 for Ctrl-C).
     stocoll presets
     stocoll plot RUN_DIR
     stocoll reproduce [--scale full|reduced|smoke] [--cases I,II,III,IV] [--coupling one-way|two-way]
-                      [--flow paper|calibrated] [--output DIR]
+                      [--models paper|all|LIST] [--flow paper|calibrated] [--output DIR]
     stocoll report RUN_DIR [RUN_DIR ...] [--sweep FILE] [--output DIR]
 """
 
@@ -211,27 +211,32 @@ def plot(run_dir):
 @click.option("--coupling", type=click.Choice(["one-way", "two-way"]), default="one-way", show_default=True,
               help="two-way: every case and model in a flow of its own (its drag acts on it), one run each in "
                    "RUN_DIR/<case>-<model>/, one report of them all.")
+@click.option("--models", default="paper", show_default=True,
+              help="Comma-separated collision models of each case: 'paper' (dps, sop-lfa, sop-gfa, csop-lfa, "
+                   "csop-gfa), 'all' (those and neighbour-lfa), or a list of them.")
 @click.option("--flow", type=click.Choice(["paper", "calibrated"]), default="paper", show_default=True,
               help="paper: the hit preset's forcing; calibrated: hit-calibrated's, whose unstated forcing settings "
                    "give the longest Lagrangian time of the fluid seen within the paper's band.")
 @click.option("--progress/--no-progress", default=None)
 @click.option("-v", "--verbose", is_flag=True)
-def reproduce(scale, cases, run_dir, coupling, flow, progress, verbose):
+def reproduce(scale, cases, run_dir, coupling, models, flow, progress, verbose):
     """Run the paper's four cases with DPS, SOP and CSOP (LFA, GFA) on one flow, then write the report.
 
     Under ``mpiexec -n P`` the run is spread over P ranks; rank 0 writes the files and the report."""
     from .config import load_config
-    from .reproduction import build_config
+    from .reproduction import ALL_MODELS, MODELS, build_config
     from .simulation import Simulation
 
+    chosen_models = {"paper": MODELS, "all": ALL_MODELS}.get(models) or tuple(
+        m.strip() for m in models.split(",") if m.strip())
     chosen = tuple(c.strip() for c in cases.split(",") if c.strip())
     if not chosen:
         raise click.ClickException(f"--cases {cases!r}: choose at least one of I, II, III, IV (comma-separated)")
     if coupling == "two-way":
-        _reproduce_two_way(scale, chosen, run_dir, progress, verbose, flow)
+        _reproduce_two_way(scale, chosen, run_dir, progress, verbose, flow, chosen_models)
         return
     try:
-        cfg = load_config(build_config(scale, chosen, flow=flow))
+        cfg = load_config(build_config(scale, chosen, chosen_models, flow=flow))
     except ValueError as err:
         raise click.ClickException(str(err)) from None
     try:
@@ -268,16 +273,16 @@ def _finished(run_dir: Path, steps: int) -> bool:
     return not s.get("interrupted") and int(s.get("final_step", -1)) >= steps
 
 
-def _reproduce_two_way(scale, cases, run_dir, progress, verbose, flow="paper") -> None:
+def _reproduce_two_way(scale, cases, run_dir, progress, verbose, flow="paper", models=None) -> None:
     """``stocoll reproduce --coupling two-way``: one run per case and model under ``run_dir``, run (or resumed,
     or skipped when finished) in turn, then one report of them all in ``run_dir/report``."""
     from .config import load_config
     from .io.rundir import default_run_directory
-    from .reproduction import build_two_way_configs
+    from .reproduction import MODELS, build_two_way_configs
     from .simulation import Simulation, _on_root
 
     try:
-        configs = {key: load_config(d) for key, d in build_two_way_configs(scale, cases, flow=flow).items()}
+        configs = {key: load_config(d) for key, d in build_two_way_configs(scale, cases, models or MODELS, flow=flow).items()}
     except ValueError as err:
         raise click.ClickException(str(err)) from None
     first = next(iter(configs.values()))

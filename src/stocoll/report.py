@@ -32,7 +32,7 @@ import numpy as np
 
 from .collisions import correlation
 from .config.changes import EXECUTION_ONLY
-from .reproduction import CASES, MODELS, split_name
+from .reproduction import ALL_MODELS, CASES, split_name
 
 __all__ = ["write_report", "rebuild_report", "load_run", "load_runs"]
 
@@ -44,10 +44,12 @@ TABLE3 = {"caseI": (0.82, 0.77), "caseII": (0.74, 0.69), "caseIII": (0.61, 0.56)
 PAPER_ST = {"caseI": 0.79, "caseII": 1.5, "caseIII": 2.9, "caseIV": 5.8}
 #: the model every other is read against: the paper's LES-DPS (deterministic hard spheres)
 REFERENCE = "dps"
-LABEL = {"dps": "LES-DPS", "sop-lfa": "SOP-LFA", "sop-gfa": "SOP-GFA", "csop-lfa": "CSOP-LFA", "csop-gfa": "CSOP-GFA"}
+LABEL = {"dps": "LES-DPS", "sop-lfa": "SOP-LFA", "sop-gfa": "SOP-GFA", "csop-lfa": "CSOP-LFA", "csop-gfa": "CSOP-GFA",
+         "neighbour-lfa": "neighbour-LFA"}
 #: model -> (colour, line style, marker); LFA and GFA of one model in two shades, so markers tell them apart
 STYLE = {"dps": ("k", "-", "o"), "sop-lfa": ("tab:blue", "--", "s"), "sop-gfa": ("tab:cyan", ":", "D"),
-         "csop-lfa": ("tab:red", "--", "^"), "csop-gfa": ("tab:orange", ":", "v")}
+         "csop-lfa": ("tab:red", "--", "^"), "csop-gfa": ("tab:orange", ":", "v"),
+         "neighbour-lfa": ("tab:green", "-.", "P")}
 CASE_MARK = {"caseI": "o", "caseII": "s", "caseIII": "^", "caseIV": "D"}
 FIGURES = ("fig02_velocity_pdfs", "fig04_impact_points", "fig06_cost", "fig07_qfp", "fig08_slip", "fig09_qp2",
            "fig10_rpp", "fig11_relative_velocity", "fig12_collision_angle", "fig13_frequency", "pair_statistics")
@@ -257,7 +259,7 @@ def table_rows(run: dict) -> list[dict]:
         r["q_p^2 - q_fp/2"] = (a["q_p2"] - a["q_fp"] / 2) if "q_p2" in a and "q_fp" in a else math.nan
         r["S_p tau/2"] = s_p * tau / 2 if _all_finite(s_p, tau) else math.nan
         r["S_fp tau_eff"] = s_fp * tau * eta / (1 + eta) if _all_finite(s_fp, tau, eta) else math.nan
-    order = {m: i for i, m in enumerate(MODELS)}
+    order = {m: i for i, m in enumerate(ALL_MODELS)}
     rows.sort(key=lambda r: (list(CASES.values()).index(r["case"]), order[r["model"]]))
     return rows
 
@@ -457,7 +459,7 @@ def fig09(run, out):
     fig, axes = _per_case_axes(plt, run["cases"])
     hold = run["config"].numerics.time_step * run["hold_steps"]
     for ax, case in zip(axes[0], run["cases"]):
-        for model in MODELS:
+        for model in ALL_MODELS:
             ds = run["clouds"].get((case, model))
             if ds is None:
                 continue
@@ -494,7 +496,7 @@ def _pdf_figure(run, out, var, binvar, xlabel, title, name, xlim=None):
     plt = _plt()
     fig, axes = _per_case_axes(plt, run["cases"])
     for ax, case in zip(axes[0], run["cases"]):
-        for model in MODELS:
+        for model in ALL_MODELS:
             ds = run["clouds"].get((case, model))
             if ds is None:
                 continue
@@ -534,7 +536,7 @@ def _legend_models(ax, run, extra=()):
     from matplotlib.lines import Line2D
 
     handles = [Line2D([], [], color=STYLE[m][0], marker="o", ls="none", mfc=STYLE[m][0] if m == REFERENCE else "none",
-                      label=LABEL[m]) for m in MODELS if any(k[1] == m for k in run["clouds"])]
+                      label=LABEL[m]) for m in ALL_MODELS if any(k[1] == m for k in run["clouds"])]
     handles += [Line2D([], [], color="0.3", marker=CASE_MARK[c], ls="none", label=c) for c in run["cases"]]
     handles += [Line2D([], [], color=col, marker="*", ls="none", mfc="none", label=lab) for col, lab in extra]
     ax.legend(handles=handles + ax.get_legend_handles_labels()[0], fontsize=7)

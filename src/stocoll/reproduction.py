@@ -22,10 +22,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["FLOWS", "Scale", "build_config", "build_two_way_configs"]
+__all__ = ["ALL_MODELS", "FLOWS", "MODELS", "VARIANTS", "Scale", "build_config", "build_two_way_configs"]
 
 CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
-MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")
+MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")  # the paper's
+# beyond the paper, run when asked for: the LFA with a real neighbour as the partner (collisions.neighbour)
+VARIANTS = ("neighbour-lfa",)
+ALL_MODELS = MODELS + VARIANTS
 # the flow presets a reproduction runs on: the paper's Table 1 with our choices for its unstated forcing
 # settings (``hit``), or those settings calibrated on the Lagrangian time of the fluid seen (``hit-calibrated``)
 FLOWS = {"paper": "hit", "calibrated": "hit-calibrated"}
@@ -60,8 +63,9 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
     """The configuration (a dict for :func:`stocoll.config.load_config`) of a reproduction.
 
     ``scale``: a name of ``SCALES`` (``'full'``, ``'reduced'``, ``'smoke'``) or a :class:`Scale` of one's own;
-    ``cases``: subset of 'I'..'IV'; ``models``: subset of ``MODELS`` (``'dps'``, ``'sop-lfa'``, ``'sop-gfa'``,
-    ``'csop-lfa'``, ``'csop-gfa'``); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
+    ``cases``: subset of 'I'..'IV'; ``models``: subset of ``ALL_MODELS`` (the paper's ``MODELS``: ``'dps'``,
+    ``'sop-lfa'``, ``'sop-gfa'``, ``'csop-lfa'``, ``'csop-gfa'``; and ``VARIANTS``: ``'neighbour-lfa'``, which
+    takes its partners from the real particles and so the local ``n_p`` in every case); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
     stochastic clouds instead of the on-line estimate; ``flow``: a name of ``FLOWS`` (``'paper'``: the
     ``hit`` preset's forcing, ``'calibrated'``: ``hit-calibrated``'s).
     """
@@ -78,9 +82,9 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
     bad = [c for c in cases if c not in CASES]
     if bad:
         raise ValueError(f"cases {bad}: must be among {', '.join(CASES)}")
-    bad = [m for m in models if m not in MODELS]
+    bad = [m for m in models if m not in ALL_MODELS]
     if bad:
-        raise ValueError(f"models {bad}: must be among {', '.join(MODELS)}")
+        raise ValueError(f"models {bad}: must be among {', '.join(ALL_MODELS)}")
     if flow not in FLOWS:
         raise ValueError(f"flow {flow!r}: must be one of {', '.join(FLOWS)}")
     base = config_to_dict(load_config("cases-dps", list(sc.overrides)))
@@ -103,10 +107,11 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
             if model != "dps":
                 kind, freq = model.split("-")
                 c["collisions"] = kind
-                c["stochastic"] = {"frequency": freq, "number_density": "local" if dense else "global",
+                local = dense or kind == "neighbour"  # the neighbour's partner is local by construction
+                c["stochastic"] = {"frequency": freq, "number_density": "local" if local else "global",
                                    "rpp_model": "sommerfeld",
                                    "start_step": SMOKE_START_STEP if scale == "smoke" else 100}
-                if scale == "smoke":  # after 5 steps the particles still move with the fluid
+                if scale == "smoke" and kind != "neighbour":  # after 5 steps the particles still move with the fluid
                     c["stochastic"]["covariance"] = "project"
                     # 400 particles in 4096 cells: the local n_p would be noise
                     c["stochastic"]["number_density"] = "global"
@@ -151,4 +156,4 @@ def split_name(cloud_name: str) -> tuple[str, str] | None:
     if "-" not in cloud_name:
         return None
     case, model = cloud_name.split("-", 1)
-    return (case, model) if case in CASES.values() and model in MODELS else None
+    return (case, model) if case in CASES.values() and model in ALL_MODELS else None

@@ -4,6 +4,7 @@ import json
 import shutil
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 
 from stocoll.cli import main
@@ -170,3 +171,23 @@ def test_the_calibrated_flow_changes_the_forcing_only():
         build_config("full", flow="wavy")
     r = CliRunner().invoke(main, ["reproduce", "--flow", "wavy"])
     assert r.exit_code != 0 and "'wavy' is not one of 'paper', 'calibrated'" in r.output
+
+
+def test_the_neighbour_variant_joins_a_reproduction_when_asked_for():
+    """``--models all`` adds the neighbour-LFA clouds (local n_p in every case: its partners are local); the
+    paper's five stay the default; an unknown model is refused by name."""
+    from stocoll.config import load_config
+    from stocoll.reproduction import ALL_MODELS, MODELS, build_config, split_name
+
+    assert "neighbour-lfa" not in MODELS and "neighbour-lfa" in ALL_MODELS
+    cfg = load_config(build_config("full", ("I", "IV"), ALL_MODELS))
+    clouds = {c.name: c for c in cfg.particles}
+    for case in ("caseI", "caseIV"):
+        c = clouds[f"{case}-neighbour-lfa"]
+        assert c.collisions == "neighbour" and c.stochastic.number_density == "local"
+        assert c.stochastic.start_step == 100 and split_name(c.name) == (case, "neighbour-lfa")
+    assert clouds["caseIV-csop-lfa"].stochastic.number_density == "global"  # the paper's, unchanged
+    with pytest.raises(ValueError, match="must be among dps, sop-lfa, sop-gfa, csop-lfa, csop-gfa, neighbour-lfa"):
+        build_config("full", ("I",), ("dps", "nsop"))
+    r = CliRunner().invoke(main, ["reproduce", "--scale", "smoke", "--models", "dps,nsop"])
+    assert r.exit_code != 0 and "models ['nsop']" in r.output
