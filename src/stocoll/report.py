@@ -32,7 +32,7 @@ import numpy as np
 
 from .collisions import correlation
 from .config.changes import EXECUTION_ONLY
-from .reproduction import ALL_MODELS, CASES, split_name
+from .reproduction import ALL_MODELS, CASES, MODELS, VARIANTS, split_name
 
 __all__ = ["write_report", "rebuild_report", "load_run", "load_runs"]
 
@@ -45,11 +45,11 @@ PAPER_ST = {"caseI": 0.79, "caseII": 1.5, "caseIII": 2.9, "caseIV": 5.8}
 #: the model every other is read against: the paper's LES-DPS (deterministic hard spheres)
 REFERENCE = "dps"
 LABEL = {"dps": "LES-DPS", "sop-lfa": "SOP-LFA", "sop-gfa": "SOP-GFA", "csop-lfa": "CSOP-LFA", "csop-gfa": "CSOP-GFA",
-         "neighbour-lfa": "neighbour-LFA"}
+         "neighbour-lfa": "neighbour-LFA", "pairs-lfa": "pairs-LFA"}
 #: model -> (colour, line style, marker); LFA and GFA of one model in two shades, so markers tell them apart
 STYLE = {"dps": ("k", "-", "o"), "sop-lfa": ("tab:blue", "--", "s"), "sop-gfa": ("tab:cyan", ":", "D"),
          "csop-lfa": ("tab:red", "--", "^"), "csop-gfa": ("tab:orange", ":", "v"),
-         "neighbour-lfa": ("tab:green", "-.", "P")}
+         "neighbour-lfa": ("tab:green", "-.", "P"), "pairs-lfa": ("tab:purple", "-.", "X")}
 CASE_MARK = {"caseI": "o", "caseII": "s", "caseIII": "^", "caseIV": "D"}
 FIGURES = ("fig02_velocity_pdfs", "fig04_impact_points", "fig06_cost", "fig07_qfp", "fig08_slip", "fig09_qp2",
            "fig10_rpp", "fig11_relative_velocity", "fig12_collision_angle", "fig13_frequency", "pair_statistics")
@@ -174,11 +174,19 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
             _check_same_flow(parts[0], other)
     case_owner: dict[str, Path] = {}
     for p in parts if not two_way else ():  # two-way: every model of a case in its own run, by design
-        for case in sorted({c for c, _ in p["clouds"]}):
+        # the paper's models of a case from one run (their cost ratios measured together); the variants
+        # beyond the paper may come from another run of the same flow
+        for case in sorted({c for c, m in p["clouds"] if m in MODELS}):
             prev = case_owner.setdefault(case, p["dir"])
             if prev != p["dir"]:
-                raise ValueError(f"{prev} and {p['dir']} both hold clouds of {case}; a report takes each case "
-                                 "from one run")
+                raise ValueError(f"{prev} and {p['dir']} both hold clouds of {case}; a report takes the paper's "
+                                 "models of each case from one run")
+    seen_clouds: dict[tuple, Path] = {}
+    for p in parts:
+        for key in p["clouds"]:
+            prev = seen_clouds.setdefault(key, p["dir"])
+            if prev != p["dir"]:
+                raise ValueError(f"{prev} and {p['dir']} both hold the {key[1]} cloud of {key[0]}")
     clouds = {k: v for p in parts for k, v in p["clouds"].items()}
     if sweep is not None:
         sweep_file = Path(sweep)
@@ -192,6 +200,7 @@ def load_runs(run_dirs, sweep: Path | None = None) -> dict:
             "summary": parts[0]["summary"], "machine": parts[0]["machine"], "versions": versions,
             "walls": {name: a.get("wall_seconds") for p in parts
                       for name, a in p["summary"].get("particles", {}).items() if split_name(name)},
+            "cloud_run": {name: p["dir"] for p in parts for name in p["summary"].get("particles", {})},
             "contacts": {name: a["contact_seconds"] for p in parts
                          for name, a in p["summary"].get("particles", {}).items() if "contact_seconds" in a},
             "flow_difference": _flow_difference(parts) if len(parts) > 1 else ("identical", 0.0),
@@ -268,6 +277,12 @@ def _all_finite(*values) -> bool:
     return all(isinstance(v, numbers.Real) and math.isfinite(v) for v in values)
 
 
+def _legend(ax) -> None:
+    """A legend where something is drawn (a run of the variants alone has no DPS curve, say)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+
+
 def _ratio(a, b) -> float:
     return a / b if _all_finite(a, b) and b != 0 else math.nan
 
@@ -286,7 +301,7 @@ def fig_pairs(run, out):
     plt = _plt()
     fig, axes = _per_case_axes(plt, run["cases"], rows=2, height=3.2)
     for col, case in enumerate(run["cases"]):
-        for model in (REFERENCE, "csop-lfa", "csop-gfa"):
+        for model in (REFERENCE, "csop-lfa", "csop-gfa", *VARIANTS):
             ds = run["clouds"].get((case, model))
             if ds is None or "g_r" not in ds:
                 continue
@@ -298,7 +313,7 @@ def fig_pairs(run, out):
         axes[0][col].set(xlabel="$r/d_p$", ylabel="$g(r)$", title=f"{case}: radial distribution")
         axes[1][col].set(xlabel="$r/d_p$", ylabel=r"$\langle|w_r|\rangle(r)$ [m/s]",
                          title=f"{case}: radial relative velocity")
-    axes[0][0].legend(fontsize=7)
+    _legend(axes[0][0])
     return _save(fig, out, "pair_statistics")
 
 
@@ -440,17 +455,18 @@ def fig08(run, out):
     plt = _plt()
     fig, axes = _per_case_axes(plt, run["cases"])
     for ax, case in zip(axes[0], run["cases"]):
-        for model in (REFERENCE, "sop-lfa", "csop-lfa"):
+        for model in (REFERENCE, "sop-lfa", "csop-lfa", *VARIANTS):
             ds = run["clouds"].get((case, model))
             if ds is None:
                 continue
             col = STYLE[model][0]
             ax.plot(ds.coll_slip_bin, ds.pdf_collision_slip_1, color=col, ls="-", label=f"{LABEL[model]}: real")
+            real = model == REFERENCE or model in VARIANTS  # their partners are particles of the cloud
             ax.plot(ds.coll_slip_bin, ds.pdf_collision_slip_2, color=col, ls="--",
-                    label=f"{LABEL[model]}: {'partner' if model == 'dps' else 'fictitious'}")
+                    label=f"{LABEL[model]}: {'partner' if real else 'fictitious'}")
         ax.set(xlabel=r"$|v - u_{f@p}|$ [m/s]", ylabel="PDF [s/m]", title=f"{case}: slip of colliding (Fig. 8)",
                xlim=(0, 1.2))
-    axes[0][0].legend(fontsize=7)
+    _legend(axes[0][0])
     return _save(fig, out, "fig08_slip")
 
 
@@ -470,7 +486,7 @@ def fig09(run, out):
             ax.plot(ds.time, ds.qp2_theory, color="0.6", lw=1, label="DPS $q_{fp}/2$ (Eq. 50)")
         ax.axvline(hold, color="0.8", lw=1)
         ax.set(xlabel="t [s]", ylabel=r"$q_p^2$ [m$^2$/s$^2$]", title=f"{case}: particle kinetic energy (Fig. 9)")
-    axes[0][0].legend(fontsize=7)
+    _legend(axes[0][0])
     return _save(fig, out, "fig09_qp2")
 
 
@@ -503,7 +519,7 @@ def _pdf_figure(run, out, var, binvar, xlabel, title, name, xlim=None):
             col, ls, _ = STYLE[model]
             ax.plot(ds[binvar], ds[var], color=col, ls=ls, label=LABEL[model])
         ax.set(xlabel=xlabel, ylabel="PDF", title=f"{case}: {title}", xlim=xlim)
-    axes[0][0].legend(fontsize=7)
+    _legend(axes[0][0])
     return _save(fig, out, name)
 
 
@@ -606,6 +622,12 @@ def _wall_section(run: dict) -> list[str]:
                 sums[k] = sums.get(k, 0.0) + (v or 0.0)
         md += [f"All {len(parts)} runs together: {total:.0f} s ({total / 3600:.2f} h); parts: "
                + ", ".join(f"{k} {v:.0f} s" for k, v in sums.items()) + ".", ""]
+    owners = run.get("cloud_run", {})
+    apart = sorted(k for k in run["walls"] if (sp := split_name(k)) and sp[1] != REFERENCE
+                   and owners.get(f"{sp[0]}-{REFERENCE}") not in (None, owners.get(k)))
+    if apart:
+        md += [f"`cost / DPS` of {', '.join(f'`{k}`' for k in apart)} is against the DPS cloud of another run of "
+               "the same flow on the same machine: the two were not timed together.", ""]
     md += ["| cloud | wall [s] | of which DPS collisions [s] |", "|---|---|---|"]
     md += [f"| {k} | {v:.1f} | {_fmt(run['contacts'].get(k, math.nan))} |" for k, v in run["walls"].items()
            if v is not None]

@@ -26,8 +26,9 @@ __all__ = ["ALL_MODELS", "FLOWS", "MODELS", "VARIANTS", "Scale", "build_config",
 
 CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
 MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")  # the paper's
-# beyond the paper, run when asked for: the LFA with a real neighbour as the partner (collisions.neighbour)
-VARIANTS = ("neighbour-lfa",)
+# beyond the paper, run when asked for: the LFA with a real neighbour as the partner (collisions.neighbour),
+# and random pairs of each grid cell updated together (collisions.pairs)
+VARIANTS = ("neighbour-lfa", "pairs-lfa")
 ALL_MODELS = MODELS + VARIANTS
 # the flow presets a reproduction runs on: the paper's Table 1 with our choices for its unstated forcing
 # settings (``hit``), or those settings calibrated on the Lagrangian time of the fluid seen (``hit-calibrated``)
@@ -65,7 +66,8 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
     ``scale``: a name of ``SCALES`` (``'full'``, ``'reduced'``, ``'smoke'``) or a :class:`Scale` of one's own;
     ``cases``: subset of 'I'..'IV'; ``models``: subset of ``ALL_MODELS`` (the paper's ``MODELS``: ``'dps'``,
     ``'sop-lfa'``, ``'sop-gfa'``, ``'csop-lfa'``, ``'csop-gfa'``; and ``VARIANTS``: ``'neighbour-lfa'``, which
-    takes its partners from the real particles and so the local ``n_p`` in every case); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
+    and ``'pairs-lfa'``, which take their partners from the real particles and so the local ``n_p`` in every
+    case); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
     stochastic clouds instead of the on-line estimate; ``flow``: a name of ``FLOWS`` (``'paper'``: the
     ``hit`` preset's forcing, ``'calibrated'``: ``hit-calibrated``'s).
     """
@@ -107,11 +109,11 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
             if model != "dps":
                 kind, freq = model.split("-")
                 c["collisions"] = kind
-                local = dense or kind == "neighbour"  # the neighbour's partner is local by construction
+                local = dense or kind in ("neighbour", "pairs")  # their partners are local by construction
                 c["stochastic"] = {"frequency": freq, "number_density": "local" if local else "global",
                                    "rpp_model": "sommerfeld",
                                    "start_step": SMOKE_START_STEP if scale == "smoke" else 100}
-                if scale == "smoke" and kind != "neighbour":  # after 5 steps the particles still move with the fluid
+                if scale == "smoke" and kind not in ("neighbour", "pairs"):  # after 5 steps the particles still move with the fluid
                     c["stochastic"]["covariance"] = "project"
                     # 400 particles in 4096 cells: the local n_p would be noise
                     c["stochastic"]["number_density"] = "global"

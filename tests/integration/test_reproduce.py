@@ -173,21 +173,47 @@ def test_the_calibrated_flow_changes_the_forcing_only():
     assert r.exit_code != 0 and "'wavy' is not one of 'paper', 'calibrated'" in r.output
 
 
-def test_the_neighbour_variant_joins_a_reproduction_when_asked_for():
-    """``--models all`` adds the neighbour-LFA clouds (local n_p in every case: its partners are local); the
+def test_the_real_partner_variants_join_a_reproduction_when_asked_for():
+    """``--models all`` adds the neighbour-LFA and pairs-LFA clouds (local n_p in every case: their partners
+    are local); the
     paper's five stay the default; an unknown model is refused by name."""
     from stocoll.config import load_config
     from stocoll.reproduction import ALL_MODELS, MODELS, build_config, split_name
 
-    assert "neighbour-lfa" not in MODELS and "neighbour-lfa" in ALL_MODELS
+    assert not {"neighbour-lfa", "pairs-lfa"} & set(MODELS) and {"neighbour-lfa", "pairs-lfa"} <= set(ALL_MODELS)
     cfg = load_config(build_config("full", ("I", "IV"), ALL_MODELS))
     clouds = {c.name: c for c in cfg.particles}
     for case in ("caseI", "caseIV"):
-        c = clouds[f"{case}-neighbour-lfa"]
-        assert c.collisions == "neighbour" and c.stochastic.number_density == "local"
-        assert c.stochastic.start_step == 100 and split_name(c.name) == (case, "neighbour-lfa")
+        for model, kind in (("neighbour-lfa", "neighbour"), ("pairs-lfa", "pairs")):
+            c = clouds[f"{case}-{model}"]
+            assert c.collisions == kind and c.stochastic.number_density == "local"
+            assert c.stochastic.start_step == 100 and split_name(c.name) == (case, model)
     assert clouds["caseIV-csop-lfa"].stochastic.number_density == "global"  # the paper's, unchanged
-    with pytest.raises(ValueError, match="must be among dps, sop-lfa, sop-gfa, csop-lfa, csop-gfa, neighbour-lfa"):
+    with pytest.raises(ValueError, match="must be among dps, sop-lfa, sop-gfa, csop-lfa, csop-gfa, neighbour-lfa, "
+                                         "pairs-lfa"):
         build_config("full", ("I",), ("dps", "nsop"))
     r = CliRunner().invoke(main, ["reproduce", "--scale", "smoke", "--models", "dps,nsop"])
     assert r.exit_code != 0 and "models ['nsop']" in r.output
+
+
+def test_variants_from_another_run_of_the_flow_join_the_report(tmp_path):
+    """The variants beyond the paper may be run apart from the paper's models of their case (same flow): the
+    report takes both, says whose cost ratio is across runs, and refuses a cloud given by two runs."""
+    runs = {}
+    for name, models in (("paper", "dps,csop-lfa"), ("variants", "neighbour-lfa,pairs-lfa")):
+        runs[name] = tmp_path / name
+        r = CliRunner().invoke(main, ["reproduce", "--scale", "smoke", "--cases", "I", "--models", models,
+                                      "--output", str(runs[name]), "--no-progress"])
+        assert r.exit_code == 0, r.output
+    joined = tmp_path / "joined"
+    r = CliRunner().invoke(main, ["report", str(runs["paper"]), str(runs["variants"]), "--output", str(joined)])
+    assert r.exit_code == 0, r.output
+    rows = json.loads((joined / "table.json").read_text())
+    assert {r["model"] for r in rows} == {"dps", "csop-lfa", "neighbour-lfa", "pairs-lfa"}
+    text = (joined / "report.md").read_text()
+    assert "`cost / DPS` of `caseI-neighbour-lfa`, `caseI-pairs-lfa` is against the DPS cloud of another run" in text
+    copy = tmp_path / "copy"
+    shutil.copytree(runs["variants"], copy)
+    r = CliRunner().invoke(main, ["report", str(runs["paper"]), str(runs["variants"]), str(copy),
+                                  "--output", str(joined)])
+    assert r.exit_code != 0 and "both hold the neighbour-lfa cloud of caseI" in r.output

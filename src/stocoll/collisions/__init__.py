@@ -4,7 +4,8 @@
 - ``dps``: :class:`DeterministicCollisions`, hard spheres resolved in time order (LES–DPS);
 - ``sop``, ``csop``: :class:`SOP`, :class:`CSOP`, stochastic one-particle models with the frequency
   algorithms of :data:`FREQUENCY_ALGORITHMS` (LFA, GFA) and the ``R_pp`` models of :data:`RPP_MODELS`;
-- ``neighbour``: :class:`NeighbourCollisions`, LFA collisions with a real neighbour as the partner.
+- ``neighbour``: :class:`NeighbourCollisions`, LFA collisions with a real neighbour as the partner;
+- ``pairs``: :class:`PairCollisions`, random pairs of each grid cell colliding as real pairs.
 
 The same models on NumPy arrays from one's own code: :mod:`stocoll.collide`.
 """
@@ -18,8 +19,9 @@ from .partner import PARTNER_MODELS, CovarianceError
 from .settings import StochasticConfig
 from .stochastic import CSOP, SOP, StochasticCollisions
 from .neighbour import NeighbourCollisions  # noqa: E402  (after the stochastic model it extends)
+from .pairs import PairCollisions  # noqa: E402
 
 __all__ = ["COLLISION_MODELS", "CSOP", "CollisionModel", "CollisionRecords", "CovarianceError",
            "DeterministicCollisions", "FREQUENCY_ALGORITHMS", "G0_MODELS", "GlobalFrequency", "LocalFrequency",
-           "NeighbourCollisions", "PARTNER_MODELS", "RPP_MODELS", "SOP", "StochasticCollisions", "StochasticConfig", "collide_pair",
+           "NeighbourCollisions", "PARTNER_MODELS", "PairCollisions", "RPP_MODELS", "SOP", "StochasticCollisions", "StochasticConfig", "collide_pair",
            "contact_time"]

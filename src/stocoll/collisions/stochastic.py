@@ -910,14 +910,17 @@ class StochasticCollisions(CollisionModel):
         names = ("a", "b", "c", "r_fp", "r_pp", "st_t", "q_p2", "f_gfa")
         return self.model_inputs() if active else dict.fromkeys(names, 0.0)
 
-    def _finish_step(self, cloud, active: bool, inp: dict, time: float) -> list[CollisionRecords]:
-        """After a step's kernel: its records, the whole cloud's collision count and time-step check, the
-        on-line estimates from the chunk sums, and the inputs written to the time series."""
+    def _finish_step(self, cloud, active: bool, inp: dict, time: float, records=None,
+                     collisions: int | None = None) -> list[CollisionRecords]:
+        """After a step's kernel: its records (``records``, or those of the chunk buffers), the whole cloud's
+        collisions (``collisions`` on this rank, counting each real participant; default: the records')
+        and time-step check, the on-line estimates from the chunk sums, and the inputs written to the time
+        series."""
         comm = self.comm
-        here = int(self.record_count.sum())
-        records = []
+        here = int(self.record_count.sum()) if collisions is None else int(collisions)
+        if records is None:
+            records = self._collect(here, time) if active else []
         if active:
-            records = self._collect(here, time)
             total = int(comm.allreduce_sum(here))  # the whole cloud's collisions
             self._last_probability = total / (self.total * self.substeps)
             self._check_time_step(self.frequency.frequency(inp["f_gfa"], total / (self.total * self.dt)))

@@ -1,0 +1,306 @@
+"""The pair model: random pairs of the particles of each grid cell, both partners updated.
+
+The neighbour model (:mod:`.neighbour`) updates the real particle alone, so a
+partner keeps its velocity after giving its normal component away. The pair
+model takes DSMC's other step too (Bird 1994): in each sub-step the particles
+of each grid cell are shuffled into disjoint pairs, and each pair collides as
+two real particles do:
+
+1. at the start of each fluid step the cloud's particles are listed per grid
+   cell, by id within a cell (the cells are the rank's, and a rank owns the
+   particles in its block, so no particle of another rank is needed);
+2. after each push of each sub-step the ``N_c`` particles of a cell are put in
+   a random order (Philox, keyed by the cell and the sub-step) and paired
+   first with second, third with fourth, ... (one left over if ``N_c`` is odd);
+3. a pair collides with probability ``P = 1 - exp(-g0 pi d^2 dt n_c |w| / q)``,
+   ``n_c = (N_c - 1) / dx^3``, ``q = 2 floor(N_c / 2) / N_c`` the chance to be
+   in a pair: each particle then collides at the LFA's rate ``g0 pi d^2 n_c |w|``
+   (Eq. 36, with the local ``n_p`` of its own cell);
+4. the impact point is uniform on the cross-section (Eqs. 31–35) and both
+   partners are updated, ``v1' = v1 - (1 + e_c)/2 (w.k) k``, ``v2' = v2 + (1 +
+   e_c)/2 (w.k) k`` (Eq. 11): momentum is kept in every collision, and the energy
+   too when ``e_c = 1``.
+
+The partners are real particles of the same cell, seeing nearly the same
+fluid, and nothing of the cloud's statistics (``R_fp``, ``R_pp``, ``St_t``)
+enters. Pairs, acceptance and impact points depend on the ids, the cells and
+the Philox counters only: the same results on any number of threads or ranks.
+A sub-step is a push of every particle and then the pairs of every cell, two
+passes instead of the stochastic models' one fused pass.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..particles.kernels import CHUNK, _local
+from ..philox import counter, philox4x32, uniform
+from .model import COLLISION_MODELS, CollisionRecords
+from .partner import impact_normal
+from .stochastic import _TWO_PI, _chunk_sums, StochasticCollisions
+
+__all__ = ["PairCollisions", "collide_pairs", "moment_sums", "pair_lists"]
+
+log = logging.getLogger("stocoll")
+
+#: cells per chunk of the pair pass (each chunk has its own slots for records)
+CELL_CHUNK = 4096
+#: fields of a pair record: v1 (3), v2 (3), k (3), u_f of 1 (3), u_f of 2 (3)
+PAIR_RECORD_FIELDS = 15
+
+
+@njit(cache=True, nogil=True)
+def pair_lists(x, ids, inv_dx, frame, shape, starts, order):
+    """The particles ``x, ids`` ((3, m), (m,)) listed per grid cell of the cells ``frame`` holds (``shape``
+    (3,)), by id within a cell: ``starts`` (cells + 1,) the first entry of each cell (C order) and ``order``
+    (m,) the particles' indices. Returns the number listed (particles outside the frame are not)."""
+    n = frame[0]
+    m0, m1, m2 = shape[0], shape[1], shape[2]
+    cells = m0 * m1 * m2
+    starts[:] = 0
+    cell = np.empty(x.shape[1], dtype=np.int64)
+    for p in range(x.shape[1]):
+        i = _local(min(int(x[0, p] * inv_dx), n - 1), frame[1], m0, n)
+        j = _local(min(int(x[1, p] * inv_dx), n - 1), frame[2], m1, n)
+        k = _local(min(int(x[2, p] * inv_dx), n - 1), frame[3], m2, n)
+        c = (i * m1 + j) * m2 + k if (0 <= i < m0 and 0 <= j < m1 and 0 <= k < m2) else -1
+        cell[p] = c
+        if c >= 0:
+            starts[c + 1] += 1
+    for c in range(cells):
+        starts[c + 1] += starts[c]
+    fill = starts[:cells].copy()
+    for p in range(x.shape[1]):
+        c = cell[p]
+        if c >= 0:
+            order[fill[c]] = p
+            fill[c] += 1
+    for c in range(cells):  # by id within the cell (a few entries: insertion sort)
+        for a in range(starts[c] + 1, starts[c + 1]):
+            q = order[a]
+            b = a - 1
+            while b >= starts[c] and ids[order[b]] > ids[q]:
+                order[b + 1] = order[b]
+                b -= 1
+            order[b + 1] = q
+    return starts[cells]
+
+
+@njit(cache=True, inline="always")
+def _global_cell(c, frame, m1, m2):
+    """The index on the whole grid (``n^3`` cells, C order) of local cell ``c`` of the frame."""
+    n = frame[0]
+    k = c % m2
+    j = (c // m2) % m1
+    i = c // (m1 * m2)
+    gi = (i + frame[1]) % n
+    gj = (j + frame[2]) % n
+    gk = (k + frame[3]) % n
+    return (gi * n + gj) * n + gk
+
+
+@njit(cache=True, parallel=True, nogil=True, fastmath=False)
+def collide_pairs(v, uf, ids, starts, order, frame, shape, kappa, restitution, key, step, substep, work,
+                  records, record_count, capacity):
+    """The pair collisions of one sub-step (see the module docstring), ``v`` updated in place.
+
+    ``starts``, ``order`` the lists of :func:`pair_lists` over the cells ``frame`` and ``shape`` say;
+    ``kappa`` = ``g0 pi d^2 dt / dx^3`` [m]; ``restitution`` ``e_c``; Philox ``key`` (2,), fluid ``step`` and
+    ``substep``; ``work`` (m,) int64 scratch for the shuffled cells. Outputs: ``records``
+    (``PAIR_RECORD_FIELDS``, chunks * capacity) the first ``capacity`` collisions of each chunk of
+    ``CELL_CHUNK`` cells, ``record_count`` (chunks,) the collisions per chunk."""
+    m1, m2 = shape[1], shape[2]
+    cells = shape[0] * m1 * m2
+    chunks = (cells + CELL_CHUNK - 1) // CELL_CHUNK
+    half = 0.5 * (1.0 + restitution)
+    k0 = np.uint64(key[0])
+    k1 = np.uint64(key[1])
+    for ch in prange(chunks):
+        m = 0
+        base = ch * capacity
+        for c in range(ch * CELL_CHUNK, min(ch * CELL_CHUNK + CELL_CHUNK, cells)):
+            lo = starts[c]
+            size = starts[c + 1] - lo
+            if size < 2:
+                continue
+            g = _global_cell(c, frame, m1, m2)
+            for a in range(size):
+                work[lo + a] = order[lo + a]
+            # Fisher-Yates from the cell's counter: the same shuffle on any rank and thread count
+            c0, c1, c2, c3 = counter(g, step, substep, 1 << 20)
+            for a in range(size - 1, 0, -1):
+                r = philox4x32(c0, c1, c2, c3 + np.uint64(a), k0, k1)
+                b = min(int(uniform(r[0]) * (a + 1)), a)
+                t = work[lo + a]
+                work[lo + a] = work[lo + b]
+                work[lo + b] = t
+            pairs = size // 2
+            rate = kappa * (size - 1) * size / (2.0 * pairs)  # kappa (N_c - 1) / q
+            for h in range(pairs):
+                p = work[lo + 2 * h]
+                q = work[lo + 2 * h + 1]
+                w0 = v[0, p] - v[0, q]
+                w1 = v[1, p] - v[1, q]
+                w2 = v[2, p] - v[2, q]
+                wabs = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+                first = min(ids[p], ids[q])
+                d0, d1, d2, d3 = counter(first, step, substep, 0)
+                r = philox4x32(d0, d1, d2, d3, k0, k1)
+                if wabs > 0.0 and uniform(r[0]) < -math.expm1(-rate * wabs):
+                    inv = 1.0 / wabs
+                    kx, ky, kz = impact_normal(w0 * inv, w1 * inv, w2 * inv, uniform(r[1]), _TWO_PI * uniform(r[2]))
+                    if m < capacity:
+                        o = base + m
+                        records[0, o] = v[0, p]
+                        records[1, o] = v[1, p]
+                        records[2, o] = v[2, p]
+                        records[3, o] = v[0, q]
+                        records[4, o] = v[1, q]
+                        records[5, o] = v[2, q]
+                        records[6, o] = kx
+                        records[7, o] = ky
+                        records[8, o] = kz
+                        records[9, o] = uf[0, p]
+                        records[10, o] = uf[1, p]
+                        records[11, o] = uf[2, p]
+                        records[12, o] = uf[0, q]
+                        records[13, o] = uf[1, q]
+                        records[14, o] = uf[2, q]
+                    j = half * (w0 * kx + w1 * ky + w2 * kz)  # w.k > 0: approaching
+                    v[0, p] -= j * kx
+                    v[1, p] -= j * ky
+                    v[2, p] -= j * kz
+                    v[0, q] += j * kx
+                    v[1, q] += j * ky
+                    v[2, q] += j * kz
+                    m += 1
+        record_count[ch] = m
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def moment_sums(v, uf, re_coef, inv_tau_stokes, law, size_class, sums):
+    """Per chunk of particles the sums of ``v.v, u_f.u_f, v.u_f, 1/tau_p`` (as the fused stochastic kernels
+    write them) into ``sums`` (nchunks, K, 4)."""
+    npart = v.shape[1]
+    for ch in prange(sums.shape[0]):
+        lo = ch * CHUNK
+        hi = min(lo + CHUNK, npart)
+        _chunk_sums(v, uf, re_coef, inv_tau_stokes, law, lo, hi, size_class, sums, ch)
+
+
+@COLLISION_MODELS.register("pairs")
+class PairCollisions(StochasticCollisions):
+    """Random pairs of the particles of each grid cell collide as real pairs, both updated (see the module
+    docstring). Takes the ``stochastic`` settings of SOP and CSOP; ``frequency = 'lfa'`` and ``number_density =
+    'local'`` only (the pairs are local), one size class and ``weight = 1``."""
+
+    partner = "sop"  # the fictitious-partner model is not used; its inputs are written as SOP's
+    participants = 2  # both partners are the cloud's
+
+    @classmethod
+    def check_config(cls, cloud_config) -> None:
+        s = cloud_config.stochastic
+        name = cloud_config.name
+        for key, allowed in (("frequency", "lfa"), ("number_density", "local"), ("estimates", "global"),
+                             ("weight", 1.0)):
+            if getattr(s, key) != allowed:
+                raise ValueError(f"cloud {name!r}: stochastic.{key} = {getattr(s, key)!r} with collisions = "
+                                 f"'pairs': the partners are the particles of the same grid cell; allowed: "
+                                 f"{allowed!r}")
+        if getattr(cloud_config, "sizes", None) is not None:
+            raise ValueError(f"cloud {name!r}: collisions = 'pairs' with size classes (sizes): the pair model is "
+                             "of one diameter; allowed: a diameter, no sizes")
+
+    def describe(self) -> str:
+        return (f"pairs-LFA (random pairs of each grid cell, both updated), g0 {self.settings.g0}, "
+                f"e_c = {self.restitution:g}")
+
+    def bind(self, cloud, length, grid_points, dt, substeps, comm=None) -> None:
+        super().bind(cloud, length, grid_points, dt, substeps, comm)
+        self.kappa = self.g0 * math.pi * self.diameter**2 * self.dtp / (length / grid_points) ** 3
+        self.starts = self.order = self.work = self.pair_count = self.pair_records = None
+        self.pair_capacity = 0
+
+    def _lists(self, cloud, kernels, domain) -> None:
+        """This fluid step's lists of the rank's cells (a rank owns the particles in its block)."""
+        if domain is not None and domain.ranks > 1:
+            shape, frame = domain.cell_frame(0)
+        else:
+            shape, frame = (self.n,) * 3, np.array([self.n, 0, 0, 0], dtype=np.int64)
+        self.frame = frame
+        self.shape = np.array(shape, dtype=np.int64)
+        cells = int(np.prod(self.shape))
+        if self.starts is None or self.starts.size != cells + 1:
+            self.starts = np.zeros(cells + 1, dtype=np.int64)
+        m = cloud.count
+        if self.order is None or self.order.size < m:
+            self.order = np.empty(int(1.2 * m) + 16, dtype=np.int64)
+            self.work = np.empty_like(self.order)
+        listed = kernels.pair_lists(cloud.x, cloud.ids, self.n / self.length, frame, self.shape, self.starts, self.order)
+        if listed != m:
+            raise RuntimeError(f"cloud {self.stream!r}: {m - listed} particles outside this rank's block at the "
+                               "start of a step; the pair model needs each rank to own the particles of its cells")
+        chunks = (cells + CELL_CHUNK - 1) // CELL_CHUNK
+        if self.pair_count is None or self.pair_count.size != chunks:
+            self.pair_count = np.zeros(chunks, dtype=np.int64)
+
+    def _ensure_pair_capacity(self, probability: float) -> None:
+        """Record slots per chunk of cells for a per-particle collision ``probability`` per sub-step."""
+        expected = CELL_CHUNK * max(self.total / self.n**3, 1.0) * min(probability, 1.0) / 2.0
+        want = max(int(expected + 6.0 * math.sqrt(expected) + 16), self.pair_capacity)
+        chunks = self.pair_count.size
+        if self.pair_records is None or self.pair_records.shape[1] != chunks * want:
+            self.pair_capacity = want
+            self.pair_records = np.empty((PAIR_RECORD_FIELDS, chunks * want))
+
+    def advance(self, cloud, ctx) -> list[CollisionRecords]:
+        """One fluid step: the cell lists, then per sub-step the push of every particle and the pairs."""
+        if self._bound is None:
+            self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
+        self._size_work(cloud.count)
+        step, time = ctx.step, ctx.time
+        active = self._active(step, time)
+        inp = self._inputs_or_nothing(active)
+        out = []
+        if active:
+            self._lists(cloud, ctx.kernels, ctx.domain)
+            self._ensure_pair_capacity(1.5 * max(self._last_probability, -math.expm1(-inp["f_gfa"] * self.dtp)))
+        here = 0
+        for s in range(self.substeps):
+            cloud.mover.advance(cloud, ctx, substeps=1)
+            if not active:
+                continue
+            ctx.kernels.collide_pairs(cloud.v, cloud.uf, cloud.ids, self.starts, self.order, self.frame, self.shape,
+                          self.kappa, self.restitution, self.key, step, s, self.work, self.pair_records,
+                          self.pair_count, self.pair_capacity)
+            out.append(self._pair_records(time))
+            here += int(self.pair_count.sum())
+        ctx.kernels.moment_sums(cloud.v, cloud.uf, cloud.re_coef, cloud.inv_tau_stokes, cloud.mover.codes[1],
+                    cloud.size_class, self.sums)
+        # a pair's collision is a collision of each of its two particles
+        return self._finish_step(cloud, active, inp, time, records=out, collisions=2 * here)
+
+    def _pair_records(self, time: float) -> CollisionRecords:
+        """This sub-step's records (the buffer grows for the next step if a chunk overflowed)."""
+        cap = self.pair_capacity
+        kept = np.minimum(self.pair_count, cap)
+        mask = (np.arange(cap)[None, :] < kept[:, None]).ravel()
+        rec = self.pair_records[:, mask]
+        total = int(self.pair_count.sum())
+        dropped = total - int(kept.sum())
+        if dropped:
+            self.unrecorded += dropped
+            log.warning("cloud %s: %d collisions of a sub-step not recorded for the PDFs (buffer of %d per chunk "
+                        "full); growing it", self.stream, dropped, cap)
+            self.pair_capacity = 2 * cap
+            self.pair_records = np.empty((PAIR_RECORD_FIELDS, self.pair_count.size * self.pair_capacity))
+        factors = np.full((2, 1), 0.5 * (1.0 + self.restitution))
+        return CollisionRecords(rec[0:3], rec[3:6], rec[6:9], rec[9:12], rec[12:15], total, time, factors=factors)
+
+    def collide(self, cloud, step, substep, kernels):
+        raise ValueError(f"cloud {self.stream!r}: collisions = 'pairs' advances with its push only "
+                         "(Simulation, or the cloud's advance); its sub-step collisions alone are not available")

@@ -1,0 +1,102 @@
+"""The pair model (``collisions = 'pairs'``) on a gas without fluid: random pairs of each grid cell collide as
+real pairs.
+
+Particles at uniform random positions (the model does not need them apart) with independent Maxwellian
+velocities (per-component variance ``sigma^2 = 1``), no drag. A particle of a cell of ``N_c`` particles is in
+a pair with probability ``q = 2 floor(N_c/2) / N_c`` and its pair collides with probability ``1 - exp(-kappa
+(N_c - 1) |w| / q)``, ``kappa = pi d^2 dt / dx^3``; ``N_c - 1`` is Poisson of mean ``lambda = (N - 1) dx^3 /
+L^3``, ``|w|`` Maxwell of ``sigma_w^2 = 2``. So the rate per particle is that exact expectation, and the LFA's
+``pi d^2 n <|w|>`` (Eq. 36) up to ``f dt``. Both partners are updated: momentum is kept in every collision,
+the energy too (``e_c = 1``), and the pairs are those of a hard-sphere gas in molecular chaos
+(``R_pp = -1/7``, mean ``|w|`` ``1.5 sqrt(pi) sigma``).
+"""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+from test_stochastic_gas import DT, GRID, SUBSTEPS, D, L, N
+
+from stocoll.collisions import COLLISION_MODELS
+from stocoll.config.schema import ParticleCloudConfig
+from stocoll.kernels import NUMBA
+from stocoll.particles import Mover, StepContext, make_cloud
+from stocoll.statistics.collisions import CollisionStatistics
+
+STEPS = 20
+
+
+def config(**stochastic):
+    return ParticleCloudConfig(name="gas", count=N, diameter=D, density=1000.0, collisions="pairs",
+                               stochastic=dict(rpp_model="constant", rpp=0.0, lagrangian_time=1.0, seed=1,
+                                               **stochastic))
+
+
+@pytest.fixture(scope="module")
+def gas():
+    sc = COLLISION_MODELS["pairs"].from_config(config())
+    cloud = make_cloud(N, L, D, 1000.0, 1, name="gas", mover=Mover("stokes", "trilinear", "verlet"), collisions=sc)
+    rng = np.random.default_rng(1)
+    cloud.x[...] = rng.random((3, N)) * L
+    cloud.inv_tau_stokes[:] = 0.0
+    cloud.re_coef[:] = 0.0
+    cloud.v[...] = rng.standard_normal((3, N))
+    st = CollisionStatistics(participants=2)
+    sc.bind(cloud, L, GRID, DT, SUBSTEPS)
+    sc.initialize(cloud, NUMBA)
+    u = np.zeros((3, GRID, GRID, GRID))
+    p0, e0 = cloud.v.sum(axis=1), float(np.sum(cloud.v**2))
+    for step in range(STEPS):
+        for r in cloud.advance(StepContext(u, GRID / L, L, DT / SUBSTEPS, SUBSTEPS, step, step * DT, NUMBA)):
+            st.add_records(r.v1, r.v2, r.k, r.f1, r.f2, r.count, r.time, factors=r.factors)
+    return cloud, st, p0, e0
+
+
+def test_the_frequency_is_the_cell_kinetic_rate(gas):
+    cloud, st, _, _ = gas
+    dtp = DT / SUBSTEPS
+    vc = (L / GRID) ** 3
+    lam = (N - 1) * vc / L**3
+    chi = stats.chi(3, scale=math.sqrt(2))
+    kappa = math.pi * D**2 * dtp / vc
+    p = 0.0
+    for others in range(1, int(lam + 15 * math.sqrt(lam))):
+        nc = others + 1
+        q = 2 * (nc // 2) / nc
+        p += stats.poisson.pmf(others, lam) * q * chi.expect(lambda w: -np.expm1(-kappa * others / q * w))
+    f = 2 * st.total / (N * STEPS * DT)  # two particles collide in a pair's collision
+    assert st.total > 50_000
+    assert f == pytest.approx(p / dtp, rel=4 / math.sqrt(2 * st.total))
+    kinetic = math.pi * D**2 * (N - 1) / L**3 * math.sqrt(8 / math.pi) * math.sqrt(2)
+    assert f == pytest.approx(kinetic, rel=4 / math.sqrt(2 * st.total) + kinetic * dtp)
+
+
+def test_every_collision_keeps_momentum_and_energy(gas):
+    cloud, st, p0, e0 = gas
+    np.testing.assert_allclose(cloud.v.sum(axis=1), p0, rtol=0, atol=1e-9 * math.sqrt(N))
+    assert float(np.sum(cloud.v**2)) == pytest.approx(e0, rel=1e-12)
+    assert st.budget[1] == 0.0  # the pairs' energy change in closed form: exactly zero
+    for comp in range(3):
+        assert stats.kstest(cloud.v[comp] / math.sqrt(np.mean(cloud.v**2)), "norm").pvalue > 1e-4
+
+
+def test_colliding_pairs_are_those_of_a_hard_sphere_gas(gas):
+    cloud, st, _, _ = gas
+    out = copy.deepcopy(st).compute(N, STEPS * DT, L**3, D, 1.5, 0.0)
+    n = st.sums[8]
+    assert out["r_pp"] == pytest.approx(-1 / 7, abs=4 / math.sqrt(n))
+    # |w|-weighted Maxwell of scale sqrt(2): mean 1.5 sqrt(pi), standard deviation 0.683 sqrt(2)
+    assert out["mean_relative_velocity"] == pytest.approx(1.5 * math.sqrt(math.pi),
+                                                          abs=4 * 0.683 * math.sqrt(2) / math.sqrt(n))
+    assert stats.chisquare(st.h_b2).pvalue > 1e-4
+
+
+@pytest.mark.parametrize("setting,message", [
+    (dict(frequency="gfa"), "stochastic.frequency = 'gfa' with collisions = 'pairs'"),
+    (dict(number_density="global"), "stochastic.number_density = 'global'"),
+    (dict(weight=2.0), "stochastic.weight = 2.0")])
+def test_settings_the_pair_model_cannot_take_are_refused(setting, message):
+    with pytest.raises(ValueError, match=message.replace(".", r"\.")):
+        config(**setting)
