@@ -40,8 +40,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..particles.kernels import CHUNK, _local, add_impulse, push_one
+from ..particles.kernels import CHUNK, add_impulse, push_one
 from ..philox import counter, philox4x32, uniform
+from .cells import cell_lists
 from .frequency import COUNT_GHOST_CELLS
 from .model import COLLISION_MODELS
 from .stochastic import (_TWO_PI, _chunk_sums, _collide, _count_cell, _relative_velocity, _store,
@@ -55,39 +56,11 @@ log = logging.getLogger("stocoll")
 @njit(cache=True, nogil=True)
 def neighbour_lists(x, v, ids, inv_dx, frame, shape, starts, order, entry_v, entry_id):
     """The particles ``x, v, ids`` ((3, m), (3, m), (m,)) listed per grid cell of the cells ``frame`` holds
-    (``shape`` (3,), as :func:`stocoll.collisions.frequency.block_counts`), by id within a cell:
-    ``starts`` (cells + 1,) the first entry of each cell (C order), ``order`` (m,) work, ``entry_v`` (3, m) and
-    ``entry_id`` (m,) the listed velocities and ids. Particles outside the frame are not listed."""
-    n = frame[0]
-    m0, m1, m2 = shape[0], shape[1], shape[2]
-    cells = m0 * m1 * m2
-    starts[:] = 0
-    cell = np.empty(x.shape[1], dtype=np.int64)
-    for p in range(x.shape[1]):
-        i = _local(min(int(x[0, p] * inv_dx), n - 1), frame[1], m0, n)
-        j = _local(min(int(x[1, p] * inv_dx), n - 1), frame[2], m1, n)
-        k = _local(min(int(x[2, p] * inv_dx), n - 1), frame[3], m2, n)
-        c = (i * m1 + j) * m2 + k if (0 <= i < m0 and 0 <= j < m1 and 0 <= k < m2) else -1
-        cell[p] = c
-        if c >= 0:
-            starts[c + 1] += 1
-    for c in range(cells):
-        starts[c + 1] += starts[c]
-    fill = starts[:cells].copy()
-    for p in range(x.shape[1]):
-        c = cell[p]
-        if c >= 0:
-            order[fill[c]] = p
-            fill[c] += 1
-    for c in range(cells):  # by id within the cell (a few entries: insertion sort)
-        for a in range(starts[c] + 1, starts[c + 1]):
-            q = order[a]
-            b = a - 1
-            while b >= starts[c] and ids[order[b]] > ids[q]:
-                order[b + 1] = order[b]
-                b -= 1
-            order[b + 1] = q
-    listed = starts[cells]
+    (``shape`` (3,), as :func:`stocoll.collisions.frequency.block_counts`), by id within a cell
+    (:func:`~stocoll.collisions.cells.cell_lists`: ``starts`` (cells + 1,), ``order`` (m,)), with their
+    velocities and ids copied in list order into ``entry_v`` (3, m) and ``entry_id`` (m,). Returns the
+    number listed."""
+    listed = cell_lists(x, ids, inv_dx, frame, shape, starts, order)
     for e in range(listed):
         p = order[e]
         entry_v[0, e] = v[0, p]

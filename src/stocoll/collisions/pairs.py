@@ -37,13 +37,16 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..particles.kernels import CHUNK, _local
+from ..particles.kernels import CHUNK
 from ..philox import counter, philox4x32, uniform
+from .cells import cell_lists
 from .model import COLLISION_MODELS, CollisionRecords
 from .partner import impact_normal
 from .stochastic import _TWO_PI, _chunk_sums, StochasticCollisions
 
 __all__ = ["PairCollisions", "collide_pairs", "moment_sums", "pair_lists"]
+
+pair_lists = cell_lists  # the pair model's lists: the particles of each cell, by id
 
 log = logging.getLogger("stocoll")
 
@@ -51,43 +54,6 @@ log = logging.getLogger("stocoll")
 CELL_CHUNK = 4096
 #: fields of a pair record: v1 (3), v2 (3), k (3), u_f of 1 (3), u_f of 2 (3)
 PAIR_RECORD_FIELDS = 15
-
-
-@njit(cache=True, nogil=True)
-def pair_lists(x, ids, inv_dx, frame, shape, starts, order):
-    """The particles ``x, ids`` ((3, m), (m,)) listed per grid cell of the cells ``frame`` holds (``shape``
-    (3,)), by id within a cell: ``starts`` (cells + 1,) the first entry of each cell (C order) and ``order``
-    (m,) the particles' indices. Returns the number listed (particles outside the frame are not)."""
-    n = frame[0]
-    m0, m1, m2 = shape[0], shape[1], shape[2]
-    cells = m0 * m1 * m2
-    starts[:] = 0
-    cell = np.empty(x.shape[1], dtype=np.int64)
-    for p in range(x.shape[1]):
-        i = _local(min(int(x[0, p] * inv_dx), n - 1), frame[1], m0, n)
-        j = _local(min(int(x[1, p] * inv_dx), n - 1), frame[2], m1, n)
-        k = _local(min(int(x[2, p] * inv_dx), n - 1), frame[3], m2, n)
-        c = (i * m1 + j) * m2 + k if (0 <= i < m0 and 0 <= j < m1 and 0 <= k < m2) else -1
-        cell[p] = c
-        if c >= 0:
-            starts[c + 1] += 1
-    for c in range(cells):
-        starts[c + 1] += starts[c]
-    fill = starts[:cells].copy()
-    for p in range(x.shape[1]):
-        c = cell[p]
-        if c >= 0:
-            order[fill[c]] = p
-            fill[c] += 1
-    for c in range(cells):  # by id within the cell (a few entries: insertion sort)
-        for a in range(starts[c] + 1, starts[c + 1]):
-            q = order[a]
-            b = a - 1
-            while b >= starts[c] and ids[order[b]] > ids[q]:
-                order[b + 1] = order[b]
-                b -= 1
-            order[b + 1] = q
-    return starts[cells]
 
 
 @njit(cache=True, inline="always")
@@ -108,7 +74,8 @@ def collide_pairs(v, uf, ids, starts, order, frame, shape, kappa, restitution, k
                   records, record_count, capacity):
     """The pair collisions of one sub-step (see the module docstring), ``v`` updated in place.
 
-    ``starts``, ``order`` the lists of :func:`pair_lists` over the cells ``frame`` and ``shape`` say;
+    ``starts``, ``order`` the lists of :func:`~stocoll.collisions.cells.cell_lists` over the cells ``frame``
+    and ``shape`` say;
     ``kappa`` = ``g0 pi d^2 dt / dx^3`` [m]; ``restitution`` ``e_c``; Philox ``key`` (2,), fluid ``step`` and
     ``substep``; ``work`` (m,) int64 scratch for the shuffled cells. Outputs: ``records``
     (``PAIR_RECORD_FIELDS``, chunks * capacity) the first ``capacity`` collisions of each chunk of
