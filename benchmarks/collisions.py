@@ -10,9 +10,12 @@ Case I particles (d_p = 656 um, rho_p = 25 kg/m^3) at the paper's counts
   search, resolution, the fluid seen at moved particles); prints the ratios to
   the fused collision-free push and to the push called per sub-step.
 - Stochastic models (SOP, CSOP x GFA, LFA; LFA with the local n_p at 625 000
-  and the global one at 200 000, as the paper): one fluid step of 10 sub-steps
-  in the fused push + collision kernel against the fused collision-free push
-  of the same 10 sub-steps; prints the ratios and collisions per second.
+  and the global one at 200 000, as the paper; at 625 000 also the neighbour
+  and pair models): one fluid step of 10 sub-steps in the fused push +
+  collision kernel (the pair model: a push and a pair pass per sub-step)
+  against the fused collision-free push of the same 10 sub-steps; prints the
+  ratios and collisions per second (a pair's collision counts twice: two
+  particles collide).
 """
 
 from __future__ import annotations
@@ -132,15 +135,18 @@ def measure_stochastic(u, count: int, steps: int) -> None:
             sc.bind(c, L, 64, DT * substeps, substeps)
             sc.initialize(c, NUMBA)
             models[name] = sc
-    if density == "local":  # the neighbour model draws from the local cells only
-        sc = COLLISION_MODELS["neighbour"](lagrangian_time=0.026, seed=3, stream="neighbour-lfa")
-        sc.bind(c, L, 64, DT * substeps, substeps)
-        sc.initialize(c, NUMBA)
-        models["neighbour-lfa"] = sc
+    if density == "local":  # the real-partner models draw from the local cells only
+        for kind in ("neighbour", "pairs"):
+            sc = COLLISION_MODELS[kind](lagrangian_time=0.026, seed=3, stream=f"{kind}-lfa")
+            sc.bind(c, L, 64, DT * substeps, substeps)
+            sc.initialize(c, NUMBA)
+            models[f"{kind}-lfa"] = sc
 
     def advance(sc, step, time):
         c.collisions = sc
-        return sum(r.count for r in c.advance(StepContext(u, 64 / L, L, DT, substeps, step, time, NUMBA)))
+        # collisions of particles: a pair's collision is two (the real-partner pair model's records)
+        return sc.participants * sum(r.count for r in c.advance(StepContext(u, 64 / L, L, DT, substeps, step, time,
+                                                                             NUMBA)))
 
     frame = K.whole_frame(u.shape[1])
 
@@ -171,7 +177,7 @@ def measure_stochastic(u, count: int, steps: int) -> None:
     print(f"{count} particles, stochastic models ({density} n_p for the LFA), fluid step of {substeps} sub-steps")
     print(f"  push (collision-free, {substeps} sub-steps)  {tp * 1e3:8.2f} ms   "
           f"{count * substeps / tp / 1e6:6.1f} M particle sub-steps/s")
-    targets = {"csop-gfa": 1.2, "csop-lfa": 1.5, "neighbour-lfa": 1.3}
+    targets = {"csop-gfa": 1.2, "csop-lfa": 1.5, "neighbour-lfa": 1.3, "pairs-lfa": 1.3}
     for name in models:
         t = times[name] / steps
         tgt = f"  (target: {targets[name]})" if name in targets else ""
