@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["ALL_MODELS", "FLOWS", "MODELS", "VARIANTS", "Scale", "build_config", "build_two_way_configs"]
+__all__ = ["Scale", "build_config", "build_two_way_configs"]
 
 CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
 MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")  # the paper's
