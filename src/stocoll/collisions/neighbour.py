@@ -45,8 +45,8 @@ from ..philox import counter, philox4x32, uniform
 from .cells import cell_lists
 from .frequency import COUNT_GHOST_CELLS
 from .model import COLLISION_MODELS
-from .stochastic import (_TWO_PI, _chunk_sums, _collide, _count_cell, _relative_velocity, _store,
-                         StochasticCollisions)
+from .real import RealPartnerCollisions
+from .stochastic import _TWO_PI, _chunk_sums, _collide, _count_cell, _relative_velocity, _store
 
 __all__ = ["NeighbourCollisions", "advance_neighbour", "neighbour_lists"]
 
@@ -178,30 +178,14 @@ def advance_neighbour(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, 
 
 
 @COLLISION_MODELS.register("neighbour")
-class NeighbourCollisions(StochasticCollisions):
+class NeighbourCollisions(RealPartnerCollisions):
     """LFA collisions whose partner is a real neighbour (a particle of the 3x3x3 block of cells around the
     real particle's), with its velocity at the start of the fluid step; see the module docstring. Takes the
     ``stochastic`` settings of SOP and CSOP; ``frequency = 'lfa'`` and ``number_density = 'local'`` only
     (the partner is local), one size class and ``weight = 1`` (partners are particles of the cloud)."""
 
-    partner = "sop"  # the fictitious-partner model is not used; its inputs are written as SOP's
-
-    @classmethod
-    def check_config(cls, cloud_config) -> None:
-        s = cloud_config.stochastic
-        name = cloud_config.name
-        wrong = [(k, getattr(s, k), allowed) for k, allowed in
-                 (("frequency", "lfa"), ("number_density", "local"), ("estimates", "global"))
-                 if getattr(s, k) != allowed]
-        if s.weight != 1.0:
-            wrong.append(("weight", s.weight, 1.0))
-        for key, value, allowed in wrong:
-            raise ValueError(f"cloud {name!r}: stochastic.{key} = {value!r} with collisions = 'neighbour': the "
-                             f"partner is a real particle of the block around the particle's cell; allowed: "
-                             f"{allowed!r}")
-        if getattr(cloud_config, "sizes", None) is not None:
-            raise ValueError(f"cloud {name!r}: collisions = 'neighbour' with size classes (sizes): the neighbour "
-                             "model is of one diameter; allowed: a diameter, no sizes")
+    key = "neighbour"
+    partners = "the partner is a real particle of the block around the particle's cell"
 
     def describe(self) -> str:
         return (f"neighbour-LFA (a real partner from the 3x3x3 cells, local n_p), g0 {self.settings.g0}, "
@@ -281,7 +265,3 @@ class NeighbourCollisions(StochasticCollisions):
                             self.w_max, step)
             self.exceeded += over
         return self._finish_step(cloud, active, inp, time)
-
-    def collide(self, cloud, step, substep, kernels):
-        raise ValueError(f"cloud {self.stream!r}: collisions = 'neighbour' advances with its push only "
-                         "(Simulation, or the cloud's advance); its sub-step collisions alone are not available")

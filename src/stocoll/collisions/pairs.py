@@ -42,7 +42,8 @@ from ..philox import counter, philox4x32, uniform
 from .cells import cell_lists
 from .model import COLLISION_MODELS, CollisionRecords
 from .partner import impact_normal
-from .stochastic import _TWO_PI, _chunk_sums, StochasticCollisions
+from .real import RealPartnerCollisions
+from .stochastic import _TWO_PI, _chunk_sums
 
 __all__ = ["PairCollisions", "collide_pairs", "moment_sums", "pair_lists"]
 
@@ -160,27 +161,14 @@ def moment_sums(v, uf, re_coef, inv_tau_stokes, law, size_class, sums):
 
 
 @COLLISION_MODELS.register("pairs")
-class PairCollisions(StochasticCollisions):
+class PairCollisions(RealPartnerCollisions):
     """Random pairs of the particles of each grid cell collide as real pairs, both updated (see the module
     docstring). Takes the ``stochastic`` settings of SOP and CSOP; ``frequency = 'lfa'`` and ``number_density =
     'local'`` only (the pairs are local), one size class and ``weight = 1``."""
 
-    partner = "sop"  # the fictitious-partner model is not used; its inputs are written as SOP's
+    key = "pairs"
+    partners = "the partners are the particles of the same grid cell"
     participants = 2  # both partners are the cloud's
-
-    @classmethod
-    def check_config(cls, cloud_config) -> None:
-        s = cloud_config.stochastic
-        name = cloud_config.name
-        for key, allowed in (("frequency", "lfa"), ("number_density", "local"), ("estimates", "global"),
-                             ("weight", 1.0)):
-            if getattr(s, key) != allowed:
-                raise ValueError(f"cloud {name!r}: stochastic.{key} = {getattr(s, key)!r} with collisions = "
-                                 f"'pairs': the partners are the particles of the same grid cell; allowed: "
-                                 f"{allowed!r}")
-        if getattr(cloud_config, "sizes", None) is not None:
-            raise ValueError(f"cloud {name!r}: collisions = 'pairs' with size classes (sizes): the pair model is "
-                             "of one diameter; allowed: a diameter, no sizes")
 
     def describe(self) -> str:
         return (f"pairs-LFA (random pairs of each grid cell, both updated), g0 {self.settings.g0}, "
@@ -267,7 +255,3 @@ class PairCollisions(StochasticCollisions):
             self.pair_records = np.empty((PAIR_RECORD_FIELDS, self.pair_count.size * self.pair_capacity))
         factors = np.full((2, 1), 0.5 * (1.0 + self.restitution))
         return CollisionRecords(rec[0:3], rec[3:6], rec[6:9], rec[9:12], rec[12:15], total, time, factors=factors)
-
-    def collide(self, cloud, step, substep, kernels):
-        raise ValueError(f"cloud {self.stream!r}: collisions = 'pairs' advances with its push only "
-                         "(Simulation, or the cloud's advance); its sub-step collisions alone are not available")
