@@ -18,10 +18,11 @@ from .model import COLLISION_MODELS, CollisionModel, CollisionRecords
 from .partner import PARTNER_MODELS, CovarianceError
 from .settings import StochasticConfig
 from .stochastic import CSOP, SOP, StochasticCollisions
-from .neighbour import NeighbourCollisions  # noqa: E402  (after the stochastic model it extends)
+from .real import RealPartnerCollisions  # noqa: E402  (after the stochastic model it extends)
+from .neighbour import NeighbourCollisions  # noqa: E402
 from .pairs import PairCollisions  # noqa: E402
 
 __all__ = ["COLLISION_MODELS", "CSOP", "CollisionModel", "CollisionRecords", "CovarianceError",
            "DeterministicCollisions", "FREQUENCY_ALGORITHMS", "G0_MODELS", "GlobalFrequency", "LocalFrequency",
-           "NeighbourCollisions", "PARTNER_MODELS", "PairCollisions", "RPP_MODELS", "SOP", "StochasticCollisions", "StochasticConfig", "collide_pair",
+           "NeighbourCollisions", "PARTNER_MODELS", "PairCollisions", "RealPartnerCollisions", "RPP_MODELS", "SOP", "StochasticCollisions", "StochasticConfig", "collide_pair",
            "contact_time"]
