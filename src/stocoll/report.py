@@ -333,7 +333,7 @@ def versus_dps_rows(rows: list[dict]) -> list[dict]:
         d = {"case": r["case"], "model": r["model"]}
         for k in VERSUS_DPS:
             a, b = r.get(k), ref.get(k)
-            ok = all(isinstance(v, numbers.Real) and math.isfinite(v) for v in (a, b)) and b != 0
+            ok = _all_finite(a, b) and b != 0
             d[k] = f"{100 * (a - b) / abs(b):+.1f} %" if ok else "–"
         d["cost / DPS"] = r.get("cost / DPS")
         out.append(d)
