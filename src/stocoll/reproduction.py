@@ -65,8 +65,8 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
 
     ``scale``: a name of ``SCALES`` (``'full'``, ``'reduced'``, ``'smoke'``) or a :class:`Scale` of one's own;
     ``cases``: subset of 'I'..'IV'; ``models``: subset of ``ALL_MODELS`` (the paper's ``MODELS``: ``'dps'``,
-    ``'sop-lfa'``, ``'sop-gfa'``, ``'csop-lfa'``, ``'csop-gfa'``; and ``VARIANTS``: ``'neighbour-lfa'``, which
-    and ``'pairs-lfa'``, which take their partners from the real particles and so the local ``n_p`` in every
+    ``'sop-lfa'``, ``'sop-gfa'``, ``'csop-lfa'``, ``'csop-gfa'``; and ``VARIANTS``: ``'neighbour-lfa'`` and
+    ``'pairs-lfa'``, which take their partners from the real particles and so the local ``n_p`` in every
     case); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
     stochastic clouds instead of the on-line estimate; ``flow``: a name of ``FLOWS`` (``'paper'``: the
     ``hit`` preset's forcing, ``'calibrated'``: ``hit-calibrated``'s).
