@@ -1,13 +1,15 @@
 """Does a partner drawn from the fluid velocity of the instant keep more covariance than the budgets say?
 
     python scripts/csop_fresh_covariance.py [--particles 40000] [--seed 5] [--tau 0.0198] [--T 0.036]
-        [--frequency 150] [--smooth 0.1]
+        [--frequency 147] [--r-pp 0.686] [--smooth 0.1]
 
 A zero-dimensional experiment without space or a flow field. Each particle sees a
 fluid velocity ``u`` that is a stationary Gaussian process of variance
 ``sigma_f^2`` per component and integral time ``T``. It relaxes to ``u`` with
 linear drag of time ``tau`` and collides at the mean rate ``f``. Collisions
-are the stochastic models' one-sided elastic updates: an impact normal
+have the probability ``f dt`` per step (``dt`` the smaller of ``tau/20`` and
+``0.1/f``), or ``f dt |w|/<|w|>``,
+and are the stochastic models' one-sided elastic updates: an impact normal
 uniform on the cross-section, and the real particle alone changed. The
 fluid seen is either:
 
@@ -29,14 +31,18 @@ Partners:
   conditioned on the real particle's present ``u`` (the covariance ``b u``,
   ``b = q_fp/(2 q_f^2)``). Its covariance with ``u`` is the cloud's, but it
   is correlated with ``u`` of this instant only, not with its past.
+- ``csop``: the paper's CSOP partner (Eq. 30), conditioned on the real
+  particle's ``v`` (through ``R_pp``, the ``--r-pp`` setting) and on its
+  present ``u``, with the cloud's ``R_fp``: ``fresh`` with a share of the
+  particle's own (drag-built) velocity;
 - ``filtered``: as ``fresh``, but conditioned on ``u`` filtered by the drag,
   ``u~ = int exp(-s/tau) u(t - s) ds / tau`` (the velocity a particle without
   collisions would have), with the cloud's covariance between ``v`` and
   ``u~``: ``v_2 = (<v.u~>/<u~.u~>) u~ + noise``. A real partner that saw the
   same fluid has such a velocity.
 
-The collisions are selected alike (probability ``f dt``) or in proportion to
-``|w|`` (the LFA's weighting, the same mean rate). For each case the script
+The collisions are selected alike or in proportion to ``|w|`` (the LFA's
+weighting, the same mean rate). For each case the script
 prints ``q_fp``, ``q_p^2``, the measured collision source ``S_fp``, and the
 budget's closure ``q_fp - h (2 q_f^2 + S_fp tau)``, as a percentage of the
 baseline's ``q_fp``. The statistical error comes from the spread over eight
@@ -52,8 +58,9 @@ import numpy as np
 
 
 #: case I of the calibrated reproduction: tau_fp^F [s], tau_f@p^t [s], sigma_f@p^2 per component [m^2/s^2], f_c [1/s]
-DEFAULTS = {"particles": 40_000, "tau": 0.0198, "T": 0.036, "sigma_f2": 0.083, "frequency": 150.0, "smooth": 0.1,
-            "warm": 0.3, "time": 1.2}
+#: (a fit of the cascade's autocorrelation to the DPS cloud's measured one gives the lag 0.08-0.1 T), R_pp of CSOP
+DEFAULTS = {"particles": 40_000, "tau": 0.0198, "T": 0.036, "sigma_f2": 0.083, "frequency": 147.0, "smooth": 0.1,
+            "r_pp": 0.686, "warm": 0.3, "time": 1.2}
 
 
 def run(process: str, partner: str, selection: str, seed: int, **settings) -> dict:
@@ -65,7 +72,7 @@ def run(process: str, partner: str, selection: str, seed: int, **settings) -> di
     a = argparse.Namespace(**{**DEFAULTS, **settings})
     rng = np.random.default_rng(seed)
     n, tau, T, f = a.particles, a.tau, a.T, a.frequency
-    dt = tau / 20.0
+    dt = min(tau / 20.0, 0.1 / f)  # resolves the drag, and f dt |w|/<|w|> stays below 1
     sig_f = math.sqrt(a.sigma_f2)
     t1, t2 = (T, 0.0) if process == "ou" else (T * (1.0 - a.smooth), T * a.smooth)
     # the OU driver x of time t1 (a variance that makes var(u) = sigma_f^2 after the lag of time t2)
@@ -94,6 +101,13 @@ def run(process: str, partner: str, selection: str, seed: int, **settings) -> di
             sp2 = np.einsum("ij,ij->", v, v) / (3 * n)
             if partner == "independent":
                 vp = math.sqrt(sp2) * rng.standard_normal((3, n))
+            elif partner == "csop":  # Eq. 30 with the cloud's R_fp and the given R_pp
+                sf2 = qf2 / 3
+                rfp, rpp = qfp / 3 / math.sqrt(sp2 * sf2), a.r_pp
+                ca = rpp - rfp**2 * (1 - rpp) / (1 - rfp**2)
+                cb = rfp * (1 - rpp) / (1 - rfp**2)
+                cc = math.sqrt(max(1 - 2 * rfp**2 - rpp**2 + 2 * rfp**2 * rpp, 0.0) / (1 - rfp**2))
+                vp = ca * v + cb * math.sqrt(sp2 / sf2) * u + cc * math.sqrt(sp2) * rng.standard_normal((3, n))
             else:
                 given = u if partner == "fresh" else uf
                 var_g = np.einsum("ij,ij->", given, given) / n
@@ -103,11 +117,10 @@ def run(process: str, partner: str, selection: str, seed: int, **settings) -> di
             w = v - vp
             wa = np.sqrt(np.einsum("ij,ij->j", w, w))
             if selection == "uniform":
-                p = -math.expm1(-f * dt)
-                hit = rng.random(n) < p
+                hit = rng.random(n) < f * dt  # a mean rate of f (f dt < 1: at most one collision per step)
             else:
                 mean_w = wa.mean() if mean_w is None else 0.99 * mean_w + 0.01 * wa.mean()
-                hit = rng.random(n) < -np.expm1(-f * dt * wa / max(mean_w, 1e-300))
+                hit = rng.random(n) < f * dt * wa / max(mean_w, 1e-300)
             idx = np.flatnonzero(hit & (wa > 0))  # a partner equal to the particle does not collide
             hits = idx.size
             if hits:
@@ -151,6 +164,7 @@ def main(argv=None) -> None:
     ap.add_argument("--sigma-f2", type=float, default=d["sigma_f2"], help="fluid seen variance per component [m^2/s^2]")
     ap.add_argument("--frequency", type=float, default=d["frequency"], help="collision frequency [1/s]")
     ap.add_argument("--smooth", type=float, default=d["smooth"], help="the lag's share of T in the smooth process")
+    ap.add_argument("--r-pp", type=float, default=d["r_pp"], help="R_pp of the csop partner (Eq. 30)")
     ap.add_argument("--warm", type=float, default=d["warm"], help="time before averaging [s]")
     ap.add_argument("--time", type=float, default=d["time"], help="averaging time [s]")
     a = ap.parse_args(argv)
@@ -165,7 +179,7 @@ def main(argv=None) -> None:
         ref_fp, ref_p = base["q_fp"][0], base["q_p^2"][0]
         print(f"| {process} | none | – | {ref_fp:.5f} (closure {100 * base['closure'][0] / ref_fp:+.2f} % "
               f"+- {100 * base['closure'][1] / ref_fp:.2f}) | {ref_p:.5f} | – | 0 | 0 |")
-        for partner in ("independent", "fresh", "filtered"):
+        for partner in ("independent", "fresh", "csop", "filtered"):
             for selection in ("uniform", "|w|"):
                 r = run(process, partner, selection, a.seed + 1, **settings)
                 pct = lambda k, ref: f"{100 * (r[k][0] / ref - 1):+.2f} +- {100 * r[k][1] / ref:.2f}"  # noqa: E731

@@ -11,11 +11,16 @@ constant ``R_fp`` (``stochastic.r_fp``; named ``caseI-csop-lfa-fixed-rfp``, a
 name the report leaves aside) and the ``pairs-lfa`` cloud of the reproduction
 (which the report joins to ``MAIN_RUN``'s: the same flow, one run saved).
 
-``compare`` prints, per case, DPS, CSOP-LFA with the on-line ``R_fp`` (both
-from ``MAIN_RUN``) and the control: ``q_p^2``, ``R_fp``, ``R_fp^coll``,
-``f_c``, mean ``|w|`` and ``R_pp`` of colliding pairs, and the collision
-budget terms ``S_fp`` and ``S_p`` with what they predict for ``q_fp`` and
-``q_p^2`` (the report's budget table), as differences from DPS.
+``compare`` prints, per case, every cloud of both runs against the DPS cloud:
+``q_p^2``, ``R_fp``, ``R_fp^coll``, ``f_c``, mean ``|w|`` and ``R_pp`` of
+colliding pairs, the collision sources ``S_fp`` and ``S_p``, and each
+cloud's differences from DPS in ``q_fp`` and ``q_p^2`` taken apart exactly by
+the linear-drag budgets (the report's budget table): with ``h = eta_r/(1 +
+eta_r)``, ``q_fp = h (2 q_f@p^2 + S_fp tau_fp^F) + closure`` and ``q_p^2 =
+q_fp/2 + S_p tau_fp^F/2 + closure``; a difference is the fluid seen's
+energy, the time scales, the collision source, and what the budgets leave
+over (nonlinear drag, and the fluid seen not relaxing as an Ornstein-Uhlenbeck
+process of time ``tau_f@p^t``).
 """
 
 from __future__ import annotations
@@ -68,17 +73,42 @@ def build(main_run: Path, scale: str, flow: str) -> dict:
 
 
 def _row(a: dict) -> dict:
-    tau, eta = a.get("tau_fp_f", math.nan), a.get("eta_r", math.nan)
-    return {"q_p^2": a["q_p2"], "R_fp": a["r_fp"], "R_fp^coll": a.get("r_fp_coll", math.nan),
-            "f_c": a.get("collision_frequency", math.nan), "|w|": a.get("mean_relative_velocity", math.nan),
-            "R_pp": a.get("r_pp", math.nan), "q_fp": a["q_fp"],
-            "S_fp": a.get("collision_source_qfp", math.nan), "S_p": a.get("collision_source_qp2", math.nan),
-            "S_fp tau_eff": a.get("collision_source_qfp", math.nan) * tau * eta / (1 + eta),
-            "S_p tau/2": a.get("collision_source_qp2", math.nan) * tau / 2}
+    nan = math.nan
+    tau, eta = a.get("tau_fp_f", nan), a.get("eta_r", nan)
+    h = eta / (1 + eta)
+    s_fp, s_p = a.get("collision_source_qfp", nan), a.get("collision_source_qp2", nan)
+    r = {"q_p^2": a["q_p2"], "R_fp": a["r_fp"], "R_fp^coll": a.get("r_fp_coll", nan),
+         "f_c": a.get("collision_frequency", nan), "|w|": a.get("mean_relative_velocity", nan),
+         "R_pp": a.get("r_pp", nan), "q_fp": a["q_fp"], "q_f@p^2": a["q_fatp2"], "h": h,
+         "S_fp": s_fp, "S_p": s_p, "S_fp tau_eff": s_fp * tau * h, "S_p tau/2": s_p * tau / 2}
+    # what the linear-drag budgets leave over (see the report's budget table): q_fp = h (2 q_f@p^2 + S_fp tau),
+    # q_p^2 = q_fp/2 + S_p tau/2
+    r["closure_fp"] = r["q_fp"] - h * 2 * r["q_f@p^2"] - r["S_fp tau_eff"]
+    r["closure_p"] = r["q_p^2"] - r["q_fp"] / 2 - r["S_p tau/2"]
+    return r
+
+
+def decompose(r: dict, d: dict) -> dict:
+    """The difference of a cloud ``r`` from its DPS cloud ``d`` in ``q_fp`` and ``q_p^2``, taken apart exactly
+    by the linear-drag budgets: the fluid seen's energy, the time scales (``h = eta_r/(1 + eta_r)``), the
+    collision source and what the budget leaves over; percent of DPS's ``q_fp`` and ``q_p^2``."""
+    fp = {"fluid seen q_f@p^2": 2 * d["h"] * (r["q_f@p^2"] - d["q_f@p^2"]),
+          "time scales eta_r": 2 * r["q_f@p^2"] * (r["h"] - d["h"]),
+          "collisions S_fp": r["S_fp tau_eff"] - d["S_fp tau_eff"],
+          "closure": r["closure_fp"] - d["closure_fp"]}
+    p = {"half the q_fp change": (r["q_fp"] - d["q_fp"]) / 2, "collisions S_p": r["S_p tau/2"] - d["S_p tau/2"],
+         "closure": r["closure_p"] - d["closure_p"]}
+    return {"q_fp": 100 * (r["q_fp"] / d["q_fp"] - 1), "q_fp parts": {k: 100 * v / d["q_fp"] for k, v in fp.items()},
+            "q_p^2": 100 * (r["q_p^2"] / d["q_p^2"] - 1),
+            "q_p^2 parts": {k: 100 * v / d["q_p^2"] for k, v in p.items()}}
 
 
 def _percent(x: float, ref: float) -> str:
     return f"{100 * (x / ref - 1):+.1f}" if math.isfinite(x) and math.isfinite(ref) and ref != 0 else "–"
+
+
+def _clouds(run: Path, case: str) -> list[str]:
+    return sorted(p.name[len("particles_"):-3] for p in run.glob(f"particles_case{case}-*.nc"))
 
 
 def compare(main_run: Path, control_run: Path) -> str:
@@ -89,25 +119,26 @@ def compare(main_run: Path, control_run: Path) -> str:
         raise SystemExit(f"{main_run} and {control_run} average from different times")
     lines = []
     for c in CASES:
-        rows = {m: _row(averages(_cloud(run, f"case{c}-{m}"), start))
-                for m, run in (("dps", main_run), ("csop-lfa", main_run), (CONTROL, control_run))}
-        d = rows["dps"]
+        names = [(n, main_run) for n in _clouds(main_run, c)] + [(n, control_run) for n in _clouds(control_run, c)]
+        rows = {n.split("-", 1)[1]: _row(averages(_cloud(run, n), start)) for n, run in names}
+        d = rows.pop("dps")
         lines += [f"\ncase {c}: values, and [%] from DPS for q_p^2, R_fp, R_fp^coll, f_c, |w|, R_pp\n",
                   "| cloud | q_p^2 | R_fp | R_fp^coll | f_c [1/s] | mean |w| | R_pp coll | S_fp [m^2/s^3] | "
-                  "S_fp tau_eff | S_p [m^2/s^3] | S_p tau/2 |", "|---" * 11 + "|"]
-        for m, r in rows.items():
-            cells = [f"{r[k]:.4g}" + ("" if m == "dps" else f" ({_percent(r[k], d[k])})")
+                  "S_p [m^2/s^3] |", "|---" * 9 + "|"]
+        for m, r in {"dps": d, **rows}.items():
+            cells = [f"{r[k]:.4g}" + ("" if r is d else f" ({_percent(r[k], d[k])})")
                      for k in ("q_p^2", "R_fp", "R_fp^coll", "f_c", "|w|", "R_pp")]
-            cells += [f"{r[k]:+.4g}" for k in ("S_fp", "S_fp tau_eff", "S_p", "S_p tau/2")]
+            cells += [f"{r[k]:+.4g}" for k in ("S_fp", "S_p")]
             lines.append(f"| {m} | " + " | ".join(cells) + " |")
-        # what the budgets say about the CSOP-LFA cloud's excess: the q_fp and q_p^2 moved by the collision
-        # sources beyond DPS's own, against the measured difference from DPS
-        for m in ("csop-lfa", CONTROL):
-            r = rows[m]
-            lines.append(f"\n{m}: q_fp - DPS {r['q_fp'] - d['q_fp']:+.4g}, of which S_fp tau_eff - DPS's "
-                         f"{r['S_fp tau_eff'] - d['S_fp tau_eff']:+.4g}; q_p^2 - DPS {r['q_p^2'] - d['q_p^2']:+.4g}, "
-                         f"budget (S_p tau/2 + half the q_fp difference) "
-                         f"{r['S_p tau/2'] - d['S_p tau/2'] + (r['q_fp'] - d['q_fp']) / 2:+.4g}")
+        parts = {m: decompose(r, d) for m, r in rows.items()}
+        fp_keys, p_keys = list(next(iter(parts.values()))["q_fp parts"]), list(next(iter(parts.values()))["q_p^2 parts"])
+        lines += [f"\ncase {c}: the differences from DPS taken apart by the budgets [% of DPS's q_fp, q_p^2]\n",
+                  "| cloud | q_fp | " + " | ".join(fp_keys) + " | q_p^2 | " + " | ".join(p_keys) + " |",
+                  "|---" * (3 + len(fp_keys) + len(p_keys)) + "|"]
+        for m, x in parts.items():
+            lines.append(f"| {m} | {x['q_fp']:+.1f} | " + " | ".join(f"{v:+.1f}" for v in x["q_fp parts"].values())
+                         + f" | {x['q_p^2']:+.1f} | " + " | ".join(f"{v:+.1f}" for v in x["q_p^2 parts"].values())
+                         + " |")
     return "\n".join(lines)
 
 
