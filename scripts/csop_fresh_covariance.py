@@ -185,7 +185,8 @@ def main(argv=None) -> None:
                 pct = lambda k, ref: f"{100 * (r[k][0] / ref - 1):+.2f} +- {100 * r[k][1] / ref:.2f}"  # noqa: E731
                 src = 100 * r["S_fp"][0] * a.tau * h / ref_fp
                 clo = 100 * (r["closure"][0] - base["closure"][0]) / ref_fp
-                print(f"| {process} | {partner} | {selection} | {pct('q_fp', ref_fp)} | {pct('q_p^2', ref_p)} | "
+                label = selection.replace("|", "\\|")  # a markdown table cell
+                print(f"| {process} | {partner} | {label} | {pct('q_fp', ref_fp)} | {pct('q_p^2', ref_p)} | "
                       f"{src:+.2f} | {clo:+.2f} +- {100 * math.hypot(r['closure'][1], base['closure'][1]) / ref_fp:.2f}"
                       f" | {r['f_c'][0]:.1f} |")
 
