@@ -57,7 +57,7 @@ def main(argv=None) -> None:
             cells.append(f"{_f(x)} -> {_f(y)}" + (f" ({_f(r)})" if _num(r) else ""))
         print(f"| `{key}`" + (f" (`{ref}`)" if ref else "") + " | " + " | ".join(cells) + " |")
     print(f"\nStochastic clouds against DPS, {a.names[0]} -> {a.names[1]} [%]:\n")
-    print("| case | model | " + " | ".join(f"`{k}`" for k in VERSUS) + " |")
+    print("| case | model | " + " | ".join("`" + k.replace("|", "\\|") + "`" for k in VERSUS) + " |")  # a table cell
     print("|---|---" + "|---" * len(VERSUS) + "|")
     for k in cases:
         for model in ("sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa"):
