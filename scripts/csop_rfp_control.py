@@ -73,14 +73,17 @@ def build(main_run: Path, scale: str, flow: str) -> dict:
 
 
 def _row(a: dict) -> dict:
+    from stocoll.report import budget_terms
+
     nan = math.nan
-    tau, eta = a.get("tau_fp_f", nan), a.get("eta_r", nan)
+    eta = a.get("eta_r", nan)
     h = eta / (1 + eta)
-    s_fp, s_p = a.get("collision_source_qfp", nan), a.get("collision_source_qp2", nan)
+    b = budget_terms(a)  # the report's budget table
     r = {"q_p^2": a["q_p2"], "R_fp": a["r_fp"], "R_fp^coll": a.get("r_fp_coll", nan),
          "f_c": a.get("collision_frequency", nan), "|w|": a.get("mean_relative_velocity", nan),
          "R_pp": a.get("r_pp", nan), "q_fp": a["q_fp"], "q_f@p^2": a["q_fatp2"], "h": h,
-         "S_fp": s_fp, "S_p": s_p, "S_fp tau_eff": s_fp * tau * h, "S_p tau/2": s_p * tau / 2}
+         "S_fp": b["S_fp [m^2/s^3]"], "S_p": b["S_p [m^2/s^3]"], "S_fp tau_eff": b["S_fp tau_eff"],
+         "S_p tau/2": b["S_p tau/2"]}
     # what the linear-drag budgets leave over (see the report's budget table): q_fp = h (2 q_f@p^2 + S_fp tau),
     # q_p^2 = q_fp/2 + S_p tau/2
     r["closure_fp"] = r["q_fp"] - h * 2 * r["q_f@p^2"] - r["S_fp tau_eff"]

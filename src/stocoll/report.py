@@ -262,15 +262,22 @@ def table_rows(run: dict) -> list[dict]:
         # the collisions in the budgets (statistics/collisions.py): with linear drag of time tau = tau_fp^F,
         # dq_p^2/dt = (q_fp - 2 q_p^2)/tau + S_p and dq_fp/dt = (2 q_f@p^2 - q_fp)/tau - q_fp/tau_f@p^t + S_fp,
         # so in a steady state q_p^2 - q_fp/2 = S_p tau/2 and S_fp moves q_fp by S_fp tau eta_r/(1 + eta_r)
-        s_fp, s_p = a.get("collision_source_qfp"), a.get("collision_source_qp2")
-        tau, eta = a.get("tau_fp_f"), a.get("eta_r")
-        r["S_fp [m^2/s^3]"], r["S_p [m^2/s^3]"] = s_fp, s_p
-        r["q_p^2 - q_fp/2"] = (a["q_p2"] - a["q_fp"] / 2) if "q_p2" in a and "q_fp" in a else math.nan
-        r["S_p tau/2"] = s_p * tau / 2 if _all_finite(s_p, tau) else math.nan
-        r["S_fp tau_eff"] = s_fp * tau * eta / (1 + eta) if _all_finite(s_fp, tau, eta) else math.nan
+        r.update(budget_terms(a))
     order = {m: i for i, m in enumerate(ALL_MODELS)}
     rows.sort(key=lambda r: (list(CASES.values()).index(r["case"]), order[r["model"]]))
     return rows
+
+
+def budget_terms(a: dict) -> dict[str, float]:
+    """The collision terms of a cloud's linear-drag budgets from its time averages ``a`` (:func:`averages`):
+    ``S_fp``, ``S_p`` [m^2/s^3], ``S_p tau/2`` against ``q_p^2 - q_fp/2``, and ``S_fp tau_eff`` with
+    ``tau_eff = tau eta_r/(1 + eta_r)`` [m^2/s^2]; NaN where an input is missing."""
+    s_fp, s_p = a.get("collision_source_qfp"), a.get("collision_source_qp2")
+    tau, eta = a.get("tau_fp_f"), a.get("eta_r")
+    return {"S_fp [m^2/s^3]": s_fp, "S_p [m^2/s^3]": s_p,
+            "q_p^2 - q_fp/2": (a["q_p2"] - a["q_fp"] / 2) if "q_p2" in a and "q_fp" in a else math.nan,
+            "S_p tau/2": s_p * tau / 2 if _all_finite(s_p, tau) else math.nan,
+            "S_fp tau_eff": s_fp * tau * eta / (1 + eta) if _all_finite(s_fp, tau, eta) else math.nan}
 
 
 def _all_finite(*values) -> bool:
