@@ -11,7 +11,7 @@ number (130 for Ctrl-C).
     stocoll presets
     stocoll plot RUN_DIR
     stocoll reproduce [--scale full|reduced|smoke] [--cases I,II,III,IV] [--coupling one-way|two-way]
-                      [--models paper|all|LIST] [--flow paper|calibrated] [--output DIR]
+                      [--models paper|all|LIST] [--flow paper|calibrated|table3] [--output DIR]
     stocoll report RUN_DIR [RUN_DIR ...] [--sweep FILE] [--output DIR]
 """
 
@@ -214,9 +214,10 @@ def plot(run_dir):
 @click.option("--models", default="paper", show_default=True,
               help="Comma-separated collision models of each case: 'paper' (dps, sop-lfa, sop-gfa, csop-lfa, "
                    "csop-gfa), 'all' (those, neighbour-lfa and pairs-lfa), or a list of them.")
-@click.option("--flow", type=click.Choice(["paper", "calibrated"]), default="paper", show_default=True,
+@click.option("--flow", type=click.Choice(["paper", "calibrated", "table3"]), default="paper", show_default=True,
               help="paper: the hit preset's forcing; calibrated: hit-calibrated's, whose unstated forcing settings "
-                   "give the longest Lagrangian time of the fluid seen within the paper's band.")
+                   "give the longest Lagrangian time of the fluid seen within the paper's band; table3: "
+                   "hit-table3's, chosen between the two so that DPS gives Table 3's R_fp.")
 @click.option("--progress/--no-progress", default=None)
 @click.option("-v", "--verbose", is_flag=True)
 def reproduce(scale, cases, run_dir, coupling, models, flow, progress, verbose):

@@ -31,8 +31,9 @@ MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")  # the paper's
 VARIANTS = ("neighbour-lfa", "pairs-lfa")
 ALL_MODELS = MODELS + VARIANTS
 # the flow presets a reproduction runs on: the paper's Table 1 with our choices for its unstated forcing
-# settings (``hit``), or those settings calibrated on the Lagrangian time of the fluid seen (``hit-calibrated``)
-FLOWS = {"paper": "hit", "calibrated": "hit-calibrated"}
+# settings (``hit``), those settings calibrated on the Lagrangian time of the fluid seen (``hit-calibrated``),
+# or chosen between the two so that DPS gives Table 3's R_fp (``hit-table3``)
+FLOWS = {"paper": "hit", "calibrated": "hit-calibrated", "table3": "hit-table3"}
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,7 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
     ``'pairs-lfa'``, which take their partners from the real particles and so the local ``n_p`` in every
     case); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
     stochastic clouds instead of the on-line estimate; ``flow``: a name of ``FLOWS`` (``'paper'``: the
-    ``hit`` preset's forcing, ``'calibrated'``: ``hit-calibrated``'s).
+    ``hit`` preset's forcing, ``'calibrated'``: ``hit-calibrated``'s, ``'table3'``: ``hit-table3``'s).
     """
     from .config import load_config
     from .config.loading import config_to_dict

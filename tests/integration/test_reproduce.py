@@ -150,9 +150,10 @@ def test_two_way_reproduction_runs_each_model_in_its_own_flow(tmp_path):
     assert (out / "caseI-sop-lfa" / "summary.json").stat().st_mtime_ns == done  # finished runs are skipped
 
 
-def test_the_calibrated_flow_changes_the_forcing_only():
-    """``--flow calibrated`` runs the cases on the ``hit-calibrated`` forcing; every other setting is the
-    reproduction's, and an unknown flow is refused by name."""
+def test_the_calibrated_flows_change_the_forcing_only():
+    """``--flow calibrated`` runs the cases on the ``hit-calibrated`` forcing, ``--flow table3`` on
+    ``hit-table3``'s (between it and ``hit``); every other setting is the reproduction's, and an unknown
+    flow is refused by name."""
     import pytest
 
     from stocoll.config import load_config
@@ -167,10 +168,15 @@ def test_the_calibrated_flow_changes_the_forcing_only():
     same = {k for k in paper if k not in ("forcing", "name", "description")}
     assert all(calibrated[k] == paper[k] for k in same)
     assert calibrated["name"] == "reproduce-full-calibrated"
-    with pytest.raises(ValueError, match="flow 'wavy': must be one of paper, calibrated"):
+    table3 = build_config("full", flow="table3")
+    between = config_to_dict(load_config("hit-table3"))["forcing"]
+    assert table3["forcing"] == between and between["correlation_time"] == 0.208
+    assert preset["spectrum_exponent"] < between["spectrum_exponent"] < paper["forcing"]["spectrum_exponent"]
+    assert all(table3[k] == paper[k] for k in same)
+    with pytest.raises(ValueError, match="flow 'wavy': must be one of paper, calibrated, table3"):
         build_config("full", flow="wavy")
     r = CliRunner().invoke(main, ["reproduce", "--flow", "wavy"])
-    assert r.exit_code != 0 and "'wavy' is not one of 'paper', 'calibrated'" in r.output
+    assert r.exit_code != 0 and "'wavy' is not one of 'paper', 'calibrated', 'table3'" in r.output
 
 
 def test_the_real_partner_variants_join_a_reproduction_when_asked_for():
