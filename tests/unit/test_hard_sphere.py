@@ -5,6 +5,7 @@ import pytest
 from numba import njit
 
 from stocoll.collisions import collide_pair, contact_time
+from stocoll.collisions.hard_sphere import may_touch
 
 
 @njit
@@ -83,6 +84,45 @@ def test_contact_time_edge_cases():
     # grazing at a large distance: the stable formula keeps full precision
     t = _contact(np.array([1.0, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]), d, 2.0)
     assert t == pytest.approx(1.0 - d, rel=1e-14)
+
+
+@njit
+def _screened(r, w, d, h):
+    """may_touch and contact_time of every pair (rows of r, w)."""
+    n = r.shape[0]
+    may = np.empty(n, dtype=np.bool_)
+    t = np.empty(n)
+    for p in range(n):
+        a = (r[p, 0], r[p, 1], r[p, 2])
+        b = (w[p, 0], w[p, 1], w[p, 2])
+        may[p] = may_touch(a, b, d, h)
+        t[p] = contact_time(a, b, d, h)
+    return may, t
+
+
+def test_the_cheap_screen_rules_out_only_pairs_that_do_not_touch():
+    """``may_touch`` is a necessary condition of a contact: over a million random pairs around the contact
+    distance (the DPS scan's neighbours: gaps up to a diameter, relative velocities of a fifth of a diameter
+    per horizon per component), none it rules out has a contact time, every contact passes it, and it rules
+    out every pair beyond reach in the horizon, most of them, which is what it is for."""
+    rng = np.random.default_rng(7)
+    d, h, n = 1e-3, 1.0, 1_000_000
+    direction = rng.standard_normal((n, 3))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    r = direction * rng.uniform(0.5 * d, 2.0 * d, n)[:, None]
+    w = rng.standard_normal((n, 3)) * 0.2 * d / h
+    # and pairs that graze the contact distance at the horizon, where round-off could matter
+    graze = rng.random(n) < 0.1
+    t_end = r + w * h
+    r[graze] -= t_end[graze] - direction[graze] * d * (1.0 + rng.uniform(-1e-9, 1e-9, graze.sum()))[:, None]
+    may, t = _screened(r, w, d, h)
+    touches = t >= 0.0
+    assert touches.sum() > 10_000 and not np.any(touches & ~may)
+    # beyond reach: |r|^2 - 2 |r| |w| h above d^2 bounds the screen's test from below (r.w >= -|r||w|)
+    rn, wn = np.linalg.norm(r, axis=1), np.linalg.norm(w, axis=1)
+    beyond = rn**2 - 2.0 * rn * wn * h > 1.01 * d**2
+    assert beyond.mean() > 0.3 and not may[beyond].any()
+    assert (~may).mean() > 0.5
 
 
 def test_dps_substep_with_unequal_spheres_gives_the_head_on_solution():

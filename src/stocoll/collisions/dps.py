@@ -39,7 +39,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .hard_sphere import collide_pair, contact_time
+from ..particles.kernels import _local
+from .hard_sphere import collide_pair, contact_time, may_touch
 
 #: cells are sized for displacements up to this multiple of the largest one before collisions
 DISPLACEMENT_MARGIN = 2.0
@@ -136,7 +137,8 @@ def _scan_sorted(sx, su, sr, order, start, length, dt, nc, counts, ev_t, ev_q, f
                 di, dj, k_lo, k_hi = 0, 0, 0, 1
             else:
                 di, dj, k_lo, k_hi = (0, 1, -1, 1) if row == 1 else (1, row - 3, -1, 1)
-            rowbase = (((i + di) % nc) * nc + (j + dj) % nc) * nc
+            # the cell indices wrapped by comparisons: an integer modulo costs tens of cycles, per row
+            rowbase = (_local(i + di, 0, nc, nc) * nc + _local(j + dj, 0, nc, nc)) * nc
             first = k + k_lo
             last = k + k_hi
             # the cells first..last of the row as at most two runs that do not wrap: each one range of slots
@@ -155,8 +157,13 @@ def _scan_sorted(sx, su, sr, order, start, length, dt, nc, counts, ev_t, ev_q, f
                     r0 = _min_image(sx[0, b] - x[0], length)
                     r1 = _min_image(sx[1, b] - x[1], length)
                     r2 = _min_image(sx[2, b] - x[2], length)
-                    t = contact_time((r0, r1, r2), (su[0, b] - w[0], su[1, b] - w[1], su[2, b] - w[2]), ra + sr[b],
-                                     dt)
+                    w0 = su[0, b] - w[0]
+                    w1 = su[1, b] - w[1]
+                    w2 = su[2, b] - w[2]
+                    dist = ra + sr[b]
+                    if not may_touch((r0, r1, r2), (w0, w1, w2), dist, dt):
+                        continue
+                    t = contact_time((r0, r1, r2), (w0, w1, w2), dist, dt)
                     if t >= 0.0:
                         if fill_all or found < EVENTS_PER_PARTICLE:
                             ev_t[base + found] = t
@@ -299,11 +306,11 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, radius, dt, mass, restituti
             c1 = min(int(x0[1, m] / side), nc - 1)
             c2 = min(int(x0[2, m] / side), nc - 1)
             for a in range(-1, 2):
-                ia = (c0 + a) % nc
+                ia = _local(c0 + a, 0, nc, nc)
                 for b in range(-1, 2):
-                    jb = (c1 + b) % nc
+                    jb = _local(c1 + b, 0, nc, nc)
                     for c in range(-1, 2):
-                        cc = (ia * nc + jb) * nc + (c2 + c) % nc
+                        cc = (ia * nc + jb) * nc + _local(c2 + c, 0, nc, nc)
                         for slot in range(start[cc], start[cc + 1]):
                             o = order[slot]
                             if o != m:

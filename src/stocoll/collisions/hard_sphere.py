@@ -42,6 +42,25 @@ def collide_pair(v1, v2, k, m1, m2, restitution):
 TANGENTIAL = 1e-9
 
 
+#: relative margin on the squared contact distance in :func:`may_touch`, far above round-off (1e-16) so a
+#: pair it rules out is one :func:`contact_time` rules out too, and far below any physical gap
+MAY_TOUCH_MARGIN = 1e-6
+
+
+@njit(cache=True, inline="always")
+def may_touch(r, w, distance, horizon):
+    """False when two spheres moving apart by ``r + w t`` cannot touch in ``[0, horizon]``: a cheap test
+    before :func:`contact_time`, with one branch that far pairs take alike.
+
+    ``|r + w t|^2 = |r|^2 + 2 (r.w) t + |w|^2 t^2 >= |r|^2 + 2 min(r.w, 0) horizon`` for ``t`` in
+    ``[0, horizon]``; when that bound exceeds ``distance^2`` (with the relative margin
+    ``MAY_TOUCH_MARGIN``), :func:`contact_time` returns -1, so skipping it changes no result.
+    """
+    b = r[0] * w[0] + r[1] * w[1] + r[2] * w[2]
+    rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    return rr + 2.0 * min(b, 0.0) * horizon <= (1.0 + MAY_TOUCH_MARGIN) * distance * distance
+
+
 @njit(cache=True, inline="always")
 def contact_time(r, w, distance, horizon):
     """Time in ``[0, horizon]`` at which two spheres moving apart by ``r + w t`` first touch, or -1.

@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..particles.kernels import _local
+
 #: separations in units of d_p: 0 .. 4 in steps of 0.05 (the first bin beyond contact is [1, 1.05))
 R_EDGES = np.linspace(0.0, 4.0, 81)
 #: radial relative velocity at contact [m/s]
@@ -99,7 +101,8 @@ def pair_histograms(x, v, centres, length, diameter, r_edges, wr_edges, contact_
             for di in range(-1, 2):
                 for dj in range(-1, 2):
                     for dk in range(-1, 2):
-                        c = (((i + di) % nc) * nc + (j + dj) % nc) * nc + (k + dk) % nc
+                        c = ((_local(i + di, 0, nc, nc) * nc + _local(j + dj, 0, nc, nc)) * nc
+                             + _local(k + dk, 0, nc, nc))
                         for s in range(start[c], start[c + 1]):
                             q = order[s]
                             if q == p:
