@@ -26,6 +26,8 @@ from stocoll.kernels import NUMBA
 from stocoll.particles import StepContext
 from stocoll.particles import kernels as K
 
+from limits import report as limits_report  # noqa: E402  (same directory)
+from limits import triad_bandwidth  # noqa: E402
 from particles import DT, D, L, case_cloud, field  # noqa: E402  (same directory)
 
 SUBSTEPS = 10
@@ -42,15 +44,15 @@ def sweep(u, count: int, steps: int) -> dict[str, float]:
             a[...] = b
 
     def none_step(step):
-        K.advance(c.x, c.v, c.uf, u, 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, SUBSTEPS, K.TRICUBIC,
-                  K.SCHILLER_NAUMANN, K.VERLET)
+        K.advance(c.x, c.v, c.uf, u, K.whole_frame(64), 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, SUBSTEPS,
+                  K.TRICUBIC, K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
 
     def dps_step(step):
         for _ in range(SUBSTEPS):
             w = ws.ensure(c.count)
             np.copyto(w.x0, c.x)
-            K.advance(c.x, c.v, c.uf, u, 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, 1, K.TRICUBIC,
-                      K.SCHILLER_NAUMANN, K.VERLET)
+            K.advance(c.x, c.v, c.uf, u, K.whole_frame(64), 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, 1,
+                      K.TRICUBIC, K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
             collide_substep(w.x0, c.x, c.v, D, L, DT, workspace=w)
 
     runners = {"none": none_step, "dps": dps_step}
@@ -91,6 +93,7 @@ def main(argv=None):
 
     machine = f"{_cpu_name()}, {numba.get_num_threads()} threads"
     print(f"machine: {machine}, numba {numba.__version__}")
+    print(limits_report(triad_bandwidth()))
     u = field(64)
     result = {"counts": args.counts, "machine": machine, "substeps": SUBSTEPS,
               "seconds_per_iteration": {m: [] for m in MODELS}}

@@ -74,7 +74,7 @@ def rate(cloud, u, scheme: int, integrator: int, substeps=10) -> float:
     def call():
         cloud.x[...], cloud.v[...], cloud.uf[...] = x0, v0, f0
         K.advance(cloud.x, cloud.v, cloud.uf, u, K.whole_frame(n), n / L, L, cloud.inv_tau_stokes, cloud.re_coef, DT, substeps,
-                  scheme, K.SCHILLER_NAUMANN, integrator)
+                  scheme, K.SCHILLER_NAUMANN, integrator, K.NO_GRAVITY, K.NO_IMPULSE)
 
     t_copy = best_time(lambda: (np.copyto(cloud.x, x0), np.copyto(cloud.v, v0), np.copyto(cloud.uf, f0)))
     t = best_time(call) - t_copy

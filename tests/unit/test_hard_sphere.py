@@ -141,3 +141,36 @@ def test_dps_substep_with_unequal_spheres_gives_the_head_on_solution():
     np.testing.assert_allclose(x1[0], [0.37 - 7 / 9 * 0.03, 0.4 + 2 / 9 * 0.03], rtol=1e-12)
     with pytest.raises(ValueError, match=r"diameter has shape \(3,\), expected one value or \(2,\)"):
         dps_substep(x0, x0, v, diameter=np.ones(3) * 0.01, box_length=1.0, dt=dt)
+
+
+def test_the_cell_sort_is_the_stable_sort_by_cell_on_any_thread_count():
+    """``sort_cells`` gives what a stable sort by cell gives: particles by cell, by index within a cell, the
+    cells' first slots, and the copies in that order; on 1 and 2 threads."""
+    import numba
+
+    from stocoll.collisions import dps
+
+    rng = np.random.default_rng(3)
+    n, length = 20_000, 1.0
+    x0 = rng.random((3, n)) * length
+    x0[:, :50] = x0[:, 50:100]  # some particles sharing a cell
+    u = rng.standard_normal((3, n))
+    ws = dps.Workspace().ensure(n)
+    ws.radius[:] = rng.random(n)
+    nc = 23  # slabs of unequal sizes, not a power of two
+    ws.start = np.empty(nc**3 + 1, dtype=np.int64)
+    side = length / nc
+    idx = np.minimum((x0 / side).astype(np.int64), nc - 1)
+    cell = (idx[0] * nc + idx[1]) * nc + idx[2]
+    expected = np.argsort(cell, kind="stable")
+    starts = np.searchsorted(cell[expected], np.arange(nc**3 + 1))
+    threads = numba.get_num_threads()
+    try:
+        for t in sorted({1, threads}):
+            numba.set_num_threads(t)
+            dps.sort_cells(x0, u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su, ws.sr)
+            assert np.array_equal(ws.order, expected) and np.array_equal(ws.start, starts)
+            assert np.array_equal(ws.sx, x0[:, expected]) and np.array_equal(ws.su, u[:, expected])
+            assert np.array_equal(ws.sr, ws.radius[expected])
+    finally:
+        numba.set_num_threads(threads)

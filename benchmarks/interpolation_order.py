@@ -1,0 +1,128 @@
+"""What bounds the tricubic interpolation: the shipped kernel against the same stencil summed in another order.
+
+    python benchmarks/interpolation_order.py [--count 625000] [--repeats 10]
+
+The shipped kernel (:func:`stocoll.particles.kernels.tricubic`) sums its 64
+stencil points in one fixed order, ``r += (w_x w_y w_z) u`` point by point,
+which is what keeps every result bit-identical between releases and thread
+counts. Timed against it, in the same run and on the same cell-sorted
+particles of a 64^3 field: the trilinear kernel (8 points), and two throw-away
+tricubic kernels that sum in another order, which the shipped one may not:
+the 4 points along the last axis first (a short dependency chain, four
+independent sums per row), with and without fused multiply-adds. Prints
+interpolations per second per thread count, the largest difference from the
+shipped kernel over the field's rms, and the triad bandwidth measured in the
+same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from stocoll.particles import kernels as K
+
+from limits import report as limits_report  # noqa: E402  (same directory)
+from limits import triad_bandwidth  # noqa: E402
+
+
+@njit(inline="always")
+def tricubic_last_axis_first(u, x0, x1, x2, inv_dx, frame):
+    """The tricubic stencil summed along the last axis first, rows weighted after (throw-away)."""
+    n = frame[0]
+    m0, m1, m2 = u.shape[1], u.shape[2], u.shape[3]
+    i, tx = K._cell(x0, inv_dx, n)
+    j, ty = K._cell(x1, inv_dx, n)
+    k, tz = K._cell(x2, inv_dx, n)
+    wx = K._lagrange4(tx)
+    wy = K._lagrange4(ty)
+    z0, z1, z2, z3 = K._lagrange4(tz)
+    k0 = K._local(k - 1, frame[3], m2, n)
+    k1 = K._local(k, frame[3], m2, n)
+    k2 = K._local(k + 1, frame[3], m2, n)
+    k3 = K._local(k + 2, frame[3], m2, n)
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    for a in range(4):
+        ia = K._local(i + a - 1, frame[1], m0, n)
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for b in range(4):
+            jb = K._local(j + b - 1, frame[2], m1, n)
+            wb = wy[b]
+            s0 += wb * ((z0 * u[0, ia, jb, k0] + z1 * u[0, ia, jb, k1]) + (z2 * u[0, ia, jb, k2] + z3 * u[0, ia, jb, k3]))
+            s1 += wb * ((z0 * u[1, ia, jb, k0] + z1 * u[1, ia, jb, k1]) + (z2 * u[1, ia, jb, k2] + z3 * u[1, ia, jb, k3]))
+            s2 += wb * ((z0 * u[2, ia, jb, k0] + z1 * u[2, ia, jb, k1]) + (z2 * u[2, ia, jb, k2] + z3 * u[2, ia, jb, k3]))
+        r0 += wx[a] * s0
+        r1 += wx[a] * s1
+        r2 += wx[a] * s2
+    return r0, r1, r2
+
+
+def _every(kernel, fastmath=False):
+    @njit(parallel=True, fastmath=fastmath)
+    def run(u, frame, x, inv_dx, out):
+        for p in prange(x.shape[1]):
+            r = kernel(u, x[0, p], x[1, p], x[2, p], inv_dx, frame)
+            out[0, p] = r[0]
+            out[1, p] = r[1]
+            out[2, p] = r[2]
+    return run
+
+
+KERNELS = {
+    "tricubic, shipped order": _every(K.tricubic),
+    "tricubic, last axis first": _every(tricubic_last_axis_first),
+    "tricubic, last axis first + FMA": _every(tricubic_last_axis_first, {"contract"}),
+    "trilinear, shipped": _every(K.trilinear),
+}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--count", type=int, default=625_000)
+    ap.add_argument("--repeats", type=int, default=10)
+    args = ap.parse_args(argv)
+    from stocoll.simulation import _cpu_name
+
+    threads = numba.get_num_threads()
+    print(f"machine: {_cpu_name()}, numba {numba.__version__}, {threads} threads")
+    print(limits_report(triad_bandwidth()))
+    n, length = 64, 0.128
+    rng = np.random.default_rng(1)
+    u = rng.standard_normal((3, n, n, n))
+    x = rng.random((3, args.count)) * length
+    x = np.ascontiguousarray(x[:, _cell_sorted(x, n, length)])
+    frame = K.whole_frame(n)
+    out = {name: np.empty((3, args.count)) for name in KERNELS}
+    for name, f in KERNELS.items():
+        f(u, frame, x, n / length, out[name])
+    ref = out["tricubic, shipped order"]
+    for t in sorted({1, threads}):
+        numba.set_num_threads(t)
+        best = dict.fromkeys(KERNELS, np.inf)
+        for _ in range(args.repeats):
+            for name, f in KERNELS.items():
+                s = time.perf_counter()
+                f(u, frame, x, n / length, out[name])
+                best[name] = min(best[name], time.perf_counter() - s)
+        print(f"{args.count} cell-sorted points, 64^3 field, {t} thread(s), best of {args.repeats}:")
+        for name in KERNELS:
+            diff = "" if name.startswith("trilinear") else \
+                f"   max |difference| / rms {np.abs(out[name] - ref).max() / ref.std():.1e}"
+            print(f"  {name:34s} {args.count / best[name] / 1e6:7.1f} M/s{diff}")
+
+
+def _cell_sorted(x, n, length):
+    c = (x * (n / length)).astype(np.int64)
+    return np.argsort((c[0] * n + c[1]) * n + c[2], kind="stable")
+
+
+if __name__ == "__main__":
+    main()
