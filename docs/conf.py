@@ -47,7 +47,7 @@ source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 root_doc = "index"
 exclude_patterns = ["_build", "_templates", "Thumbs.db", ".DS_Store", "auto_examples/*.ipynb", "auto_examples/*.py",
                     "auto_examples/*.zip", "auto_examples/*.json", "auto_examples/*.md5",
-                    "validation/reproduce-full/report.html",
+                    "validation/reproduce-full/report.html", "validation/reproduce-table3/report.html",
                     "**/sg_execution_times.rst"]
 
 # MyST: $...$ and $$...$$ maths, heading anchors for links within and between pages
