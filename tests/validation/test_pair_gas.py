@@ -34,9 +34,8 @@ def config(**stochastic):
                                                **stochastic))
 
 
-@pytest.fixture(scope="module")
-def gas():
-    sc = COLLISION_MODELS["pairs"].from_config(config())
+def run(**stochastic):
+    sc = COLLISION_MODELS["pairs"].from_config(config(**stochastic))
     cloud = make_cloud(N, L, D, 1000.0, 1, name="gas", mover=Mover("stokes", "trilinear", "verlet"), collisions=sc)
     rng = np.random.default_rng(1)
     cloud.x[...] = rng.random((3, N)) * L
@@ -54,23 +53,51 @@ def gas():
     return cloud, st, p0, e0
 
 
-def test_the_frequency_is_the_cell_kinetic_rate(gas):
-    cloud, st, _, _ = gas
+@pytest.fixture(scope="module")
+def gas():
+    return run()
+
+
+def expected_rate(g0: float = 1.0) -> float:
+    """The algorithm's exact rate per particle [1/s]: Poisson counts of the others in a cell, the chance to be
+    in a pair, the Maxwell average of the acceptance with ``kappa`` scaled by ``g0``."""
     dtp = DT / SUBSTEPS
     vc = (L / GRID) ** 3
     lam = (N - 1) * vc / L**3
     chi = stats.chi(3, scale=math.sqrt(2))
-    kappa = math.pi * D**2 * dtp / vc
+    kappa = g0 * math.pi * D**2 * dtp / vc
     p = 0.0
     for others in range(1, int(lam + 15 * math.sqrt(lam))):
         nc = others + 1
         q = 2 * (nc // 2) / nc
         p += stats.poisson.pmf(others, lam) * q * chi.expect(lambda w: -np.expm1(-kappa * others / q * w))
+    return p / dtp
+
+
+def test_the_frequency_is_the_cell_kinetic_rate(gas):
+    cloud, st, _, _ = gas
+    dtp = DT / SUBSTEPS
     f = 2 * st.total / (N * STEPS * DT)  # two particles collide in a pair's collision
     assert st.total > 50_000
-    assert f == pytest.approx(p / dtp, rel=4 / math.sqrt(2 * st.total))
+    assert f == pytest.approx(expected_rate(), rel=4 / math.sqrt(2 * st.total))
     kinetic = math.pi * D**2 * (N - 1) / L**3 * math.sqrt(8 / math.pi) * math.sqrt(2)
     assert f == pytest.approx(kinetic, rel=4 / math.sqrt(2 * st.total) + kinetic * dtp)
+
+
+def test_the_enskog_factor_raises_the_rate_to_the_dense_gas_rate():
+    """With ``g0 = "carnahan_starling"`` the acceptance carries Enskog's factor for the excluded volume of a
+    dense hard-sphere gas, ``g_CS = (1 - alpha/2)/(1 - alpha)^3`` at the cloud's volume fraction (1.14 here):
+    the rate is the algorithm's expectation with that factor, within 4 standard errors, and so the dense
+    gas's kinetic rate ``g_CS pi d^2 n <|w|>``, not the dilute one."""
+    _, st, _, _ = run(g0="carnahan_starling")
+    alpha = N * math.pi * D**3 / 6 / L**3
+    g_cs = (1 - alpha / 2) / (1 - alpha) ** 3
+    f = 2 * st.total / (N * STEPS * DT)
+    tol = 4 / math.sqrt(2 * st.total)
+    assert g_cs > 1 + 10 * tol  # the factor is resolved
+    assert f == pytest.approx(expected_rate(g_cs), rel=tol)
+    kinetic = g_cs * math.pi * D**2 * (N - 1) / L**3 * math.sqrt(8 / math.pi) * math.sqrt(2)
+    assert f == pytest.approx(kinetic, rel=tol + kinetic * DT / SUBSTEPS)
 
 
 def test_every_collision_keeps_momentum_and_energy(gas):
