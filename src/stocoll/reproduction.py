@@ -27,9 +27,13 @@ __all__ = ["Scale", "build_config", "build_two_way_configs"]
 CASES = {"I": "caseI", "II": "caseII", "III": "caseIII", "IV": "caseIV"}
 MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")  # the paper's
 # beyond the paper, run when asked for: the LFA with a real neighbour as the partner (collisions.neighbour),
-# and random pairs of each grid cell updated together (collisions.pairs)
-VARIANTS = ("neighbour-lfa", "pairs-lfa")
+# random pairs of each grid cell updated together (collisions.pairs), and those pairs with Enskog's factor
+# for the excluded volume, the Carnahan-Starling g0 at the cloud's volume fraction (pairs-lfa-cs)
+VARIANTS = ("neighbour-lfa", "pairs-lfa", "pairs-lfa-cs")
 ALL_MODELS = MODELS + VARIANTS
+# model -> (collision model, frequency algorithm, further stochastic settings), for every model but DPS
+MODEL_SETTINGS = {**{m: (*m.split("-"), {}) for m in ALL_MODELS if m.count("-") == 1 and m != "dps"},
+                  "pairs-lfa-cs": ("pairs", "lfa", {"g0": "carnahan_starling"})}
 # the flow presets a reproduction runs on: the paper's Table 1 with our choices for its unstated forcing
 # settings (``hit``), those settings calibrated on the Lagrangian time of the fluid seen (``hit-calibrated``),
 # or chosen between the two so that DPS gives Table 3's R_fp (``hit-table3``)
@@ -66,8 +70,9 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
 
     ``scale``: a name of ``SCALES`` (``'full'``, ``'reduced'``, ``'smoke'``) or a :class:`Scale` of one's own;
     ``cases``: subset of 'I'..'IV'; ``models``: subset of ``ALL_MODELS`` (the paper's ``MODELS``: ``'dps'``,
-    ``'sop-lfa'``, ``'sop-gfa'``, ``'csop-lfa'``, ``'csop-gfa'``; and ``VARIANTS``: ``'neighbour-lfa'`` and
-    ``'pairs-lfa'``, which take their partners from the real particles and so the local ``n_p`` in every
+    ``'sop-lfa'``, ``'sop-gfa'``, ``'csop-lfa'``, ``'csop-gfa'``; and ``VARIANTS``: ``'neighbour-lfa'``,
+    ``'pairs-lfa'`` and ``'pairs-lfa-cs'`` (the pairs with the Carnahan–Starling ``g0``), which take their
+    partners from the real particles and so the local ``n_p`` in every
     case); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
     stochastic clouds instead of the on-line estimate; ``flow``: a name of ``FLOWS`` (``'paper'``: the
     ``hit`` preset's forcing, ``'calibrated'``: ``hit-calibrated``'s, ``'table3'``: ``hit-table3``'s).
@@ -108,12 +113,12 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
         for model in models:
             c = {**cloud, "name": f"{cloud['name']}-{model}"}
             if model != "dps":
-                kind, freq = model.split("-")
+                kind, freq, extra = MODEL_SETTINGS[model]
                 c["collisions"] = kind
                 local = dense or kind in ("neighbour", "pairs")  # their partners are local by construction
                 c["stochastic"] = {"frequency": freq, "number_density": "local" if local else "global",
                                    "rpp_model": "sommerfeld",
-                                   "start_step": SMOKE_START_STEP if scale == "smoke" else 100}
+                                   "start_step": SMOKE_START_STEP if scale == "smoke" else 100, **extra}
                 if scale == "smoke" and kind not in ("neighbour", "pairs"):  # after 5 steps the particles still move with the fluid
                     c["stochastic"]["covariance"] = "project"
                     # 400 particles in 4096 cells: the local n_p would be noise

@@ -194,6 +194,11 @@ def test_the_real_partner_variants_join_a_reproduction_when_asked_for():
             c = clouds[f"{case}-{model}"]
             assert c.collisions == kind and c.stochastic.number_density == "local"
             assert c.stochastic.start_step == 100 and split_name(c.name) == (case, model)
+    for case in ("caseI", "caseIV"):  # the pairs with Enskog's factor: the same but g0
+        c, plain = clouds[f"{case}-pairs-lfa-cs"], clouds[f"{case}-pairs-lfa"]
+        assert c.stochastic.g0 == "carnahan_starling" and plain.stochastic.g0 == "one"
+        assert c.model_copy(update={"name": plain.name, "stochastic": plain.stochastic}) == plain
+        assert c.stochastic.model_copy(update={"g0": "one"}) == plain.stochastic
     assert clouds["caseIV-csop-lfa"].stochastic.number_density == "global"  # the paper's, unchanged
     with pytest.raises(ValueError, match="must be among dps, sop-lfa, sop-gfa, csop-lfa, csop-gfa, neighbour-lfa, "
                                          "pairs-lfa"):
