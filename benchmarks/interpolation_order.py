@@ -98,7 +98,7 @@ def main(argv=None):
     rng = np.random.default_rng(1)
     u = rng.standard_normal((3, n, n, n))
     x = rng.random((3, args.count)) * length
-    x = np.ascontiguousarray(x[:, _cell_sorted(x, n, length)])
+    x = np.ascontiguousarray(x[:, K.cell_order(x, n / length, n)])
     frame = K.whole_frame(n)
     out = {name: np.empty((3, args.count)) for name in KERNELS}
     for name, f in KERNELS.items():
@@ -117,11 +117,6 @@ def main(argv=None):
             diff = "" if name.startswith("trilinear") else \
                 f"   max |difference| / rms {np.abs(out[name] - ref).max() / ref.std():.1e}"
             print(f"  {name:34s} {args.count / best[name] / 1e6:7.1f} M/s{diff}")
-
-
-def _cell_sorted(x, n, length):
-    c = (x * (n / length)).astype(np.int64)
-    return np.argsort((c[0] * n + c[1]) * n + c[2], kind="stable")
 
 
 if __name__ == "__main__":
