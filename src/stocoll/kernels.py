@@ -19,8 +19,8 @@ Functions of a backend (shapes: particles ``(3, n)``, grid ``(3, N, N, N)``):
   (``stocoll.collisions.stochastic.advance_lfa``, ``stocoll.collisions.stochastic.advance_gfa``);
 - ``stochastic_neighbour``, ``neighbour_lists``: fused push and LFA collisions with a real neighbour, and
   the per-cell lists it draws the neighbour from (``stocoll.collisions.neighbour``);
-- ``pair_lists``, ``collide_pairs``, ``moment_sums``: the pair model's cell lists, its collisions of a
-  sub-step and the cloud's moment sums (``stocoll.collisions.pairs``);
+- ``pair_lists``, ``crowded_cells``, ``collide_pairs``, ``moment_sums``: the pair model's cell lists, the
+  cells that can hold a pair, its collisions of a sub-step and the cloud's moment sums (``stocoll.collisions.pairs``);
 - ``collide_lfa``, ``collide_gfa``: the stochastic collisions of one sub-step alone, on particles pushed
   by other code (:mod:`stocoll.collide`);
 - ``block_counts``: particles in the 3x3x3 grid-cell block around each cell (the LFA's local ``n_p``);
@@ -59,6 +59,7 @@ class KernelBackend:
     stochastic_neighbour: Callable
     neighbour_lists: Callable
     pair_lists: Callable
+    crowded_cells: Callable
     collide_pairs: Callable
     moment_sums: Callable
     collide_lfa: Callable
@@ -84,6 +85,7 @@ NUMBA = KERNEL_BACKENDS.register("numba", KernelBackend(
     stochastic_neighbour=neighbour.advance_neighbour,
     neighbour_lists=neighbour.neighbour_lists,
     pair_lists=pairs.pair_lists,
+    crowded_cells=pairs.crowded_cells,
     collide_pairs=pairs.collide_pairs,
     moment_sums=pairs.moment_sums,
     collide_lfa=stochastic.collide_lfa,

@@ -58,11 +58,12 @@ def gas():
     return run()
 
 
-def expected_rate(g0: float = 1.0) -> float:
-    """The algorithm's exact rate per particle [1/s]: Poisson counts of the others in a cell, the chance to be
-    in a pair, the Maxwell average of the acceptance with ``kappa`` scaled by ``g0``."""
+def expected_rate(g0: float = 1.0, subcells: int = 1) -> float:
+    """The algorithm's exact rate per particle [1/s]: Poisson counts of the others in a collision cell (of side
+    ``dx / subcells``), the chance to be in a pair, the Maxwell average of the acceptance with ``kappa``
+    scaled by ``g0``."""
     dtp = DT / SUBSTEPS
-    vc = (L / GRID) ** 3
+    vc = (L / (GRID * subcells)) ** 3
     lam = (N - 1) * vc / L**3
     chi = stats.chi(3, scale=math.sqrt(2))
     kappa = g0 * math.pi * D**2 * dtp / vc
@@ -100,6 +101,44 @@ def test_the_enskog_factor_raises_the_rate_to_the_dense_gas_rate():
     assert f == pytest.approx(kinetic, rel=tol + kinetic * DT / SUBSTEPS)
 
 
+def test_subcells_keep_the_kinetic_rate():
+    """With ``subcells = 2`` the pairs are of cells of side ``dx / 2``, eight times fewer particles each (0.38
+    on average here, so most particles have no partner in a sub-step): the acceptance is raised by the
+    cell's smaller volume, and the rate is again the algorithm's expectation and the LFA's kinetic rate,
+    within 4 standard errors."""
+    _, st, _, _ = run(subcells=2)
+    f = 2 * st.total / (N * STEPS * DT)
+    tol = 4 / math.sqrt(2 * st.total)
+    assert st.total > 50_000
+    assert f == pytest.approx(expected_rate(1.0, 2), rel=tol)
+    kinetic = math.pi * D**2 * (N - 1) / L**3 * math.sqrt(8 / math.pi) * math.sqrt(2)
+    assert f == pytest.approx(kinetic, rel=tol + 8 * kinetic * DT / SUBSTEPS)
+
+
+@pytest.mark.parametrize("subcells", [1, 2, 3])
+def test_the_partners_are_of_one_collision_cell(subcells):
+    """Every pair is of one cell of side ``dx / subcells``, and every crowded cell gives ``floor(N_c / 2)``
+    pairs. The velocities are set to the positions and every pair is made to collide, so a record's two
+    velocities say where its two particles are."""
+    sc = COLLISION_MODELS["pairs"].from_config(config(subcells=subcells))
+    cloud = make_cloud(N, L, D, 1000.0, 1, name="gas", mover=Mover("stokes", "trilinear", "verlet"), collisions=sc)
+    cloud.x[...] = np.random.default_rng(3).random((3, N)) * L
+    cloud.v[...] = cloud.x
+    sc.bind(cloud, L, GRID, DT, SUBSTEPS)
+    sc._lists(cloud, NUMBA, None)
+    sc._ensure_pair_capacity(1.0)
+    NUMBA.collide_pairs(cloud.v, cloud.uf, cloud.ids, sc.starts, sc.order, sc.crowded, sc.ncrowded, sc.frame,
+                        sc.shape, 1e12, 1.0, sc.key, 0, 0, sc.work, sc.pair_records, sc.pair_count, sc.pair_capacity)
+    rec = sc._pair_records(0.0)
+    cells = np.floor(np.concatenate([rec.v1, rec.v2], axis=1) * GRID * subcells / L).astype(int)
+    ravel = np.ravel_multi_index(tuple(cells), (GRID * subcells,) * 3)
+    first, second = np.split(ravel, 2)
+    assert np.array_equal(first, second)
+    counts = np.bincount(np.ravel_multi_index(tuple(np.floor(cloud.x * GRID * subcells / L).astype(int)),
+                                              (GRID * subcells,) * 3))
+    assert rec.count == int(np.sum(counts // 2)) == rec.v1.shape[1]
+
+
 def test_every_collision_keeps_momentum_and_energy(gas):
     cloud, st, p0, e0 = gas
     np.testing.assert_allclose(cloud.v.sum(axis=1), p0, rtol=0, atol=1e-9 * math.sqrt(N))
@@ -127,3 +166,10 @@ def test_colliding_pairs_are_those_of_a_hard_sphere_gas(gas):
 def test_settings_the_pair_model_cannot_take_are_refused(setting, message):
     with pytest.raises(ValueError, match=message.replace(".", r"\.")):
         config(**setting)
+
+
+@pytest.mark.parametrize("collisions", ["sop", "csop", "neighbour"])
+def test_subcells_are_refused_by_the_models_without_cell_pairs(collisions):
+    with pytest.raises(ValueError, match=rf"stochastic\.subcells = 2 with collisions = '{collisions}'"):
+        ParticleCloudConfig(name="gas", count=N, diameter=D, density=1000.0, collisions=collisions,
+                            stochastic=dict(subcells=2))

@@ -1,25 +1,41 @@
-"""The pair model: random pairs of the particles of each grid cell, both partners updated.
+"""The pair model: random pairs of the particles of each collision cell, both partners updated.
 
 The neighbour model (:mod:`.neighbour`) updates the real particle alone, so a
 partner keeps its velocity after giving its normal component away. The pair
 model takes DSMC's other step too (Bird 1994): in each sub-step the particles
-of each grid cell are shuffled into disjoint pairs, and each pair collides as
-two real particles do:
+of each collision cell are shuffled into disjoint pairs, and each pair collides
+as two real particles do. The collision cells are the grid cells, or with
+``subcells = s`` each grid cell cut into ``s^3`` cubes of side ``h = dx / s``
+(DSMC's subcells, which bring the partners nearer):
 
-1. at the start of each fluid step the cloud's particles are listed per grid
-   cell, by id within a cell (the cells are the rank's, and a rank owns the
-   particles in its block, so no particle of another rank is needed);
+1. at the start of each fluid step the cloud's particles are listed per
+   collision cell, by id within a cell (the cells are the rank's, and a rank
+   owns the particles in its block, so no particle of another rank is
+   needed); the cells holding two or more are listed too;
 2. after each push of each sub-step the ``N_c`` particles of a cell are put in
    a random order (Philox, keyed by the cell and the sub-step) and paired
    first with second, third with fourth, ... (one left over if ``N_c`` is odd);
 3. a pair collides with probability ``P = 1 - exp(-g0 pi d^2 dt n_c |w| / q)``,
-   ``n_c = (N_c - 1) / dx^3``, ``q = 2 floor(N_c / 2) / N_c`` the chance to be
+   ``n_c = (N_c - 1) / h^3``, ``q = 2 floor(N_c / 2) / N_c`` the chance to be
    in a pair: each particle then collides at the LFA's rate ``g0 pi d^2 n_c |w|``
    (Eq. 36, with the local ``n_p`` of its own cell);
 4. the impact point is uniform on the cross-section (Eqs. 31–35) and both
    partners are updated, ``v1' = v1 - (1 + e_c)/2 (w.k) k``, ``v2' = v2 + (1 +
    e_c)/2 (w.k) k`` (Eq. 11): momentum is kept in every collision, and the energy
    too when ``e_c = 1``.
+
+With ``subcells = 1`` the lists of step 1 are those of the start of the
+fluid step, made once for its sub-steps. A particle then moves up to a tenth
+of a cell before its last pair, and the lists favour the pairs that are
+leaving their cell: a collision turns half of them back, so the pairs gather
+a little. In a gas without fluid (``tests/validation/test_pair_gas.py``, 20
+steps) the mean number of others in a particle's cell grows by 0.8 %, and by
+4 % in cells of half the side, where its rate then runs 3.5 % above the
+algorithm's expectation; with lists after every push, neither is seen.
+So with ``subcells > 1`` the lists are made after every push, from the
+present positions. That is done on one rank only: on ranks, a particle that
+crossed a rank's face during the fluid step would need an exchange per
+sub-step.
 
 The partners are real particles of the same cell, seeing nearly the same
 fluid, and nothing of the cloud's statistics (``R_fp``, ``R_pp``, ``St_t``)
@@ -45,13 +61,13 @@ from .partner import impact_normal
 from .real import RealPartnerCollisions
 from .stochastic import _TWO_PI, _chunk_sums
 
-__all__ = ["PairCollisions", "collide_pairs", "moment_sums", "pair_lists"]
+__all__ = ["PairCollisions", "collide_pairs", "crowded_cells", "moment_sums", "pair_lists"]
 
 pair_lists = cell_lists  # the pair model's lists: the particles of each cell, by id
 
 log = logging.getLogger("stocoll")
 
-#: cells per chunk of the pair pass (each chunk has its own slots for records)
+#: cells of two or more particles per chunk of the pair pass (each chunk has its own slots for records)
 CELL_CHUNK = 4096
 #: fields of a pair record: v1 (3), v2 (3), k (3), u_f of 1 (3), u_f of 2 (3)
 PAIR_RECORD_FIELDS = 15
@@ -70,31 +86,42 @@ def _global_cell(c, frame, m1, m2):
     return (gi * n + gj) * n + gk
 
 
+@njit(cache=True, nogil=True)
+def crowded_cells(starts, crowded):
+    """The cells (C order) of the lists ``starts`` that hold two or more particles, into ``crowded``
+    (cells,); returns their number. Only these can hold a pair, and with subcells they are a few percent."""
+    m = 0
+    for c in range(starts.size - 1):
+        if starts[c + 1] - starts[c] >= 2:
+            crowded[m] = c
+            m += 1
+    return m
+
+
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
-def collide_pairs(v, uf, ids, starts, order, frame, shape, kappa, restitution, key, step, substep, work,
-                  records, record_count, capacity):
+def collide_pairs(v, uf, ids, starts, order, crowded, ncrowded, frame, shape, kappa, restitution, key, step,
+                  substep, work, records, record_count, capacity):
     """The pair collisions of one sub-step (see the module docstring), ``v`` updated in place.
 
-    ``starts``, ``order`` the lists of :func:`~stocoll.collisions.cells.cell_lists` over the cells ``frame``
-    and ``shape`` say;
-    ``kappa`` = ``g0 pi d^2 dt / dx^3`` [m]; ``restitution`` ``e_c``; Philox ``key`` (2,), fluid ``step`` and
-    ``substep``; ``work`` (m,) int64 scratch for the shuffled cells. Outputs: ``records``
-    (``PAIR_RECORD_FIELDS``, chunks * capacity) the first ``capacity`` collisions of each chunk of
-    ``CELL_CHUNK`` cells, ``record_count`` (chunks,) the collisions per chunk."""
+    ``starts``, ``order`` the lists of :func:`~stocoll.collisions.cells.cell_lists` over the collision cells
+    ``frame`` and ``shape`` say; ``crowded[:ncrowded]`` those of two or more (:func:`crowded_cells`);
+    ``kappa`` = ``g0 pi d^2 dt / h^3`` [m] (``h`` the collision cell's side); ``restitution`` ``e_c``; Philox
+    ``key`` (2,), fluid ``step`` and ``substep``; ``work`` (m,) int64 scratch for the shuffled cells.
+    Outputs: ``records`` (``PAIR_RECORD_FIELDS``, chunks * capacity) the first ``capacity`` collisions of
+    each chunk of ``CELL_CHUNK`` crowded cells, ``record_count`` (chunks,) the collisions per chunk (0 past
+    the last chunk)."""
     m1, m2 = shape[1], shape[2]
-    cells = shape[0] * m1 * m2
-    chunks = (cells + CELL_CHUNK - 1) // CELL_CHUNK
+    chunks = (ncrowded + CELL_CHUNK - 1) // CELL_CHUNK
     half = 0.5 * (1.0 + restitution)
     k0 = np.uint64(key[0])
     k1 = np.uint64(key[1])
-    for ch in prange(chunks):
+    for ch in prange(record_count.size):
         m = 0
         base = ch * capacity
-        for c in range(ch * CELL_CHUNK, min(ch * CELL_CHUNK + CELL_CHUNK, cells)):
+        for e in range(ch * CELL_CHUNK, min(ch * CELL_CHUNK + CELL_CHUNK, ncrowded) if ch < chunks else 0):
+            c = crowded[e]
             lo = starts[c]
             size = starts[c + 1] - lo
-            if size < 2:
-                continue
             g = _global_cell(c, frame, m1, m2)
             for a in range(size):
                 work[lo + a] = order[lo + a]
@@ -162,50 +189,68 @@ def moment_sums(v, uf, re_coef, inv_tau_stokes, law, size_class, sums):
 
 @COLLISION_MODELS.register("pairs")
 class PairCollisions(RealPartnerCollisions):
-    """Random pairs of the particles of each grid cell collide as real pairs, both updated (see the module
-    docstring). Takes the ``stochastic`` settings of SOP and CSOP; ``frequency = 'lfa'`` and ``number_density =
-    'local'`` only (the pairs are local), one size class and ``weight = 1``."""
+    """Random pairs of the particles of each collision cell (a grid cell, or one of its ``subcells^3``
+    cubes) collide as real pairs, both updated (see the module docstring). Takes the ``stochastic`` settings of
+    SOP and CSOP; ``frequency = 'lfa'`` and ``number_density = 'local'`` only (the pairs are local), one size
+    class and ``weight = 1``."""
 
     key = "pairs"
-    partners = "the partners are the particles of the same grid cell"
+    partners = "the partners are the particles of the same collision cell"
     participants = 2  # both partners are the cloud's
+    takes_subcells = True
 
     def describe(self) -> str:
-        return (f"pairs-LFA (random pairs of each grid cell, both updated), g0 {self.settings.g0}, "
-                f"e_c = {self.restitution:g}")
+        sub = self.settings.subcells
+        where = "each grid cell" if sub == 1 else f"each of the {sub}^3 subcells of a grid cell"
+        return f"pairs-LFA (random pairs of {where}, both updated), g0 {self.settings.g0}, e_c = {self.restitution:g}"
 
     def bind(self, cloud, length, grid_points, dt, substeps, comm=None) -> None:
         super().bind(cloud, length, grid_points, dt, substeps, comm)
-        self.kappa = self.g0 * math.pi * self.diameter**2 * self.dtp / (length / grid_points) ** 3
-        self.starts = self.order = self.work = self.pair_count = self.pair_records = None
+        self.subcells = self.settings.subcells
+        self.cells_per_side = grid_points * self.subcells
+        self.kappa = self.g0 * math.pi * self.diameter**2 * self.dtp / (length / self.cells_per_side) ** 3
+        self.starts = self.order = self.work = self.pair_count = self.pair_records = self.crowded = None
+        self.ncrowded = 0
         self.pair_capacity = 0
 
     def _lists(self, cloud, kernels, domain) -> None:
-        """This fluid step's lists of the rank's cells (a rank owns the particles in its block)."""
+        """This fluid step's lists of the rank's collision cells (a rank owns the particles in its block of grid
+        cells, and so of their subcells)."""
+        s = self.subcells
         if domain is not None and domain.ranks > 1:
+            if s > 1:
+                raise ValueError(f"cloud {self.stream!r}: stochastic.subcells = {s} on {domain.ranks} ranks: its "
+                                 "lists are made after every push, and the particles that crossed a rank's faces "
+                                 "within a fluid step are not exchanged; allowed: subcells = 1 on ranks, or one "
+                                 "rank")
             shape, frame = domain.cell_frame(0)
         else:
             shape, frame = (self.n,) * 3, np.array([self.n, 0, 0, 0], dtype=np.int64)
-        self.frame = frame
-        self.shape = np.array(shape, dtype=np.int64)
+        self.frame = s * frame  # the grid's frame in subcells: n s per side, offsets s times the cells'
+        self.shape = s * np.array(shape, dtype=np.int64)
         cells = int(np.prod(self.shape))
         if self.starts is None or self.starts.size != cells + 1:
             self.starts = np.zeros(cells + 1, dtype=np.int64)
+            self.crowded = np.zeros(cells, dtype=np.int64)
         m = cloud.count
         if self.order is None or self.order.size < m:
             self.order = np.empty(int(1.2 * m) + 16, dtype=np.int64)
             self.work = np.empty_like(self.order)
-        listed = kernels.pair_lists(cloud.x, cloud.ids, self.n / self.length, frame, self.shape, self.starts, self.order)
+        listed = kernels.pair_lists(cloud.x, cloud.ids, self.cells_per_side / self.length, self.frame, self.shape,
+                                    self.starts, self.order)
         if listed != m:
             raise RuntimeError(f"cloud {self.stream!r}: {m - listed} particles outside this rank's block at the "
                                "start of a step; the pair model needs each rank to own the particles of its cells")
+        self.ncrowded = int(kernels.crowded_cells(self.starts, self.crowded))
         chunks = (cells + CELL_CHUNK - 1) // CELL_CHUNK
         if self.pair_count is None or self.pair_count.size != chunks:
             self.pair_count = np.zeros(chunks, dtype=np.int64)
 
     def _ensure_pair_capacity(self, probability: float) -> None:
-        """Record slots per chunk of cells for a per-particle collision ``probability`` per sub-step."""
-        expected = CELL_CHUNK * max(self.total / self.n**3, 1.0) * min(probability, 1.0) / 2.0
+        """Record slots per chunk of crowded cells for a per-particle collision ``probability`` per sub-step
+        (all the collisions are of the particles of crowded cells: ``total / crowded`` per such cell on
+        average, a bound for one rank)."""
+        expected = CELL_CHUNK * max(self.total / max(self.ncrowded, 1), 1.0) * min(probability, 1.0) / 2.0
         want = max(int(expected + 6.0 * math.sqrt(expected) + 16), self.pair_capacity)
         chunks = self.pair_count.size
         if self.pair_records is None or self.pair_records.shape[1] != chunks * want:
@@ -221,17 +266,23 @@ class PairCollisions(RealPartnerCollisions):
         active = self._active(step, time)
         inp = self._inputs_or_nothing(active)
         out = []
-        if active:
+        every_push = self.subcells > 1  # lists of the present positions (see the module docstring)
+        if active and not every_push:
             self._lists(cloud, ctx.kernels, ctx.domain)
-            self._ensure_pair_capacity(1.5 * max(self._last_probability, -math.expm1(-inp["f_gfa"] * self.dtp)))
         here = 0
         for s in range(self.substeps):
             cloud.mover.advance(cloud, ctx, substeps=1)
             if not active:
                 continue
-            ctx.kernels.collide_pairs(cloud.v, cloud.uf, cloud.ids, self.starts, self.order, self.frame, self.shape,
-                          self.kappa, self.restitution, self.key, step, s, self.work, self.pair_records,
-                          self.pair_count, self.pair_capacity)
+            if every_push:
+                self._lists(cloud, ctx.kernels, ctx.domain)
+            if s == 0:
+                self._ensure_pair_capacity(1.5 * max(self._last_probability,
+                                                     -math.expm1(-inp["f_gfa"] * self.dtp)))
+            ctx.kernels.collide_pairs(cloud.v, cloud.uf, cloud.ids, self.starts, self.order, self.crowded,
+                                      self.ncrowded, self.frame, self.shape, self.kappa, self.restitution,
+                                      self.key, step, s, self.work, self.pair_records, self.pair_count,
+                                      self.pair_capacity)
             out.append(self._pair_records(time))
             here += int(self.pair_count.sum())
         ctx.kernels.moment_sums(cloud.v, cloud.uf, cloud.re_coef, cloud.inv_tau_stokes, cloud.mover.codes[1],

@@ -38,6 +38,9 @@ class StochasticConfig(Section):
     g0: str = _field(
         "one", "-", "radial distribution at contact g0: 1 (the paper) or Carnahan-Starling at the cloud's "
         "volume fraction")
+    subcells: int = _field(
+        1, "-", "pair model: collision cells per grid cell along each axis (DSMC's subcells): pairs formed "
+        "within cells of side dx / subcells, so partners are nearer", ge=1, le=16)
     covariance: Literal["error", "project"] = _field(
         "error", "-", "CSOP with R_pp < 2 R_fp^2 - 1 (outside Eq. 26): stop with an error, or 'project' onto "
         "R_pp = 2 R_fp^2 - 1")

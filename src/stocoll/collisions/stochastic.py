@@ -633,6 +633,7 @@ class StochasticCollisions(CollisionModel):
     def check_config(cls, cloud_config) -> None:
         """Refuse, from the settings alone, an ``R_fp`` and ``R_pp`` given as numbers that break Eq. 26 (the
         covariance bound), unless ``covariance = 'project'``."""
+        cls._check_subcells(cloud_config)
         s = cloud_config.stochastic
         if isinstance(s.r_fp, str) or s.covariance == "project":
             return
@@ -646,6 +647,18 @@ class StochasticCollisions(CollisionModel):
         except CovarianceError as err:
             raise ValueError(f"cloud {cloud_config.name!r}: stochastic.r_fp = {s.r_fp:g} with R_pp = {r_pp:.4g} "
                              f"(rpp_model {s.rpp_model!r}): {err}") from None
+
+    #: whether the model forms its pairs in cells finer than the grid (``stochastic.subcells``)
+    takes_subcells = False
+
+    @classmethod
+    def _check_subcells(cls, cloud_config) -> None:
+        """Refuse ``stochastic.subcells`` other than 1 for a model that has no pairs of cells to refine."""
+        sub = cloud_config.stochastic.subcells
+        if sub != 1 and not cls.takes_subcells:
+            raise ValueError(f"cloud {cloud_config.name!r}: stochastic.subcells = {sub} with collisions = "
+                             f"{cloud_config.collisions!r}: only the pair model forms pairs in cells; allowed: "
+                             "1, or collisions = 'pairs'")
 
     def describe(self) -> str:
         """One-line description: model and frequency algorithm (e.g. ``CSOP-LFA (local n_p)``), ``R_pp`` model,
