@@ -141,17 +141,19 @@ def test_polydisperse_clouds_on_ranks_write_the_files_of_one(tmp_path):
 @pytest.mark.parametrize("ranks", [2, 3])
 def test_real_partners_on_ranks_write_the_files_of_one(tmp_path, ranks):
     """The neighbour and pair models (``local_partners_case.toml``): partners listed per cell, in id order,
-    over each rank's block and its ghost cells (neighbour) or its own cells (pairs), so every particle meets
-    the partner it meets on one process; a run on 2 or 3 ranks writes the files of one, and half of it resumed
-    from its checkpoint on another count too."""
+    over each rank's block and its ghost cells (neighbour) or its own cells (pairs; with subcells, listed
+    after every push with the particles that crossed into the block since the step began), so every particle
+    meets the partner it meets on one process; a run on 2 or 3 ranks writes the files of one, and half of it
+    resumed from its checkpoint on another count too."""
     case = HERE / "local_partners_case.toml"
     stocoll_run(tmp_path / "one", 1, case=case)
     stocoll_run(tmp_path / "many", ranks, case=case)
     assert_same_output(tmp_path / "one", tmp_path / "many")
     with xr.open_dataset(tmp_path / "one" / "particles_neighbour.nc", engine="h5netcdf") as ds:
         assert float(ds["collisions_total"][-1]) > 100  # they collide
-    with xr.open_dataset(tmp_path / "one" / "particles_pairs.nc", engine="h5netcdf") as ds:
-        assert float(ds["collisions_total"][-1]) > 100
+    for name in ("pairs", "pairs-subcells"):
+        with xr.open_dataset(tmp_path / "one" / f"particles_{name}.nc", engine="h5netcdf") as ds:
+            assert float(ds["collisions_total"][-1]) > 100
     out = tmp_path / "resumed"
     run_part(out, ranks, 12, case=case)
     proc = launch([STOCOLL, "run", "--resume", str(out), "--no-plot", "--no-progress"], 1, tmp_path)

@@ -125,7 +125,7 @@ def test_the_partners_are_of_one_collision_cell(subcells):
     cloud.x[...] = np.random.default_rng(3).random((3, N)) * L
     cloud.v[...] = cloud.x
     sc.bind(cloud, L, GRID, DT, SUBSTEPS)
-    sc._lists(cloud, NUMBA, None)
+    sc._lists(cloud.x, cloud.ids, NUMBA, None, N)
     sc._ensure_pair_capacity(1.0)
     NUMBA.collide_pairs(cloud.v, cloud.uf, cloud.ids, sc.starts, sc.order, sc.crowded, sc.ncrowded, sc.frame,
                         sc.shape, 1e12, 1.0, sc.key, 0, 0, sc.work, sc.pair_records, sc.pair_count, sc.pair_capacity)

@@ -8,10 +8,10 @@ as two real particles do. The collision cells are the grid cells, or with
 ``subcells = s`` each grid cell cut into ``s^3`` cubes of side ``h = dx / s``
 (DSMC's subcells, which bring the partners nearer):
 
-1. at the start of each fluid step the cloud's particles are listed per
-   collision cell, by id within a cell (the cells are the rank's, and a rank
-   owns the particles in its block, so no particle of another rank is
-   needed); the cells holding two or more are listed too;
+1. at the start of each fluid step (after every push with subcells, see
+   below) the cloud's particles are listed per collision cell, by id within a
+   cell (the cells are the rank's, and a rank owns the particles in its
+   block); the cells holding two or more are listed too;
 2. after each push of each sub-step the ``N_c`` particles of a cell are put in
    a random order (Philox, keyed by the cell and the sub-step) and paired
    first with second, third with fourth, ... (one left over if ``N_c`` is odd);
@@ -33,9 +33,10 @@ steps) the mean number of others in a particle's cell grows by 0.8 %, and by
 4 % in cells of half the side, where its rate then runs 3.5 % above the
 algorithm's expectation; with lists after every push, neither is seen.
 So with ``subcells > 1`` the lists are made after every push, from the
-present positions. That is done on one rank only: on ranks, a particle that
-crossed a rank's face during the fluid step would need an exchange per
-sub-step.
+present positions. On ranks, the particles that crossed a rank's faces since
+the start of the fluid step then visit the rank whose block they are in for
+the pairs, and their velocities go back (two all-to-all exchanges per
+sub-step), so the pairs are those of one process.
 
 The partners are real particles of the same cell, seeing nearly the same
 fluid, and nothing of the cloud's statistics (``R_fp``, ``R_pp``, ``St_t``)
@@ -213,16 +214,12 @@ class PairCollisions(RealPartnerCollisions):
         self.ncrowded = 0
         self.pair_capacity = 0
 
-    def _lists(self, cloud, kernels, domain) -> None:
-        """This fluid step's lists of the rank's collision cells (a rank owns the particles in its block of grid
-        cells, and so of their subcells)."""
+    def _lists(self, x, ids, kernels, domain, expected: int) -> None:
+        """Lists of the rank's collision cells of the particles ``x``, ``ids`` ((3, m), (m,)), of which
+        ``expected`` are in the rank's block (all of them at the start of a fluid step; after a push, those
+        still in it and the guests :meth:`_guests` brought)."""
         s = self.subcells
         if domain is not None and domain.ranks > 1:
-            if s > 1:
-                raise ValueError(f"cloud {self.stream!r}: stochastic.subcells = {s} on {domain.ranks} ranks: its "
-                                 "lists are made after every push, and the particles that crossed a rank's faces "
-                                 "within a fluid step are not exchanged; allowed: subcells = 1 on ranks, or one "
-                                 "rank")
             shape, frame = domain.cell_frame(0)
         else:
             shape, frame = (self.n,) * 3, np.array([self.n, 0, 0, 0], dtype=np.int64)
@@ -232,15 +229,16 @@ class PairCollisions(RealPartnerCollisions):
         if self.starts is None or self.starts.size != cells + 1:
             self.starts = np.zeros(cells + 1, dtype=np.int64)
             self.crowded = np.zeros(cells, dtype=np.int64)
-        m = cloud.count
+        m = x.shape[1]
         if self.order is None or self.order.size < m:
             self.order = np.empty(int(1.2 * m) + 16, dtype=np.int64)
             self.work = np.empty_like(self.order)
-        listed = kernels.pair_lists(cloud.x, cloud.ids, self.cells_per_side / self.length, self.frame, self.shape,
+        listed = kernels.pair_lists(x, ids, self.cells_per_side / self.length, self.frame, self.shape,
                                     self.starts, self.order)
-        if listed != m:
-            raise RuntimeError(f"cloud {self.stream!r}: {m - listed} particles outside this rank's block at the "
-                               "start of a step; the pair model needs each rank to own the particles of its cells")
+        if listed != expected:
+            raise RuntimeError(f"cloud {self.stream!r}: {expected - listed} particles outside this rank's block "
+                               "where its cells were listed; the pair model needs each rank to hold the particles "
+                               "of its cells")
         self.ncrowded = int(kernels.crowded_cells(self.starts, self.crowded))
         chunks = (cells + CELL_CHUNK - 1) // CELL_CHUNK
         if self.pair_count is None or self.pair_count.size != chunks:
@@ -268,27 +266,72 @@ class PairCollisions(RealPartnerCollisions):
         out = []
         every_push = self.subcells > 1  # lists of the present positions (see the module docstring)
         if active and not every_push:
-            self._lists(cloud, ctx.kernels, ctx.domain)
+            self._lists(cloud.x, cloud.ids, ctx.kernels, ctx.domain, cloud.count)
         here = 0
         for s in range(self.substeps):
             cloud.mover.advance(cloud, ctx, substeps=1)
             if not active:
                 continue
+            x, v, uf, ids, back = cloud.x, cloud.v, cloud.uf, cloud.ids, None
             if every_push:
-                self._lists(cloud, ctx.kernels, ctx.domain)
+                if ctx.domain is not None and ctx.domain.ranks > 1:
+                    x, v, uf, ids, back = self._guests(cloud, ctx.domain)
+                self._lists(x, ids, ctx.kernels, ctx.domain, ids.size if back is None else back[0])
             if s == 0:
                 self._ensure_pair_capacity(1.5 * max(self._last_probability,
                                                      -math.expm1(-inp["f_gfa"] * self.dtp)))
-            ctx.kernels.collide_pairs(cloud.v, cloud.uf, cloud.ids, self.starts, self.order, self.crowded,
-                                      self.ncrowded, self.frame, self.shape, self.kappa, self.restitution,
-                                      self.key, step, s, self.work, self.pair_records, self.pair_count,
-                                      self.pair_capacity)
+            ctx.kernels.collide_pairs(v, uf, ids, self.starts, self.order, self.crowded, self.ncrowded, self.frame,
+                                      self.shape, self.kappa, self.restitution, self.key, step, s, self.work,
+                                      self.pair_records, self.pair_count, self.pair_capacity)
+            if back is not None:
+                self._send_guests_home(cloud, v, back, ctx.domain)
             out.append(self._pair_records(time))
             here += int(self.pair_count.sum())
         ctx.kernels.moment_sums(cloud.v, cloud.uf, cloud.re_coef, cloud.inv_tau_stokes, cloud.mover.codes[1],
                     cloud.size_class, self.sums)
         # a pair's collision is a collision of each of its two particles
         return self._finish_step(cloud, active, inp, time, records=out, collisions=2 * here)
+
+    def _guests(self, cloud, domain):
+        """After a push on ranks: this rank's particles now in another rank's block are sent there, as guests,
+        and the particles of other ranks now in this block come here (one all-to-all). Returns the arrays the
+        pairs are made of (the rank's own particles first, then the guests by rank) and what
+        :meth:`_send_guests_home` needs: ``(particles in the block, {rank: indices sent}, {rank: (first,
+        last) guest from it})``."""
+        owner = domain.owners(cloud.x)
+        me = domain.rank
+        away = owner != me
+        sent = {int(r): np.flatnonzero(owner == r) for r in np.unique(owner[away])}
+        outgoing = [None] * domain.ranks
+        for r, sel in sent.items():
+            outgoing[r] = (cloud.x[:, sel], cloud.v[:, sel], cloud.uf[:, sel], cloud.ids[sel])
+        incoming = domain.comm.alltoall(outgoing)
+        parts = [(cloud.x, cloud.v, cloud.uf, cloud.ids)]
+        spans, first = {}, cloud.count
+        for r, part in enumerate(incoming):
+            if part is not None and r != me:
+                parts.append(part)
+                spans[r] = (first, first + part[3].size)
+                first += part[3].size
+        inside = cloud.count - int(np.count_nonzero(away)) + (first - cloud.count)
+        if len(parts) == 1:
+            return cloud.x, cloud.v, cloud.uf, cloud.ids, (inside, sent, spans)
+        x, v, uf = (np.concatenate([p[k] for p in parts], axis=1) for k in range(3))
+        ids = np.concatenate([p[3] for p in parts])
+        return x, v, uf, ids, (inside, sent, spans)
+
+    def _send_guests_home(self, cloud, v, back, domain) -> None:
+        """The guests' velocities after the pairs back to their ranks (one all-to-all), and this rank's own
+        particles' into the cloud."""
+        _, sent, spans = back
+        if v is not cloud.v:
+            cloud.v[...] = v[:, :cloud.count]
+        outgoing = [None] * domain.ranks
+        for r, (lo, hi) in spans.items():
+            outgoing[r] = v[:, lo:hi]
+        for r, part in enumerate(domain.comm.alltoall(outgoing)):
+            if part is not None and r in sent:
+                cloud.v[:, sent[r]] = part
 
     def _pair_records(self, time: float) -> CollisionRecords:
         """This sub-step's records (the buffer grows for the next step if a chunk overflowed)."""
