@@ -20,7 +20,8 @@ Functions of a backend (shapes: particles ``(3, n)``, grid ``(3, N, N, N)``):
 - ``stochastic_neighbour``, ``neighbour_lists``: fused push and LFA collisions with a real neighbour, and
   the per-cell lists it draws the neighbour from (``stocoll.collisions.neighbour``);
 - ``pair_lists``, ``crowded_cells``, ``collide_pairs``, ``moment_sums``: the pair model's cell lists, the
-  cells that can hold a pair, its collisions of a sub-step and the cloud's moment sums (``stocoll.collisions.pairs``);
+  cells that can hold a pair, its collisions of a sub-step and the cloud's moment sums; ``cell_keys``,
+  ``resort_by_cell``, ``crowded_runs``: its lists after a push made from those of the push before (``stocoll.collisions.pairs``);
 - ``collide_lfa``, ``collide_gfa``: the stochastic collisions of one sub-step alone, on particles pushed
   by other code (:mod:`stocoll.collide`);
 - ``block_counts``: particles in the 3x3x3 grid-cell block around each cell (the LFA's local ``n_p``);
@@ -34,7 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from .collisions import dps, frequency, neighbour, pairs, stochastic
+from .collisions import cells, dps, frequency, neighbour, pairs, stochastic
 from .particles import kernels as particle_kernels
 from .registry import Registry
 
@@ -60,6 +61,9 @@ class KernelBackend:
     neighbour_lists: Callable
     pair_lists: Callable
     crowded_cells: Callable
+    cell_keys: Callable
+    resort_by_cell: Callable
+    crowded_runs: Callable
     collide_pairs: Callable
     moment_sums: Callable
     collide_lfa: Callable
@@ -86,6 +90,9 @@ NUMBA = KERNEL_BACKENDS.register("numba", KernelBackend(
     neighbour_lists=neighbour.neighbour_lists,
     pair_lists=pairs.pair_lists,
     crowded_cells=pairs.crowded_cells,
+    cell_keys=cells.cell_keys,
+    resort_by_cell=cells.resort_by_cell,
+    crowded_runs=cells.crowded_runs,
     collide_pairs=pairs.collide_pairs,
     moment_sums=pairs.moment_sums,
     collide_lfa=stochastic.collide_lfa,

@@ -127,8 +127,8 @@ def test_the_partners_are_of_one_collision_cell(subcells):
     sc.bind(cloud, L, GRID, DT, SUBSTEPS)
     sc._lists(cloud.x, cloud.ids, NUMBA, None, N)
     sc._ensure_pair_capacity(1.0)
-    NUMBA.collide_pairs(cloud.v, cloud.uf, cloud.ids, sc.starts, sc.order, sc.crowded, sc.ncrowded, sc.frame,
-                        sc.shape, 1e12, 1.0, sc.key, 0, 0, sc.work, sc.pair_records, sc.pair_count, sc.pair_capacity)
+    NUMBA.collide_pairs(cloud.v, cloud.uf, cloud.ids, sc.order, *sc.runs, sc.nruns, 1e12, 1.0, sc.key, 0, 0, sc.work,
+                        sc.pair_records, sc.pair_count, sc.pair_capacity)
     rec = sc._pair_records(0.0)
     cells = np.floor(np.concatenate([rec.v1, rec.v2], axis=1) * GRID * subcells / L).astype(int)
     ravel = np.ravel_multi_index(tuple(cells), (GRID * subcells,) * 3)

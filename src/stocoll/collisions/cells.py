@@ -1,17 +1,19 @@
 """Particles listed per grid cell, by id within a cell: the lists the real-partner models draw from.
 
 The order depends on the cells and the ids alone, not on the particles' order in memory, so a partner
-picked by its place in a list is the same on any number of threads or MPI ranks.
+picked by its place in a list is the same on any number of threads or MPI ranks. :func:`cell_lists` makes
+the lists from scratch; :func:`resort_by_cell` makes them again after a push from those of before, at
+the cost of the few particles that changed cell.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..particles.kernels import _local
 
-__all__ = ["cell_lists"]
+__all__ = ["cell_keys", "cell_lists", "crowded_runs", "resort_by_cell"]
 
 
 @njit(cache=True, nogil=True)
@@ -49,3 +51,84 @@ def cell_lists(x, ids, inv_dx, frame, shape, starts, order):
                 b -= 1
             order[b + 1] = q
     return starts[cells]
+
+
+@njit(cache=True, parallel=True, nogil=True)
+def cell_keys(x, inv_h, n, keys):
+    """The cell of each particle on the whole periodic grid of ``n^3`` cells of side ``1 / inv_h`` [m], as its
+    C-order index, into ``keys`` (m,) int64 (``x`` (3, m) [m], in the box)."""
+    for p in prange(x.shape[1]):
+        i = min(int(x[0, p] * inv_h), n - 1)
+        j = min(int(x[1, p] * inv_h), n - 1)
+        k = min(int(x[2, p] * inv_h), n - 1)
+        keys[p] = (i * n + j) * n + k
+
+
+@njit(cache=True, nogil=True)
+def resort_by_cell(keys, ids, scale, index_of, sorted_ids, sorted_keys, order, work, moved):
+    """The particles sorted by ``(cell, id)`` again after they moved, from the sorted order of before.
+
+    ``keys`` (m,) the cells now (:func:`cell_keys`), ``ids`` (m,) the ids (unique, below ``index_of.size``);
+    ``sorted_ids``, ``sorted_keys`` (m,) the ids and cells in the sorted order of the last call, updated in
+    place. ``scale`` > every id, with ``keys * scale + ids`` within int64. Outputs ``order`` (m,): the
+    particles' indices sorted. ``work``, ``moved`` (m,) int64 scratch.
+
+    The particles that stayed in their cell keep their order; the few that moved are sorted apart (by the
+    combined key) and merged in: linear in ``m`` but for the movers' sort, where a fresh sort of every
+    particle would cost ``m log m``. The result is the one sort by ``(cell, id)``, whatever the memory order.
+    """
+    m = ids.size
+    for p in range(m):
+        index_of[ids[p]] = p
+    stay = 0
+    moves = 0
+    for e in range(m):
+        p = index_of[sorted_ids[e]]
+        if keys[p] == sorted_keys[e]:
+            work[stay] = p
+            stay += 1
+        else:
+            moved[moves] = keys[p] * scale + ids[p]
+            moves += 1
+    movers = moved[:moves]
+    movers.sort()
+    a = 0
+    b = 0
+    for e in range(m):
+        if b >= moves:
+            take_a = True
+        elif a >= stay:
+            take_a = False
+        else:
+            p = work[a]
+            take_a = keys[p] * scale + ids[p] < movers[b]
+        if take_a:
+            p = work[a]
+            a += 1
+        else:
+            p = index_of[movers[b] % scale]
+            b += 1
+        order[e] = p
+        sorted_ids[e] = ids[p]
+        sorted_keys[e] = keys[p]
+    return moves
+
+
+@njit(cache=True, nogil=True)
+def crowded_runs(sorted_keys, run_lo, run_hi, run_cell):
+    """The cells of two or more particles in a sorted order (:func:`resort_by_cell`): their first and past-last
+    places ``run_lo``, ``run_hi`` and cells ``run_cell``; returns their number."""
+    m = sorted_keys.size
+    r = 0
+    e = 0
+    while e < m:
+        f = e + 1
+        while f < m and sorted_keys[f] == sorted_keys[e]:
+            f += 1
+        if f - e >= 2:
+            run_lo[r] = e
+            run_hi[r] = f
+            run_cell[r] = sorted_keys[e]
+            r += 1
+        e = f
+    return r

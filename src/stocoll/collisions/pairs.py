@@ -88,42 +88,45 @@ def _global_cell(c, frame, m1, m2):
 
 
 @njit(cache=True, nogil=True)
-def crowded_cells(starts, crowded):
-    """The cells (C order) of the lists ``starts`` that hold two or more particles, into ``crowded``
-    (cells,); returns their number. Only these can hold a pair, and with subcells they are a few percent."""
-    m = 0
+def crowded_cells(starts, frame, shape, run_lo, run_hi, run_cell):
+    """The cells of the lists ``starts`` (over the cells ``frame`` and ``shape`` say) that hold two or more
+    particles: their first and past-last places in the lists, ``run_lo``, ``run_hi``, and their index on
+    the whole grid, ``run_cell``; returns their number. Only these can hold a pair."""
+    m1, m2 = shape[1], shape[2]
+    r = 0
     for c in range(starts.size - 1):
         if starts[c + 1] - starts[c] >= 2:
-            crowded[m] = c
-            m += 1
-    return m
+            run_lo[r] = starts[c]
+            run_hi[r] = starts[c + 1]
+            run_cell[r] = _global_cell(c, frame, m1, m2)
+            r += 1
+    return r
 
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
-def collide_pairs(v, uf, ids, starts, order, crowded, ncrowded, frame, shape, kappa, restitution, key, step,
-                  substep, work, records, record_count, capacity):
+def collide_pairs(v, uf, ids, order, run_lo, run_hi, run_cell, nruns, kappa, restitution, key, step, substep,
+                  work, records, record_count, capacity):
     """The pair collisions of one sub-step (see the module docstring), ``v`` updated in place.
 
-    ``starts``, ``order`` the lists of :func:`~stocoll.collisions.cells.cell_lists` over the collision cells
-    ``frame`` and ``shape`` say; ``crowded[:ncrowded]`` those of two or more (:func:`crowded_cells`);
+    ``order`` the particles listed by cell and by id within a cell; ``run_lo[e]:run_hi[e]`` its entries of
+    crowded cell ``e < nruns`` (two or more particles), ``run_cell[e]`` that cell's index on the whole grid
+    of collision cells (:func:`crowded_cells`, :func:`~stocoll.collisions.cells.crowded_runs`);
     ``kappa`` = ``g0 pi d^2 dt / h^3`` [m] (``h`` the collision cell's side); ``restitution`` ``e_c``; Philox
     ``key`` (2,), fluid ``step`` and ``substep``; ``work`` (m,) int64 scratch for the shuffled cells.
     Outputs: ``records`` (``PAIR_RECORD_FIELDS``, chunks * capacity) the first ``capacity`` collisions of
     each chunk of ``CELL_CHUNK`` crowded cells, ``record_count`` (chunks,) the collisions per chunk (0 past
     the last chunk)."""
-    m1, m2 = shape[1], shape[2]
-    chunks = (ncrowded + CELL_CHUNK - 1) // CELL_CHUNK
+    chunks = (nruns + CELL_CHUNK - 1) // CELL_CHUNK
     half = 0.5 * (1.0 + restitution)
     k0 = np.uint64(key[0])
     k1 = np.uint64(key[1])
     for ch in prange(record_count.size):
         m = 0
         base = ch * capacity
-        for e in range(ch * CELL_CHUNK, min(ch * CELL_CHUNK + CELL_CHUNK, ncrowded) if ch < chunks else 0):
-            c = crowded[e]
-            lo = starts[c]
-            size = starts[c + 1] - lo
-            g = _global_cell(c, frame, m1, m2)
+        for e in range(ch * CELL_CHUNK, min(ch * CELL_CHUNK + CELL_CHUNK, nruns) if ch < chunks else 0):
+            lo = run_lo[e]
+            size = run_hi[e] - lo
+            g = run_cell[e]
             for a in range(size):
                 work[lo + a] = order[lo + a]
             # Fisher-Yates from the cell's counter: the same shuffle on any rank and thread count
@@ -210,9 +213,11 @@ class PairCollisions(RealPartnerCollisions):
         self.subcells = self.settings.subcells
         self.cells_per_side = grid_points * self.subcells
         self.kappa = self.g0 * math.pi * self.diameter**2 * self.dtp / (length / self.cells_per_side) ** 3
-        self.starts = self.order = self.work = self.pair_count = self.pair_records = self.crowded = None
-        self.ncrowded = 0
+        self.starts = self.order = self.work = self.pair_count = self.pair_records = None
+        self.runs = np.zeros((3, 0), dtype=np.int64)  # crowded cells: first and past-last entry, cell
+        self.nruns = 0
         self.pair_capacity = 0
+        self._sorted = None  # the lists after every push: ids and cells in the sorted order, scratch
 
     def _lists(self, x, ids, kernels, domain, expected: int) -> None:
         """Lists of the rank's collision cells of the particles ``x``, ``ids`` ((3, m), (m,)), of which
@@ -223,32 +228,65 @@ class PairCollisions(RealPartnerCollisions):
             shape, frame = domain.cell_frame(0)
         else:
             shape, frame = (self.n,) * 3, np.array([self.n, 0, 0, 0], dtype=np.int64)
-        self.frame = s * frame  # the grid's frame in subcells: n s per side, offsets s times the cells'
-        self.shape = s * np.array(shape, dtype=np.int64)
-        cells = int(np.prod(self.shape))
+        frame = s * frame  # the grid's frame in subcells: n s per side, offsets s times the cells'
+        shape = s * np.array(shape, dtype=np.int64)
+        cells = int(np.prod(shape))
         if self.starts is None or self.starts.size != cells + 1:
             self.starts = np.zeros(cells + 1, dtype=np.int64)
-            self.crowded = np.zeros(cells, dtype=np.int64)
         m = x.shape[1]
-        if self.order is None or self.order.size < m:
-            self.order = np.empty(int(1.2 * m) + 16, dtype=np.int64)
-            self.work = np.empty_like(self.order)
-        listed = kernels.pair_lists(x, ids, self.cells_per_side / self.length, self.frame, self.shape,
-                                    self.starts, self.order)
+        self._size_lists(m, cells)
+        listed = kernels.pair_lists(x, ids, self.cells_per_side / self.length, frame, shape, self.starts, self.order)
         if listed != expected:
             raise RuntimeError(f"cloud {self.stream!r}: {expected - listed} particles outside this rank's block "
                                "where its cells were listed; the pair model needs each rank to hold the particles "
                                "of its cells")
-        self.ncrowded = int(kernels.crowded_cells(self.starts, self.crowded))
-        chunks = (cells + CELL_CHUNK - 1) // CELL_CHUNK
+        self.nruns = int(kernels.crowded_cells(self.starts, frame, shape, *self.runs))
+
+    def _size_lists(self, m: int, cells: int) -> None:
+        """Lists and records for ``m`` particles in ``cells`` collision cells of this rank."""
+        if self.order is None or self.order.size < m:
+            self.order = np.empty(int(1.2 * m) + 16, dtype=np.int64)
+            self.work = np.empty_like(self.order)
+        most = min(cells, self.order.size // 2)  # crowded cells: two particles at least
+        if self.runs.shape[1] < most:
+            self.runs = np.zeros((3, most), dtype=np.int64)
+        chunks = (most + CELL_CHUNK - 1) // CELL_CHUNK
         if self.pair_count is None or self.pair_count.size != chunks:
             self.pair_count = np.zeros(chunks, dtype=np.int64)
+
+    def _resorted(self, cloud, kernels) -> None:
+        """One process, after a push: the lists of the present positions made from those of the last push
+        (:func:`~stocoll.collisions.cells.resort_by_cell`), or afresh the first time or when the particles
+        changed."""
+        m = cloud.count
+        n = self.cells_per_side
+        st = self._sorted
+        if st is None or st["keys"].size != m:
+            scale = int(cloud.ids.max()) + 1 if m else 1
+            if float(n) ** 3 * scale >= 2.0**62:  # the combined key would not fit: lists afresh every time
+                self._lists(cloud.x, cloud.ids, kernels, None, m)
+                return
+            st = self._sorted = {"keys": np.empty(m, dtype=np.int64), "scale": scale,
+                                 "index_of": np.empty(scale, dtype=np.int64), "ids": np.empty(m, dtype=np.int64),
+                                 "cells": np.empty(m, dtype=np.int64), "moved": np.empty(m, dtype=np.int64),
+                                 "fresh": True}
+        kernels.cell_keys(cloud.x, n / self.length, n, st["keys"])
+        if st["fresh"]:
+            self._lists(cloud.x, cloud.ids, kernels, None, m)
+            st["ids"][:] = cloud.ids[self.order[:m]]
+            st["cells"][:] = st["keys"][self.order[:m]]
+            st["fresh"] = False
+            return
+        self._size_lists(m, n**3)
+        kernels.resort_by_cell(st["keys"], cloud.ids, st["scale"], st["index_of"], st["ids"], st["cells"],
+                               self.order, self.work, st["moved"])
+        self.nruns = int(kernels.crowded_runs(st["cells"], *self.runs))
 
     def _ensure_pair_capacity(self, probability: float) -> None:
         """Record slots per chunk of crowded cells for a per-particle collision ``probability`` per sub-step
         (all the collisions are of the particles of crowded cells: ``total / crowded`` per such cell on
         average, a bound for one rank)."""
-        expected = CELL_CHUNK * max(self.total / max(self.ncrowded, 1), 1.0) * min(probability, 1.0) / 2.0
+        expected = CELL_CHUNK * max(self.total / max(self.nruns, 1), 1.0) * min(probability, 1.0) / 2.0
         want = max(int(expected + 6.0 * math.sqrt(expected) + 16), self.pair_capacity)
         chunks = self.pair_count.size
         if self.pair_records is None or self.pair_records.shape[1] != chunks * want:
@@ -265,6 +303,8 @@ class PairCollisions(RealPartnerCollisions):
         inp = self._inputs_or_nothing(active)
         out = []
         every_push = self.subcells > 1  # lists of the present positions (see the module docstring)
+        if active:
+            probability = 1.5 * max(self._last_probability, -math.expm1(-inp["f_gfa"] * self.dtp))
         if active and not every_push:
             self._lists(cloud.x, cloud.ids, ctx.kernels, ctx.domain, cloud.count)
         here = 0
@@ -272,17 +312,16 @@ class PairCollisions(RealPartnerCollisions):
             cloud.mover.advance(cloud, ctx, substeps=1)
             if not active:
                 continue
-            x, v, uf, ids, back = cloud.x, cloud.v, cloud.uf, cloud.ids, None
-            if every_push:
-                if ctx.domain is not None and ctx.domain.ranks > 1:
-                    x, v, uf, ids, back = self._guests(cloud, ctx.domain)
-                self._lists(x, ids, ctx.kernels, ctx.domain, ids.size if back is None else back[0])
-            if s == 0:
-                self._ensure_pair_capacity(1.5 * max(self._last_probability,
-                                                     -math.expm1(-inp["f_gfa"] * self.dtp)))
-            ctx.kernels.collide_pairs(v, uf, ids, self.starts, self.order, self.crowded, self.ncrowded, self.frame,
-                                      self.shape, self.kappa, self.restitution, self.key, step, s, self.work,
-                                      self.pair_records, self.pair_count, self.pair_capacity)
+            v, uf, ids, back = cloud.v, cloud.uf, cloud.ids, None
+            if every_push and ctx.domain is not None and ctx.domain.ranks > 1:
+                x, v, uf, ids, back = self._guests(cloud, ctx.domain)
+                self._lists(x, ids, ctx.kernels, ctx.domain, back[0])
+            elif every_push:
+                self._resorted(cloud, ctx.kernels)
+            self._ensure_pair_capacity(probability)
+            ctx.kernels.collide_pairs(v, uf, ids, self.order, *self.runs, self.nruns, self.kappa, self.restitution,
+                                      self.key, step, s, self.work, self.pair_records, self.pair_count,
+                                      self.pair_capacity)
             if back is not None:
                 self._send_guests_home(cloud, v, back, ctx.domain)
             out.append(self._pair_records(time))
