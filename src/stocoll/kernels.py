@@ -21,7 +21,8 @@ Functions of a backend (shapes: particles ``(3, n)``, grid ``(3, N, N, N)``):
   the per-cell lists it draws the neighbour from (``stocoll.collisions.neighbour``);
 - ``pair_lists``, ``crowded_cells``, ``collide_pairs``, ``moment_sums``: the pair model's cell lists, the
   cells that can hold a pair, its collisions of a sub-step and the cloud's moment sums; ``cell_keys``,
-  ``resort_by_cell``, ``crowded_runs``: its lists after a push made from those of the push before (``stocoll.collisions.pairs``);
+  ``places_of``, ``resort_by_cell``, ``crowded_runs``: its lists after a push made from those of the push
+  before (``stocoll.collisions.pairs``);
 - ``collide_lfa``, ``collide_gfa``: the stochastic collisions of one sub-step alone, on particles pushed
   by other code (:mod:`stocoll.collide`);
 - ``block_counts``: particles in the 3x3x3 grid-cell block around each cell (the LFA's local ``n_p``);
@@ -63,6 +64,7 @@ class KernelBackend:
     crowded_cells: Callable
     cell_keys: Callable
     resort_by_cell: Callable
+    places_of: Callable
     crowded_runs: Callable
     collide_pairs: Callable
     moment_sums: Callable
@@ -92,6 +94,7 @@ NUMBA = KERNEL_BACKENDS.register("numba", KernelBackend(
     crowded_cells=pairs.crowded_cells,
     cell_keys=cells.cell_keys,
     resort_by_cell=cells.resort_by_cell,
+    places_of=cells.places_of,
     crowded_runs=cells.crowded_runs,
     collide_pairs=pairs.collide_pairs,
     moment_sums=pairs.moment_sums,

@@ -4,7 +4,7 @@ those of before (``resort_by_cell``), the same lists whatever the particles' ord
 import numpy as np
 import pytest
 
-from stocoll.collisions.cells import cell_keys, cell_lists, crowded_runs, resort_by_cell
+from stocoll.collisions.cells import cell_keys, cell_lists, crowded_runs, places_of, resort_by_cell
 from stocoll.collisions.pairs import crowded_cells
 
 L, N_CELLS, M = 1.0, 12, 5000
@@ -23,28 +23,33 @@ def fresh(x, ids):
 
 
 def test_the_lists_made_again_after_moves_are_the_fresh_lists():
-    """Particles in a shuffled memory order move a little (a few percent change cell), then are shuffled in
-    memory again (as the cloud's sort by cell does): the lists made from the last ones are the fresh lists,
-    entry for entry, in every one of ten rounds."""
+    """Particles in a shuffled memory order move a little (a few percent change cell), and every other round
+    are shuffled in memory too (as the cloud's sort by cell does): the lists made from the last ones are the
+    fresh lists, entry for entry, in every one of ten rounds."""
     rng = np.random.default_rng(4)
     x = rng.random((3, M)) * L
     ids = rng.permutation(M).astype(np.int64)
     keys = np.empty(M, dtype=np.int64)
     order, _ = fresh(x, ids)
     cell_keys(x, N_CELLS / L, N_CELLS, keys)
-    sorted_ids, sorted_cells = ids[order].copy(), keys[order].copy()
-    index_of, work, moved = (np.empty(M, dtype=np.int64) for _ in range(3))
+    sorted_cells = keys[order].copy()
+    index_of, before, work, moved, moved_at = (np.empty(M, dtype=np.int64) for _ in range(5))
     total_moved = 0
-    for _ in range(10):
+    for round_ in range(10):
         x = np.mod(x + 0.02 / N_CELLS * rng.standard_normal((3, M)), L)
-        perm = rng.permutation(M)
-        x, ids = np.ascontiguousarray(x[:, perm]), ids[perm]
+        sorted_ids = ids[order]
+        if round_ % 2:  # reordered in memory: where the sorted particles are now, from their ids
+            perm = rng.permutation(M)
+            x, ids = np.ascontiguousarray(x[:, perm]), ids[perm]
+            places_of(ids, sorted_ids, index_of, before)
+        else:
+            before[:] = order
         cell_keys(x, N_CELLS / L, N_CELLS, keys)
-        got = np.empty(M, dtype=np.int64)
-        total_moved += resort_by_cell(keys, ids, M, index_of, sorted_ids, sorted_cells, got, work, moved)
+        order = np.empty(M, dtype=np.int64)
+        total_moved += resort_by_cell(keys, ids, M, before, sorted_cells, order, work, moved, moved_at)
         want, runs = fresh(x, ids)
-        assert np.array_equal(got, want)
-        assert np.array_equal(sorted_ids, ids[want]) and np.array_equal(sorted_cells, keys[want])
+        assert np.array_equal(order, want)
+        assert np.array_equal(sorted_cells, keys[want])
         mine = np.zeros((3, M), dtype=np.int64)
         n = crowded_runs(sorted_cells, *mine)
         assert np.array_equal(mine[:, :n], runs)

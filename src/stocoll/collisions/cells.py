@@ -13,7 +13,7 @@ from numba import njit, prange
 
 from ..particles.kernels import _local
 
-__all__ = ["cell_keys", "cell_lists", "crowded_runs", "resort_by_cell"]
+__all__ = ["cell_keys", "cell_lists", "crowded_runs", "places_of", "resort_by_cell"]
 
 
 @njit(cache=True, nogil=True)
@@ -65,33 +65,44 @@ def cell_keys(x, inv_h, n, keys):
 
 
 @njit(cache=True, nogil=True)
-def resort_by_cell(keys, ids, scale, index_of, sorted_ids, sorted_keys, order, work, moved):
+def places_of(ids, sorted_ids, index_of, before):
+    """Where the particles of a sorted order are in memory now: ``before[e]`` the index of the particle of id
+    ``sorted_ids[e]`` among ``ids`` (m,) (unique, below ``index_of.size``; ``index_of`` scratch). Needed
+    when the particles were reordered in memory (sorted by grid cell, sent between ranks) since the last
+    sort."""
+    for p in range(ids.size):
+        index_of[ids[p]] = p
+    for e in range(sorted_ids.size):
+        before[e] = index_of[sorted_ids[e]]
+
+
+@njit(cache=True, nogil=True)
+def resort_by_cell(keys, ids, scale, before, sorted_keys, order, work, moved, moved_at):
     """The particles sorted by ``(cell, id)`` again after they moved, from the sorted order of before.
 
-    ``keys`` (m,) the cells now (:func:`cell_keys`), ``ids`` (m,) the ids (unique, below ``index_of.size``);
-    ``sorted_ids``, ``sorted_keys`` (m,) the ids and cells in the sorted order of the last call, updated in
-    place. ``scale`` > every id, with ``keys * scale + ids`` within int64. Outputs ``order`` (m,): the
-    particles' indices sorted. ``work``, ``moved`` (m,) int64 scratch.
+    ``keys`` (m,) the cells now (:func:`cell_keys`), ``ids`` (m,) the ids; ``before`` (m,) the particles'
+    indices in the sorted order of the last call (:func:`places_of` if they were reordered in memory since)
+    and ``sorted_keys`` (m,) their cells then, updated in place. ``scale`` > every id, with ``keys * scale
+    + ids`` within int64. Outputs ``order`` (m,): the particles' indices sorted; returns how many changed
+    cell. ``work``, ``moved``, ``moved_at`` (m,) int64 scratch.
 
     The particles that stayed in their cell keep their order; the few that moved are sorted apart (by the
     combined key) and merged in: linear in ``m`` but for the movers' sort, where a fresh sort of every
     particle would cost ``m log m``. The result is the one sort by ``(cell, id)``, whatever the memory order.
     """
     m = ids.size
-    for p in range(m):
-        index_of[ids[p]] = p
     stay = 0
     moves = 0
     for e in range(m):
-        p = index_of[sorted_ids[e]]
+        p = before[e]
         if keys[p] == sorted_keys[e]:
             work[stay] = p
             stay += 1
         else:
             moved[moves] = keys[p] * scale + ids[p]
+            moved_at[moves] = p
             moves += 1
-    movers = moved[:moves]
-    movers.sort()
+    rank = np.argsort(moved[:moves])
     a = 0
     b = 0
     for e in range(m):
@@ -101,15 +112,14 @@ def resort_by_cell(keys, ids, scale, index_of, sorted_ids, sorted_keys, order, w
             take_a = False
         else:
             p = work[a]
-            take_a = keys[p] * scale + ids[p] < movers[b]
+            take_a = keys[p] * scale + ids[p] < moved[rank[b]]
         if take_a:
             p = work[a]
             a += 1
         else:
-            p = index_of[movers[b] % scale]
+            p = moved_at[rank[b]]
             b += 1
         order[e] = p
-        sorted_ids[e] = ids[p]
         sorted_keys[e] = keys[p]
     return moves
 

@@ -257,7 +257,7 @@ class PairCollisions(RealPartnerCollisions):
     def _resorted(self, cloud, kernels) -> None:
         """One process, after a push: the lists of the present positions made from those of the last push
         (:func:`~stocoll.collisions.cells.resort_by_cell`), or afresh the first time or when the particles
-        changed."""
+        changed in number."""
         m = cloud.count
         n = self.cells_per_side
         st = self._sorted
@@ -266,21 +266,23 @@ class PairCollisions(RealPartnerCollisions):
             if float(n) ** 3 * scale >= 2.0**62:  # the combined key would not fit: lists afresh every time
                 self._lists(cloud.x, cloud.ids, kernels, None, m)
                 return
-            st = self._sorted = {"keys": np.empty(m, dtype=np.int64), "scale": scale,
-                                 "index_of": np.empty(scale, dtype=np.int64), "ids": np.empty(m, dtype=np.int64),
-                                 "cells": np.empty(m, dtype=np.int64), "moved": np.empty(m, dtype=np.int64),
-                                 "fresh": True}
+            st = self._sorted = {"scale": scale, "index_of": np.empty(scale, dtype=np.int64), "layout": None,
+                                 **{k: np.empty(m, dtype=np.int64)
+                                    for k in ("keys", "cells", "before", "moved", "moved_at")}}
         kernels.cell_keys(cloud.x, n / self.length, n, st["keys"])
-        if st["fresh"]:
+        if st["layout"] is None:
             self._lists(cloud.x, cloud.ids, kernels, None, m)
-            st["ids"][:] = cloud.ids[self.order[:m]]
             st["cells"][:] = st["keys"][self.order[:m]]
-            st["fresh"] = False
-            return
-        self._size_lists(m, n**3)
-        kernels.resort_by_cell(st["keys"], cloud.ids, st["scale"], st["index_of"], st["ids"], st["cells"],
-                               self.order, self.work, st["moved"])
-        self.nruns = int(kernels.crowded_runs(st["cells"], *self.runs))
+        else:
+            if st["layout"] is not cloud.ids:  # reordered in memory (every reorder makes new arrays)
+                kernels.places_of(cloud.ids, st["layout"][self.order[:m]], st["index_of"], st["before"])
+            else:
+                st["before"][:] = self.order[:m]
+            self._size_lists(m, n**3)
+            kernels.resort_by_cell(st["keys"], cloud.ids, st["scale"], st["before"], st["cells"], self.order,
+                                   self.work, st["moved"], st["moved_at"])
+            self.nruns = int(kernels.crowded_runs(st["cells"], *self.runs))
+        st["layout"] = cloud.ids
 
     def _ensure_pair_capacity(self, probability: float) -> None:
         """Record slots per chunk of crowded cells for a per-particle collision ``probability`` per sub-step
