@@ -29,13 +29,15 @@ MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")  # the paper's
 # beyond the paper, run when asked for: the LFA with a real neighbour as the partner (collisions.neighbour),
 # random pairs of each grid cell updated together (collisions.pairs), and those pairs with Enskog's factor
 # for the excluded volume, the Carnahan-Starling g0 at the cloud's volume fraction (pairs-lfa-cs), and those
-# in the 2^3 subcells of each grid cell, nearer partners (pairs-lfa-cs-sub2)
-VARIANTS = ("neighbour-lfa", "pairs-lfa", "pairs-lfa-cs", "pairs-lfa-cs-sub2")
+# in the 2^3 subcells of each grid cell, nearer partners (pairs-lfa-cs-sub2), or in grid cells listed after
+# every push (pairs-lfa-cs-push)
+VARIANTS = ("neighbour-lfa", "pairs-lfa", "pairs-lfa-cs", "pairs-lfa-cs-sub2", "pairs-lfa-cs-push")
 ALL_MODELS = MODELS + VARIANTS
 # model -> (collision model, frequency algorithm, further stochastic settings), for every model but DPS
 MODEL_SETTINGS = {**{m: (*m.split("-"), {}) for m in ALL_MODELS if m.count("-") == 1 and m != "dps"},
                   "pairs-lfa-cs": ("pairs", "lfa", {"g0": "carnahan_starling"}),
-                  "pairs-lfa-cs-sub2": ("pairs", "lfa", {"g0": "carnahan_starling", "subcells": 2})}
+                  "pairs-lfa-cs-sub2": ("pairs", "lfa", {"g0": "carnahan_starling", "subcells": 2}),
+                  "pairs-lfa-cs-push": ("pairs", "lfa", {"g0": "carnahan_starling", "lists": "push"})}
 # the flow presets a reproduction runs on: the paper's Table 1 with our choices for its unstated forcing
 # settings (``hit``), those settings calibrated on the Lagrangian time of the fluid seen (``hit-calibrated``),
 # or chosen between the two so that DPS gives Table 3's R_fp (``hit-table3``)
@@ -74,7 +76,8 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
     ``cases``: subset of 'I'..'IV'; ``models``: subset of ``ALL_MODELS`` (the paper's ``MODELS``: ``'dps'``,
     ``'sop-lfa'``, ``'sop-gfa'``, ``'csop-lfa'``, ``'csop-gfa'``; and ``VARIANTS``: ``'neighbour-lfa'``,
     ``'pairs-lfa'``, ``'pairs-lfa-cs'`` (the pairs with the Carnahan–Starling ``g0``) and
-    ``'pairs-lfa-cs-sub2'`` (those pairs in the ``2^3`` subcells of a grid cell), which take their
+    ``'pairs-lfa-cs-sub2'`` (those pairs in the ``2^3`` subcells of a grid cell) and ``'pairs-lfa-cs-push'``
+    (those of the grid cells with lists made after every push), which take their
     partners from the real particles and so the local ``n_p`` in every
     case); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
     stochastic clouds instead of the on-line estimate; ``flow``: a name of ``FLOWS`` (``'paper'``: the

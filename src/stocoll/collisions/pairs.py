@@ -33,7 +33,8 @@ steps) the mean number of others in a particle's cell grows by 0.8 %, and by
 4 % in cells of half the side, where its rate then runs 3.5 % above the
 algorithm's expectation; with lists after every push, neither is seen.
 So with ``subcells > 1`` the lists are made after every push, from the
-present positions. On ranks, the particles that crossed a rank's faces since
+present positions (``lists = 'auto'``; ``'push'`` or ``'step'`` choose
+either at any ``subcells``). On ranks, the particles that crossed a rank's faces since
 the start of the fluid step then visit the rank whose block they are in for
 the pairs, and their velocities go back (two all-to-all exchanges per
 sub-step), so the pairs are those of one process.
@@ -211,6 +212,8 @@ class PairCollisions(RealPartnerCollisions):
     def bind(self, cloud, length, grid_points, dt, substeps, comm=None) -> None:
         super().bind(cloud, length, grid_points, dt, substeps, comm)
         self.subcells = self.settings.subcells
+        lists = self.settings.lists
+        self.every_push = lists == "push" or (lists == "auto" and self.subcells > 1)
         self.cells_per_side = grid_points * self.subcells
         self.kappa = self.g0 * math.pi * self.diameter**2 * self.dtp / (length / self.cells_per_side) ** 3
         self.starts = self.order = self.work = self.pair_count = self.pair_records = None
@@ -304,7 +307,7 @@ class PairCollisions(RealPartnerCollisions):
         active = self._active(step, time)
         inp = self._inputs_or_nothing(active)
         out = []
-        every_push = self.subcells > 1  # lists of the present positions (see the module docstring)
+        every_push = self.every_push  # lists of the present positions (see the module docstring)
         if active:
             probability = 1.5 * max(self._last_probability, -math.expm1(-inp["f_gfa"] * self.dtp))
         if active and not every_push:

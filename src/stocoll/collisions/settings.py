@@ -41,6 +41,9 @@ class StochasticConfig(Section):
     subcells: int = _field(
         1, "-", "pair model: collision cells per grid cell along each axis (DSMC's subcells): pairs formed "
         "within cells of side dx / subcells, so partners are nearer", ge=1, le=16)
+    lists: Literal["auto", "step", "push"] = _field(
+        "auto", "-", "pair model: cell lists made once per fluid step ('step', at its start), after every push "
+        "('push', the present positions), or 'auto' (push with subcells > 1, else step)")
     covariance: Literal["error", "project"] = _field(
         "error", "-", "CSOP with R_pp < 2 R_fp^2 - 1 (outside Eq. 26): stop with an error, or 'project' onto "
         "R_pp = 2 R_fp^2 - 1")

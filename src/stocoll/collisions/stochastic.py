@@ -648,17 +648,21 @@ class StochasticCollisions(CollisionModel):
             raise ValueError(f"cloud {cloud_config.name!r}: stochastic.r_fp = {s.r_fp:g} with R_pp = {r_pp:.4g} "
                              f"(rpp_model {s.rpp_model!r}): {err}") from None
 
-    #: whether the model forms its pairs in cells finer than the grid (``stochastic.subcells``)
+    #: whether the model forms its pairs in cells (``stochastic.subcells``, ``stochastic.lists``)
     takes_subcells = False
 
     @classmethod
     def _check_subcells(cls, cloud_config) -> None:
-        """Refuse ``stochastic.subcells`` other than 1 for a model that has no pairs of cells to refine."""
-        sub = cloud_config.stochastic.subcells
-        if sub != 1 and not cls.takes_subcells:
-            raise ValueError(f"cloud {cloud_config.name!r}: stochastic.subcells = {sub} with collisions = "
-                             f"{cloud_config.collisions!r}: only the pair model forms pairs in cells; allowed: "
-                             "1, or collisions = 'pairs'")
+        """Refuse the pair model's settings (``stochastic.subcells`` other than 1, ``stochastic.lists`` other
+        than 'auto') for a model that has no pairs of cells."""
+        s = cloud_config.stochastic
+        if cls.takes_subcells:
+            return
+        for key, default in (("subcells", 1), ("lists", "auto")):
+            if getattr(s, key) != default:
+                raise ValueError(f"cloud {cloud_config.name!r}: stochastic.{key} = {getattr(s, key)!r} with "
+                                 f"collisions = {cloud_config.collisions!r}: only the pair model forms pairs in "
+                                 f"cells; allowed: {default!r}, or collisions = 'pairs'")
 
     def describe(self) -> str:
         """One-line description: model and frequency algorithm (e.g. ``CSOP-LFA (local n_p)``), ``R_pp`` model,
