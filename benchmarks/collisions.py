@@ -11,7 +11,7 @@ Case I particles (d_p = 656 um, rho_p = 25 kg/m^3) at the paper's counts
   the fused collision-free push and to the push called per sub-step.
 - Stochastic models (SOP, CSOP x GFA, LFA; LFA with the local n_p at 625 000
   and the global one at 200 000, as the paper; at 625 000 also the neighbour
-  and pair models, the pairs also in subcells): one fluid step of 10 sub-steps in the fused push +
+  and pair models, the pairs also listed after every push and in subcells): one fluid step of 10 sub-steps in the fused push +
   collision kernel (the pair model: a push and a pair pass per sub-step)
   against the fused collision-free push of the same 10 sub-steps; prints the
   ratios and collisions per second (a pair's collision counts twice: two
@@ -141,11 +141,12 @@ def measure_stochastic(u, count: int, steps: int) -> None:
             sc.bind(c, L, 64, DT * substeps, substeps)
             sc.initialize(c, NUMBA)
             models[f"{kind}-lfa"] = sc
-        # the pairs of the 2^3 subcells of each grid cell, listed after every push
-        sc = COLLISION_MODELS["pairs"](lagrangian_time=0.026, seed=3, subcells=2, stream="pairs-lfa-sub2")
-        sc.bind(c, L, 64, DT * substeps, substeps)
-        sc.initialize(c, NUMBA)
-        models["pairs-lfa-sub2"] = sc
+        # the pairs of the grid cells listed after every push, and of the 2^3 subcells of each grid cell
+        for name, extra in (("pairs-lfa-push", dict(lists="push")), ("pairs-lfa-sub2", dict(subcells=2))):
+            sc = COLLISION_MODELS["pairs"](lagrangian_time=0.026, seed=3, stream=name, **extra)
+            sc.bind(c, L, 64, DT * substeps, substeps)
+            sc.initialize(c, NUMBA)
+            models[name] = sc
 
     def advance(sc, step, time):
         c.collisions = sc
@@ -182,7 +183,8 @@ def measure_stochastic(u, count: int, steps: int) -> None:
     print(f"{count} particles, stochastic models ({density} n_p for the LFA), fluid step of {substeps} sub-steps")
     print(f"  push (collision-free, {substeps} sub-steps)  {tp * 1e3:8.2f} ms   "
           f"{count * substeps / tp / 1e6:6.1f} M particle sub-steps/s")
-    targets = {"csop-gfa": 1.2, "csop-lfa": 1.5, "neighbour-lfa": 1.3, "pairs-lfa": 1.3, "pairs-lfa-sub2": 1.3}
+    targets = {"csop-gfa": 1.2, "csop-lfa": 1.5, "neighbour-lfa": 1.3, "pairs-lfa": 1.3, "pairs-lfa-push": 1.3,
+               "pairs-lfa-sub2": 1.3}
     for name in models:
         t = times[name] / steps
         tgt = f"  (target: {targets[name]})" if name in targets else ""

@@ -21,6 +21,7 @@ RUNS = {
     "coupling": ["--count", "3000", "--steps", "1", "--rounds", "1"],
     "polydisperse": ["--count", "3000", "--steps", "1", "--rounds", "1"],
     "fluid": ["--sizes", "16", "--repeats", "2", "--no-fluidsim"],
+    "pair_lists": ["--count", "3000", "--substeps", "8"],
 }
 
 

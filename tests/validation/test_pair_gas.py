@@ -101,16 +101,17 @@ def test_the_enskog_factor_raises_the_rate_to_the_dense_gas_rate():
     assert f == pytest.approx(kinetic, rel=tol + kinetic * DT / SUBSTEPS)
 
 
-def test_subcells_keep_the_kinetic_rate():
+@pytest.mark.parametrize("subcells,lists", [(2, "auto"), (1, "push")])
+def test_subcells_keep_the_kinetic_rate(subcells, lists):
     """With ``subcells = 2`` the pairs are of cells of side ``dx / 2``, eight times fewer particles each (0.38
     on average here, so most particles have no partner in a sub-step): the acceptance is raised by the
     cell's smaller volume, and the rate is again the algorithm's expectation and the LFA's kinetic rate,
-    within 4 standard errors."""
-    _, st, _, _ = run(subcells=2)
+    within 4 standard errors. So it is in grid cells listed after every push (``lists = 'push'``)."""
+    _, st, _, _ = run(subcells=subcells, lists=lists)
     f = 2 * st.total / (N * STEPS * DT)
     tol = 4 / math.sqrt(2 * st.total)
     assert st.total > 50_000
-    assert f == pytest.approx(expected_rate(1.0, 2), rel=tol)
+    assert f == pytest.approx(expected_rate(1.0, subcells), rel=tol)
     kinetic = math.pi * D**2 * (N - 1) / L**3 * math.sqrt(8 / math.pi) * math.sqrt(2)
     assert f == pytest.approx(kinetic, rel=tol + 8 * kinetic * DT / SUBSTEPS)
 
@@ -169,7 +170,9 @@ def test_settings_the_pair_model_cannot_take_are_refused(setting, message):
 
 
 @pytest.mark.parametrize("collisions", ["sop", "csop", "neighbour"])
-def test_subcells_are_refused_by_the_models_without_cell_pairs(collisions):
-    with pytest.raises(ValueError, match=rf"stochastic\.subcells = 2 with collisions = '{collisions}'"):
+@pytest.mark.parametrize("setting,shown", [(dict(subcells=2), "subcells = 2"), (dict(lists="push"),
+                                                                                 "lists = 'push'")])
+def test_the_pair_settings_are_refused_by_the_models_without_cell_pairs(collisions, setting, shown):
+    with pytest.raises(ValueError, match=rf"stochastic\.{shown} with collisions = '{collisions}'"):
         ParticleCloudConfig(name="gas", count=N, diameter=D, density=1000.0, collisions=collisions,
-                            stochastic=dict(subcells=2))
+                            stochastic=setting)

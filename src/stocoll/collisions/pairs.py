@@ -75,6 +75,12 @@ CELL_CHUNK = 4096
 PAIR_RECORD_FIELDS = 15
 
 
+def lists_after_every_push(settings) -> bool:
+    """Whether the stochastic ``settings`` make the pair lists after every push (``lists = 'push'``, or
+    ``'auto'`` with subcells) rather than once per fluid step."""
+    return settings.lists == "push" or (settings.lists == "auto" and settings.subcells > 1)
+
+
 @njit(cache=True, inline="always")
 def _global_cell(c, frame, m1, m2):
     """The index on the whole grid (``n^3`` cells, C order) of local cell ``c`` of the frame."""
@@ -205,15 +211,16 @@ class PairCollisions(RealPartnerCollisions):
     takes_subcells = True
 
     def describe(self) -> str:
-        sub = self.settings.subcells
-        where = "each grid cell" if sub == 1 else f"each of the {sub}^3 subcells of a grid cell"
-        return f"pairs-LFA (random pairs of {where}, both updated), g0 {self.settings.g0}, e_c = {self.restitution:g}"
+        s = self.settings
+        where = "each grid cell" if s.subcells == 1 else f"each of the {s.subcells}^3 subcells of a grid cell"
+        push = lists_after_every_push(s)
+        return (f"pairs-LFA (random pairs of {where}, both updated; lists {'after every push' if push else 'per step'}"
+                f"), g0 {s.g0}, e_c = {self.restitution:g}")
 
     def bind(self, cloud, length, grid_points, dt, substeps, comm=None) -> None:
         super().bind(cloud, length, grid_points, dt, substeps, comm)
         self.subcells = self.settings.subcells
-        lists = self.settings.lists
-        self.every_push = lists == "push" or (lists == "auto" and self.subcells > 1)
+        self.every_push = lists_after_every_push(self.settings)
         self.cells_per_side = grid_points * self.subcells
         self.kappa = self.g0 * math.pi * self.diameter**2 * self.dtp / (length / self.cells_per_side) ** 3
         self.starts = self.order = self.work = self.pair_count = self.pair_records = None
