@@ -208,7 +208,7 @@ class PairCollisions(RealPartnerCollisions):
     key = "pairs"
     partners = "the partners are the particles of the same collision cell"
     participants = 2  # both partners are the cloud's
-    takes_subcells = True
+    pairs_in_cells = True
 
     def describe(self) -> str:
         s = self.settings

@@ -633,7 +633,7 @@ class StochasticCollisions(CollisionModel):
     def check_config(cls, cloud_config) -> None:
         """Refuse, from the settings alone, an ``R_fp`` and ``R_pp`` given as numbers that break Eq. 26 (the
         covariance bound), unless ``covariance = 'project'``."""
-        cls._check_subcells(cloud_config)
+        cls._check_cell_pair_settings(cloud_config)
         s = cloud_config.stochastic
         if isinstance(s.r_fp, str) or s.covariance == "project":
             return
@@ -649,14 +649,14 @@ class StochasticCollisions(CollisionModel):
                              f"(rpp_model {s.rpp_model!r}): {err}") from None
 
     #: whether the model forms its pairs in cells (``stochastic.subcells``, ``stochastic.lists``)
-    takes_subcells = False
+    pairs_in_cells = False
 
     @classmethod
-    def _check_subcells(cls, cloud_config) -> None:
+    def _check_cell_pair_settings(cls, cloud_config) -> None:
         """Refuse the pair model's settings (``stochastic.subcells`` other than 1, ``stochastic.lists`` other
         than 'auto') for a model that has no pairs of cells."""
         s = cloud_config.stochastic
-        if cls.takes_subcells:
+        if cls.pairs_in_cells:
             return
         for key, default in (("subcells", 1), ("lists", "auto")):
             if getattr(s, key) != default:
