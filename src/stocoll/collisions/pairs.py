@@ -8,8 +8,8 @@ as two real particles do. The collision cells are the grid cells, or with
 ``subcells = s`` each grid cell cut into ``s^3`` cubes of side ``h = dx / s``
 (DSMC's subcells, which bring the partners nearer):
 
-1. at the start of each fluid step (after every push with subcells, see
-   below) the cloud's particles are listed per collision cell, by id within a
+1. at the start of each fluid step, or after every push (``lists``, see
+   below), the cloud's particles are listed per collision cell, by id within a
    cell (the cells are the rank's, and a rank owns the particles in its
    block); the cells holding two or more are listed too;
 2. after each push of each sub-step the ``N_c`` particles of a cell are put in
@@ -24,20 +24,21 @@ as two real particles do. The collision cells are the grid cells, or with
    e_c)/2 (w.k) k`` (Eq. 11): momentum is kept in every collision, and the energy
    too when ``e_c = 1``.
 
-With ``subcells = 1`` the lists of step 1 are those of the start of the
-fluid step, made once for its sub-steps. A particle then moves up to a tenth
-of a cell before its last pair, and the lists favour the pairs that are
-leaving their cell: a collision turns half of them back, so the pairs gather
-a little. In a gas without fluid (``tests/validation/test_pair_gas.py``, 20
-steps) the mean number of others in a particle's cell grows by 0.8 %, and by
-4 % in cells of half the side, where its rate then runs 3.5 % above the
-algorithm's expectation; with lists after every push, neither is seen.
-So with ``subcells > 1`` the lists are made after every push, from the
-present positions (``lists = 'auto'``; ``'push'`` or ``'step'`` choose
-either at any ``subcells``). On ranks, the particles that crossed a rank's faces since
-the start of the fluid step then visit the rank whose block they are in for
-the pairs, and their velocities go back (two all-to-all exchanges per
-sub-step), so the pairs are those of one process.
+Lists made at the start of the fluid step serve its sub-steps, and a
+particle moves up to a tenth of a cell before its last pair. Such lists
+favour the pairs that are leaving their cell; a collision turns half of them
+back, so the pairs gather a little. In a gas without fluid
+(``tests/validation/test_pair_gas.py``, 20 steps) the mean number of others
+in a particle's cell grows by 0.8 %, and by 4 % in cells of half the side,
+where the rate then runs 3.5 % above the algorithm's expectation; with lists
+after every push, neither is seen. ``lists = 'push'`` makes them after
+every push, from the present positions (on one process, from the lists of
+the push before: :func:`~stocoll.collisions.cells.resort_by_cell`); ``'step'`` once
+per fluid step; ``'auto'`` after every push with subcells, else once per
+step. On ranks, with lists after every push, the particles that crossed a
+rank's faces since the start of the fluid step visit the rank whose block
+they are in for the pairs, and their velocities go back (two all-to-all
+exchanges per sub-step), so the pairs are those of one process.
 
 The partners are real particles of the same cell, seeing nearly the same
 fluid, and nothing of the cloud's statistics (``R_fp``, ``R_pp``, ``St_t``)
