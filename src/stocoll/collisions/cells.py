@@ -16,6 +16,13 @@ from ..particles.kernels import _local
 __all__ = ["cell_keys", "cell_lists", "crowded_runs", "places_of", "resort_by_cell"]
 
 
+@njit(cache=True, inline="always")
+def _cell_index(x, inv_dx, n):
+    """The cell along one axis of coordinate ``x`` [m] in the box, of ``n`` cells of side ``1 / inv_dx``
+    (``x * inv_dx`` rounded up to ``n`` counts in the last cell): the one rule of both kinds of lists."""
+    return min(int(x * inv_dx), n - 1)
+
+
 @njit(cache=True, nogil=True)
 def cell_lists(x, ids, inv_dx, frame, shape, starts, order):
     """The particles ``x, ids`` ((3, m), (m,)) listed per grid cell of the cells ``frame`` holds (``shape``
@@ -27,9 +34,9 @@ def cell_lists(x, ids, inv_dx, frame, shape, starts, order):
     starts[:] = 0
     cell = np.empty(x.shape[1], dtype=np.int64)
     for p in range(x.shape[1]):
-        i = _local(min(int(x[0, p] * inv_dx), n - 1), frame[1], m0, n)
-        j = _local(min(int(x[1, p] * inv_dx), n - 1), frame[2], m1, n)
-        k = _local(min(int(x[2, p] * inv_dx), n - 1), frame[3], m2, n)
+        i = _local(_cell_index(x[0, p], inv_dx, n), frame[1], m0, n)
+        j = _local(_cell_index(x[1, p], inv_dx, n), frame[2], m1, n)
+        k = _local(_cell_index(x[2, p], inv_dx, n), frame[3], m2, n)
         c = (i * m1 + j) * m2 + k if (0 <= i < m0 and 0 <= j < m1 and 0 <= k < m2) else -1
         cell[p] = c
         if c >= 0:
@@ -58,9 +65,9 @@ def cell_keys(x, inv_h, n, keys):
     """The cell of each particle on the whole periodic grid of ``n^3`` cells of side ``1 / inv_h`` [m], as its
     C-order index, into ``keys`` (m,) int64 (``x`` (3, m) [m], in the box)."""
     for p in prange(x.shape[1]):
-        i = min(int(x[0, p] * inv_h), n - 1)
-        j = min(int(x[1, p] * inv_h), n - 1)
-        k = min(int(x[2, p] * inv_h), n - 1)
+        i = _cell_index(x[0, p], inv_h, n)
+        j = _cell_index(x[1, p], inv_h, n)
+        k = _cell_index(x[2, p], inv_h, n)
         keys[p] = (i * n + j) * n + k
 
 
