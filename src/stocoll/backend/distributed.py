@@ -147,6 +147,14 @@ class DistributedBackend:
 
     map_transforms = map
 
+    def inverse_built(self, build, outs) -> None:
+        """Inverse transforms of spectral fields built on the fly: ``build(i, slice(None), scratch)`` writes this
+        rank's block of field ``i`` into the scratch array, which is then transformed into ``outs[i]``."""
+        scratch, whole = self._scratch[0], slice(None)
+        for i, out in enumerate(outs):
+            build(i, whole, scratch)
+            self.inverse_one(scratch, out, 0)
+
     def map_slabs(self, fn) -> None:
         """Run ``fn(0, slice(None))`` once: the rank's whole block is one slab."""
         fn(0, slice(None))

@@ -81,7 +81,8 @@ class SerialBackend:
         edges = np.linspace(0, n, self.threads + 1).round().astype(int)
         #: one slab of the first grid index per worker
         self.slabs = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
-        self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="stocoll") if self.threads > 1 else None
+        # workers 1.. run in the pool, worker 0 in the calling thread
+        self._pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="stocoll") if self.threads > 1 else None
         if library == "fftw":
             self._setup_fftw(wisdom)
         else:
@@ -134,8 +135,14 @@ class SerialBackend:
             for i in range(w, items, self.threads):
                 fn(w, i)
 
-        for f in [self._pool.submit(run, w) for w in range(min(self.threads, items))]:
-            f.result()
+        # worker 0's share runs in the calling thread: one hand-off fewer per call, and no thread sleeps
+        # while the others work
+        futures = [self._pool.submit(run, w) for w in range(1, min(self.threads, items))]
+        try:
+            run(0)
+        finally:
+            for f in futures:
+                f.result()
 
     def map_transforms(self, fn: Callable[[int, int], None], items: int) -> None:
         """Like :meth:`map` for work made of transforms: sequential on worker 0 in ``transform`` mode."""
@@ -148,6 +155,29 @@ class SerialBackend:
     def map_slabs(self, fn: Callable[[int, slice], None]) -> None:
         """Run ``fn(worker, slab)`` once per worker, slabs partitioning the first grid index."""
         self.map(lambda w, i: fn(w, self.slabs[i]), len(self.slabs))
+
+    def inverse_built(self, build: Callable[[int, slice, np.ndarray], None], outs) -> None:
+        """Inverse transforms of spectral fields built on the fly: field ``i`` into ``outs[i]`` (N, N, N).
+
+        ``build(i, slab, scratch)`` writes the planes ``slab`` of the first index of field ``i`` into
+        ``scratch[slab]``. In ``components`` mode a worker builds a whole field in its own scratch and
+        transforms it; in ``transform`` mode the workers build each field's slabs together, then one
+        many-threaded plan transforms it. Either way the built values are the same.
+        """
+        if self.parallelism == "transform":
+            scratch = self._scratch[0]
+            for i, out in enumerate(outs):
+                self.map_slabs(lambda w, sl: build(i, sl, scratch))
+                self.inverse_one(scratch, out, 0)
+            return
+        whole = slice(None)
+
+        def task(w, i):
+            scratch = self._scratch[w]
+            build(i, whole, scratch)
+            self.inverse_one(scratch, outs[i], w)
+
+        self.map(task, len(outs))
 
     # -------------------------------------------------------------- transforms
     def _setup_fftw(self, wisdom):

@@ -52,7 +52,7 @@ def spectral_input(c, kx, ky, kz, which, out):
 
 
 @njit(**_FAST)
-def momentum_flux(u, s, cdelta2, out, with_strain):
+def momentum_flux(u, s, cdelta2, out, with_strain, planes):
     """Deviatoric-in-the-diagonal momentum flux, five components, at every grid point.
 
     ``T_ij = u_i u_j - 2 nu_sgs S_ij``; Smagorinsky (paper Eq. 5, kinematic):
@@ -64,14 +64,22 @@ def momentum_flux(u, s, cdelta2, out, with_strain):
     ``u``: (3, N, N, N) [m/s]; ``s``: (5, N, N, N) [1/s] in the order of
     :data:`STRAIN_COMPONENTS`, may alias ``out`` (each point's strain is read
     before it is overwritten); ``out``: (5, N, N, N) [m^2/s^2].
+
+    ``planes`` (N,) [m/s] gets, while the velocity is at hand, the CFL number's
+    ``max (|u_1| + |u_2| + |u_3|)`` over each plane ``i``: per-plane results keep the reduction over slabs
+    deterministic; the caller takes their max.
     """
     n0, n1, n2 = u.shape[1], u.shape[2], u.shape[3]
     for i in range(n0):
+        m = 0.0
         for j in range(n1):
             for l in range(n2):
                 a = u[0, i, j, l]
                 b = u[1, i, j, l]
                 d = u[2, i, j, l]
+                speed = abs(a) + abs(b) + abs(d)
+                if speed > m:
+                    m = speed
                 t11 = a * a
                 t22 = b * b
                 t33 = d * d
@@ -98,6 +106,7 @@ def momentum_flux(u, s, cdelta2, out, with_strain):
                 out[2, i, j, l] = t12
                 out[3, i, j, l] = t13
                 out[4, i, j, l] = t23
+        planes[i] = m
 
 
 @njit(**_FAST)
@@ -111,6 +120,9 @@ def projected_divergence(t_hat, kx, ky, kz, nx_int, ny_int, nz_int, cutoff, kapp
     ``1/k^2 = 1/(kappa0^2 |n|^2)`` come from the integer wavenumbers
     ``n*_int`` rather than from stored arrays: this kernel is memory-bound.
     ``out``: (3, N, N, Nh).
+
+    Real wavenumbers times complex values are written on the real and imaginary parts: the values of
+    complex products with a zero imaginary part, with half the multiplications.
     """
     nx, ny, nz = out.shape[1], out.shape[2], out.shape[3]
     inv_k0sq = 1.0 / (kappa0 * kappa0)
@@ -135,14 +147,21 @@ def projected_divergence(t_hat, kx, ky, kz, nx_int, ny_int, nz_int, cutoff, kapp
                 t12 = t_hat[2, i, j, l]
                 t13 = t_hat[3, i, j, l]
                 t23 = t_hat[4, i, j, l]
-                f = -1j * scale
-                n1 = f * (k1 * t11 + k2 * t12 + k3 * t13)
-                n2c = f * (k1 * t12 + k2 * t22 + k3 * t23)
-                n3 = f * (k1 * t13 + k2 * t23)
-                kn = (k1 * n1 + k2 * n2c + k3 * n3) * ik2
-                out[0, i, j, l] = n1 - k1 * kn
-                out[1, i, j, l] = n2c - k2 * kn
-                out[2, i, j, l] = n3 - k3 * kn
+                # -i scale (x + i y) = scale (y - i x)
+                x1 = k1 * t11.real + k2 * t12.real + k3 * t13.real
+                y1 = k1 * t11.imag + k2 * t12.imag + k3 * t13.imag
+                x2 = k1 * t12.real + k2 * t22.real + k3 * t23.real
+                y2 = k1 * t12.imag + k2 * t22.imag + k3 * t23.imag
+                x3 = k1 * t13.real + k2 * t23.real
+                y3 = k1 * t13.imag + k2 * t23.imag
+                n1r, n1i = scale * y1, -scale * x1
+                n2r, n2i = scale * y2, -scale * x2
+                n3r, n3i = scale * y3, -scale * x3
+                knr = (k1 * n1r + k2 * n2r + k3 * n3r) * ik2
+                kni = (k1 * n1i + k2 * n2i + k3 * n3i) * ik2
+                out[0, i, j, l] = complex(n1r - k1 * knr, n1i - k1 * kni)
+                out[1, i, j, l] = complex(n2r - k2 * knr, n2i - k2 * kni)
+                out[2, i, j, l] = complex(n3r - k3 * knr, n3i - k3 * kni)
 
 
 @njit(**_FAST)
@@ -157,15 +176,15 @@ def add_scaled(out, a, coef):
 
 
 @njit(**_FAST)
-def stage_combination(u0, nx_int, ny_int, nz_int, f0, rates, which, factors, coefs, nterms, out):
+def stage_combination(u0, nx_int, ny_int, nz_int, f0, rates, which, weights, nterms, out):
     """Lawson integrating-factor Runge–Kutta combination.
 
-    ``out = f0 * u0 + sum_{t < nterms} coefs[t] * factors[t] * rates[which[t]]``, with
-    ``f0`` and ``factors[t]`` the exact viscous propagators ``exp(-nu k^2 dt_t)``
-    tabulated by the integer ``|n|^2`` (shapes (M,) and (nterms, M)): they fit
-    in cache, where per-mode arrays would double the memory traffic.
-    ``rates[s]`` is the non-stiff right-hand side of stage ``s`` ((3, N, N, Nh)
-    complex) and ``coefs[t] = dt a_t``.
+    ``out = f0 * u0 + sum_{t < nterms} weights[t] * rates[which[t]]``, with
+    ``f0`` the exact viscous propagator ``exp(-nu k^2 dt_0)`` and ``weights[t]``
+    ``dt a_t exp(-nu k^2 dt_t)``, tabulated by the integer ``|n|^2`` (shapes (M,)
+    and (nterms, M)): they fit in cache, where per-mode arrays would double the
+    memory traffic. ``rates[s]`` is the non-stiff right-hand side of stage ``s``
+    ((3, N, N, Nh) complex).
     """
     nx, ny, nz = u0.shape[1], u0.shape[2], u0.shape[3]
     for i in range(nx):
@@ -176,36 +195,24 @@ def stage_combination(u0, nx_int, ny_int, nz_int, f0, rates, which, factors, coe
                 d = nz_int[l]
                 n2 = a * a + b * b + d * d
                 e0 = f0[n2]
-                a0 = e0 * u0[0, i, j, l]
-                a1 = e0 * u0[1, i, j, l]
-                a2 = e0 * u0[2, i, j, l]
+                # real factors times complex values on the real and imaginary parts (as in projected_divergence)
+                v0, v1, v2 = u0[0, i, j, l], u0[1, i, j, l], u0[2, i, j, l]
+                a0r, a0i = e0 * v0.real, e0 * v0.imag
+                a1r, a1i = e0 * v1.real, e0 * v1.imag
+                a2r, a2i = e0 * v2.real, e0 * v2.imag
                 for t in range(nterms):
-                    g = coefs[t] * factors[t, n2]
+                    g = weights[t, n2]
                     s = which[t]
-                    a0 += g * rates[s, 0, i, j, l]
-                    a1 += g * rates[s, 1, i, j, l]
-                    a2 += g * rates[s, 2, i, j, l]
-                out[0, i, j, l] = a0
-                out[1, i, j, l] = a1
-                out[2, i, j, l] = a2
-
-
-@njit(**_FAST)
-def plane_max_abs_sum(u, out):
-    """``out[i] = max_{j,l} (|u_0| + |u_1| + |u_2|)`` over each plane ``i``; (3, N, N, N) -> (N,).
-
-    Per-plane results keep reductions over slabs deterministic; the caller takes
-    the max of ``out``.
-    """
-    n0, n1, n2 = u.shape[1], u.shape[2], u.shape[3]
-    for i in range(n0):
-        m = 0.0
-        for j in range(n1):
-            for l in range(n2):
-                v = abs(u[0, i, j, l]) + abs(u[1, i, j, l]) + abs(u[2, i, j, l])
-                if v > m:
-                    m = v
-        out[i] = m
+                    r0, r1, r2 = rates[s, 0, i, j, l], rates[s, 1, i, j, l], rates[s, 2, i, j, l]
+                    a0r += g * r0.real
+                    a0i += g * r0.imag
+                    a1r += g * r1.real
+                    a1i += g * r1.imag
+                    a2r += g * r2.real
+                    a2i += g * r2.imag
+                out[0, i, j, l] = complex(a0r, a0i)
+                out[1, i, j, l] = complex(a1r, a1i)
+                out[2, i, j, l] = complex(a2r, a2i)
 
 
 @njit(**_FAST)

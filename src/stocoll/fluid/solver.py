@@ -25,10 +25,9 @@ Order of work in :meth:`FluidSolver.step`:
 
 1. ``forcing.begin_step`` with the coefficients at ``t_n``;
 2. for each stage (the first reuses the physical velocity of :meth:`velocity`
-   when it was asked for, and records the CFL number): velocity (and strain) to physical space, flux ``T``,
-   forward transform, projected divergence, forcing; the stage value from the
-   integrating-factor combination;
-   the particles' force, if set;
+   when it was asked for, and records the CFL number): velocity (and strain) to physical space, flux ``T``
+   (and in the same pass the per-plane maxima of the CFL number), forward transform, projected divergence,
+   the particles' force if set, forcing; the stage value from the integrating-factor combination;
 3. the new coefficients, ``forcing.end_step`` (its power over the step), ``t += dt``, ``step += 1``; the cached physical
    velocity is invalidated.
 """
@@ -184,32 +183,38 @@ class FluidSolver:
     def _to_physical(self, c: np.ndarray, components) -> None:
         """Inverse-transform the listed inputs of :func:`kernels.spectral_input` into ``_phys``.
 
-        Each worker builds a component in its own (cache-resident) scratch array
-        and transforms it: no scratch is shared, so components run concurrently.
+        The backend builds each component in scratch and transforms it
+        (:meth:`~stocoll.backend.SerialBackend.inverse_built`): a component per worker where each
+        worker transforms whole fields, all workers on each component's slabs where the transforms are
+        many-threaded.
         """
-        b, phys = self.backend, self._phys
+        phys = self._phys
+        self.backend.inverse_built(self._spectral_input(c, components), [phys[m] for m in components])
+
+    def _spectral_input(self, c: np.ndarray, components):
+        """The builder of :meth:`~stocoll.backend.SerialBackend.inverse_built` for the listed inputs of
+        :func:`kernels.spectral_input` of ``c``."""
         kx, ky, kz = self.kx, self.ky, self.kz
 
-        def task(w, i):
-            m = components[i]
-            scratch = b.scratch(w)
-            kernels.spectral_input(c, kx, ky, kz, m, scratch)
-            b.inverse_one(scratch, phys[m], w)
+        def build(i, sl, scratch):
+            kernels.spectral_input(c[:, sl], kx[sl], ky, kz, components[i], scratch[sl])
 
-        b.map_transforms(task, len(components))
+        return build
 
     def rhs(self, c: np.ndarray, out: np.ndarray, reuse_velocity: bool = False) -> None:
         """Non-stiff right-hand side ``N(c) + f`` into ``out`` (3, N, N, Nh).
 
         With ``reuse_velocity`` the physical velocity already in the buffer
         (from :meth:`velocity`, for these same ``c``) is used as it is.
+        The per-plane maxima of ``|u|+|v|+|w|`` of ``c`` are left in ``_planes_physical`` (for the CFL number).
         Transforms: 3 + 5 inverse (velocity, strain) and 5 forward (flux).
         """
         spec, phys, b = self._spec, self._phys, self.backend
         components = (() if reuse_velocity else (0, 1, 2)) + ((3, 4, 5, 6, 7) if self.with_strain else ())
         self._to_physical(c, components)
-        cd2, ws = self.cdelta2, self.with_strain
-        b.map_slabs(lambda w, sl: kernels.momentum_flux(phys[:3, sl], phys[3:8, sl], cd2, phys[3:8, sl], ws))
+        cd2, ws, planes = self.cdelta2, self.with_strain, self._planes_physical
+        b.map_slabs(lambda w, sl: kernels.momentum_flux(phys[:3, sl], phys[3:8, sl], cd2, phys[3:8, sl], ws,
+                                                        planes[sl]))
         b.forward(phys[3:8], spec)
         kx, ky, kz, scale = self.kx, self.ky, self.kz, self.scale
         ix, iy, iz, cut, k0 = self.nx_int, self.ny_int, self.nz_int, self.cutoff, self.kappa0
@@ -240,9 +245,8 @@ class FluidSolver:
             if i == 0:
                 # the velocity transforms join the strain ones unless velocity() already did them
                 self.rhs(c0, self._rates[0], reuse_velocity=self._velocity_valid)
-                u, planes = self._phys[:3], self._planes_physical
-                b.map_slabs(lambda w, sl: kernels.plane_max_abs_sum(u[:, sl], planes[sl]))
-                self.cfl = self.dt * b.global_max(planes) / self.grid.box.spacing
+                # the flux kernel left the per-plane maxima of |u|+|v|+|w| of the step's start
+                self.cfl = self.dt * b.global_max(self._planes_physical) / self.grid.box.spacing
             else:
                 self._combine(i)
                 self.rhs(self._stage, self._rates[i])
@@ -255,11 +259,11 @@ class FluidSolver:
 
     def _combine(self, i: int) -> None:
         """Stage value ``i`` (or the new state for ``i = stages``) into ``_stage``."""
-        f0, which, factors, coefs, n = self.integrator.stage_factors[i]
+        f0, which, weights, n = self.integrator.stage_factors[i]
         c0, rates, out = self.c, self._rates, self._stage
         ix, iy, iz = self.nx_int, self.ny_int, self.nz_int
         self.backend.map_slabs(lambda w, sl: kernels.stage_combination(c0[:, sl], ix[sl], iy, iz, f0, rates[:, :, sl],
-                                                                       which, factors, coefs, n, out[:, sl]))
+                                                                       which, weights, n, out[:, sl]))
 
     # ------------------------------------------------------- diagnostics
     def kinetic_energy(self, c: np.ndarray | None = None) -> float:
@@ -291,14 +295,7 @@ class FluidSolver:
         """
         out = self.backend.empty_physical(6)
         order = (0, 1, 3, 4, 5)  # output slots of the inputs 3..7 (S_11, S_22, S_12, S_13, S_23)
-        b, c = self.backend, self.c
-
-        def task(w, i):
-            scratch = b.scratch(w)
-            kernels.spectral_input(c, self.kx, self.ky, self.kz, 3 + i, scratch)
-            b.inverse_one(scratch, out[order[i]], w)
-
-        b.map_transforms(task, 5)
+        self.backend.inverse_built(self._spectral_input(self.c, (3, 4, 5, 6, 7)), [out[m] for m in order])
         out[2] = -out[0] - out[1]
         return out
 

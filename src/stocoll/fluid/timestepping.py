@@ -94,12 +94,12 @@ class IntegratingFactorRK:
 
     Attributes
     ----------
-    stage_factors : list of (f0, which, factors, coefs, n)
+    stage_factors : list of (f0, which, weights, n)
         For stage ``i`` (and for the final combination, index ``stages``):
         ``f0 = E(c_i h)`` and, for the ``n`` earlier stages ``which`` with a
-        non-zero coefficient, ``factors`` (n, M) and ``coefs`` (n,), such that
-        the stage value is ``f0 c_n + sum_t coefs[t] factors[t] N_which[t]``.
-        Propagators are tabulated by the integer ``|n|^2 = 0 .. M-1``
+        non-zero coefficient, ``weights`` (n, M), the propagators ``E((c_i - c_j) h)``
+        times ``h a_ij``, such that the stage value is ``f0 c_n + sum_t weights[t] N_which[t]``.
+        Both are tabulated by the integer ``|n|^2 = 0 .. M-1``
         (``k^2 = kappa0^2 |n|^2``).
     """
 
@@ -126,7 +126,8 @@ class IntegratingFactorRK:
                 factors[t] = E((ci - tableau.c[j]) * dt)
                 coefs[t] = dt * rows[i][j]
                 which[t] = j
-            self.stage_factors.append((E(ci * dt), which, factors, coefs, n))
+            # the product tabulated once: the combination reads one weight per mode and earlier stage
+            self.stage_factors.append((E(ci * dt), which, coefs[:, None] * factors, n))
 
 
 def cfl_bound(tableau: ButcherTableau, grid) -> float:
