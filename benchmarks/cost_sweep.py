@@ -34,8 +34,11 @@ SUBSTEPS = 10
 MODELS = ("none", "dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")
 
 
-def sweep(u, count: int, steps: int) -> dict[str, float]:
-    c = case_cloud(u, count, D)
+def sweep(u, count: int, steps: int, length: float = L, models=MODELS) -> dict[str, float]:
+    """Seconds per fluid step (``SUBSTEPS`` sub-steps) of each of ``models`` for ``count`` case-I particles in the
+    box of side ``length`` with the grid velocity ``u`` (3, n, n, n); the models interleaved over ``steps``."""
+    n = u.shape[1]
+    c = case_cloud(u, count, D, length)
     state = (c.x.copy(), c.v.copy(), c.uf.copy())
     ws = Workspace()
 
@@ -44,28 +47,31 @@ def sweep(u, count: int, steps: int) -> dict[str, float]:
             a[...] = b
 
     def none_step(step):
-        K.advance(c.x, c.v, c.uf, u, K.whole_frame(64), 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, SUBSTEPS,
-                  K.TRICUBIC, K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
+        K.advance(c.x, c.v, c.uf, u, K.whole_frame(n), n / length, length, c.inv_tau_stokes, c.re_coef, DT,
+                  SUBSTEPS, K.TRICUBIC, K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
 
     def dps_step(step):
         for _ in range(SUBSTEPS):
             w = ws.ensure(c.count)
             np.copyto(w.x0, c.x)
-            K.advance(c.x, c.v, c.uf, u, K.whole_frame(64), 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, 1,
+            K.advance(c.x, c.v, c.uf, u, K.whole_frame(n), n / length, length, c.inv_tau_stokes, c.re_coef, DT, 1,
                       K.TRICUBIC, K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
-            collide_substep(w.x0, c.x, c.v, D, L, DT, workspace=w)
+            collide_substep(w.x0, c.x, c.v, D, length, DT, workspace=w)
 
     runners = {"none": none_step, "dps": dps_step}
-    for model in MODELS[2:]:
+    runners = {m: runners[m] for m in models if m in runners}
+    for model in models:
+        if model in runners:
+            continue
         kind, freq = model.split("-")
         sc = COLLISION_MODELS[kind](frequency=freq, number_density="local", r_fp=0.82, lagrangian_time=0.026, seed=3,
                                     stream=model)
-        sc.bind(c, L, 64, DT * SUBSTEPS, SUBSTEPS)
+        sc.bind(c, length, n, DT * SUBSTEPS, SUBSTEPS)
         sc.initialize(c, NUMBA)
 
         def stochastic_step(step, sc=sc):
             c.collisions = sc
-            c.advance(StepContext(u, 64 / L, L, DT, SUBSTEPS, step + 1, 1.0, NUMBA))
+            c.advance(StepContext(u, n / length, length, DT, SUBSTEPS, step + 1, 1.0, NUMBA))
 
         runners[model] = stochastic_step
     for f in runners.values():  # compile

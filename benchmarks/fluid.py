@@ -9,7 +9,9 @@ For each grid size it prints, measured in the same process:
 - the time of one full LES step (the ``hit`` preset: Smagorinsky, triggered
   forcing, RK3) and of one right-hand-side evaluation, median and best;
 - the step's FFT floor: the transforms the step executes times the FFT time,
-  and the step's cost in units of that floor;
+  and the step's cost in units of that floor; and the same ratio with each
+  step timed right after its own short FFT probe, which a drift of the
+  machine between the two measurements does not move;
 - if fluidsim is installed (``pip install stocoll[bench]``), the cost of one
   right-hand-side evaluation of its pseudo-spectral ``ns3d`` solver (DNS, no
   sub-grid model) and of one of our DNS right-hand sides, on the same grid.
@@ -29,7 +31,7 @@ import time
 
 import numpy as np
 
-from limits import fft_time, triad_bandwidth  # noqa: E402  (same directory)
+from limits import FFTProbe, triad_bandwidth  # noqa: E402  (same directory)
 
 
 def machine() -> str:
@@ -107,7 +109,8 @@ def main(argv=None):
     print(f"threads: {threads}; triad bandwidth measured in this run {triad_bandwidth() / 1e9:.1f} GB/s\n")
     for n in args.sizes:
         reps = args.repeats if n <= 64 else max(5, args.repeats // 4)
-        t_fft = fft_time(n, threads, reps)
+        probe = FFTProbe(n, threads)
+        t_fft = probe.time(5 * reps)
         fluid = our_solver(n, threads, dns=False)
         fluid.step()
         b = fluid.backend
@@ -115,6 +118,13 @@ def main(argv=None):
         fluid.step()
         per_step = b.transforms - c0
         med, best = timeit(fluid.step, reps)
+        # each step timed right after the FFT probe: the ratio of the pair is immune to the machine's drift
+        ratios = []
+        for _ in range(reps):
+            t_probe = probe.time(3)
+            t0 = time.perf_counter()
+            fluid.step()
+            ratios.append((time.perf_counter() - t0) / (per_step * t_probe))
         rmed, rbest = timeit(lambda: fluid.rhs(fluid.c, fluid._rates[0]), reps)
         floor = per_step * t_fft
         print(f"{n}^3 LES step (Smagorinsky, triggered forcing, {fluid.tableau.name}):")
@@ -123,6 +133,8 @@ def main(argv=None):
         print(f"  FFT floor of a step                     {floor * 1e3:8.2f} ms")
         print(f"  step, median / best                     {med * 1e3:8.2f} / {best * 1e3:.2f} ms"
               f"   = {med / floor:.2f} / {best / floor:.2f} x FFT floor")
+        print(f"  step / FFT floor, each step beside its own FFT probe, median / best   "
+              f"{statistics.median(ratios):.2f} / {min(ratios):.2f}")
         print(f"  steps per second (median)               {1 / med:8.1f}")
         print(f"  one LES right-hand side, median / best  {rmed * 1e3:8.2f} / {rbest * 1e3:.2f} ms (13 FFTs)")
         b.close()

@@ -44,27 +44,40 @@ def triad_bandwidth(mbytes: int = 256, repeats: int = 10) -> float:
     return 3 * 8 * n / best
 
 
+class FFTProbe:
+    """One forward and one inverse 3-D real FFT of ``N^3`` (FFTW_MEASURE plans, ``threads`` threads), ready to
+    be timed again and again: a benchmark interleaves :meth:`time` with what it measures, so a drift of the
+    machine changes both alike."""
+
+    def __init__(self, n: int, threads: int):
+        import pyfftw
+
+        r = pyfftw.empty_aligned((n, n, n), dtype=np.float64)
+        c = pyfftw.empty_aligned((n, n, n // 2 + 1), dtype=np.complex128)
+        r[...] = np.random.default_rng(0).standard_normal(r.shape)
+        self._fwd = pyfftw.FFTW(r, c, axes=(0, 1, 2), flags=("FFTW_MEASURE",), threads=threads)
+        self._inv = pyfftw.FFTW(c, r, axes=(0, 1, 2), direction="FFTW_BACKWARD",
+                                flags=("FFTW_MEASURE", "FFTW_DESTROY_INPUT"), threads=threads)
+        self._fwd.execute()
+        self._inv.execute()
+
+    def time(self, repeats: int = 3) -> float:
+        """Best time of ``repeats`` forward and of ``repeats`` inverse transforms, averaged [s]."""
+
+        def best(fn):
+            t = np.inf
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                fn()
+                t = min(t, time.perf_counter() - t0)
+            return t
+
+        return 0.5 * (best(self._fwd.execute) + best(self._inv.execute))
+
+
 def fft_time(n: int, threads: int, repeats: int = 3) -> float:
     """Best time of one forward and one inverse 3-D real FFT (FFTW_MEASURE, ``threads`` threads), averaged."""
-    import pyfftw
-
-    r = pyfftw.empty_aligned((n, n, n), dtype=np.float64)
-    c = pyfftw.empty_aligned((n, n, n // 2 + 1), dtype=np.complex128)
-    r[...] = np.random.default_rng(0).standard_normal(r.shape)
-    fwd = pyfftw.FFTW(r, c, axes=(0, 1, 2), flags=("FFTW_MEASURE",), threads=threads)
-    inv = pyfftw.FFTW(c, r, axes=(0, 1, 2), direction="FFTW_BACKWARD", flags=("FFTW_MEASURE", "FFTW_DESTROY_INPUT"),
-                      threads=threads)
-
-    def best(fn):
-        fn()
-        t = np.inf
-        for _ in range(5 * repeats):
-            t0 = time.perf_counter()
-            fn()
-            t = min(t, time.perf_counter() - t0)
-        return t
-
-    return 0.5 * (best(fwd.execute) + best(inv.execute))
+    return FFTProbe(n, threads).time(5 * repeats)
 
 
 def particle_roofline(bandwidth: float) -> float:

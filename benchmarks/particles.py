@@ -32,22 +32,24 @@ L, D, RHO_P, RHO_F, MU = 0.128, 6.56e-4, 25.0, 1.17, 1.72e-5
 DT = 6.75e-4 / 10
 
 
-def case_cloud(u: np.ndarray, count: int, diameter: float = D):
-    """Case-I particles (density RHO_P) at random non-overlapping positions, sorted by grid cell, moving
-    with the fluid of ``u`` (the 64^3 field of :func:`field`)."""
+def case_cloud(u: np.ndarray, count: int, diameter: float = D, length: float = L):
+    """Case-I particles (density RHO_P) at random non-overlapping positions in the box of side ``length``,
+    sorted by grid cell, moving with the fluid of ``u`` (a field of :func:`field` on that box)."""
     from stocoll.particles import kernels as K
     from stocoll.particles import make_cloud
 
-    c = make_cloud(count, L, diameter, RHO_P, seed=2)
+    n = u.shape[1]
+    c = make_cloud(count, length, diameter, RHO_P, seed=2)
     c.set_fluid(RHO_F, MU)
-    c.sort_by_cell(64, L)
-    K.interpolate(u, K.whole_frame(64), c.x, 64 / L, K.TRICUBIC, c.uf)
+    c.sort_by_cell(n, length)
+    K.interpolate(u, K.whole_frame(n), c.x, n / length, K.TRICUBIC, c.uf)
     c.v[...] = c.uf
     return c
 
 
-def field(n: int) -> np.ndarray:
-    grid = SpectralGrid(PeriodicBox(L, n))
+def field(n: int, length: float = L) -> np.ndarray:
+    """A random solenoidal velocity (3, n, n, n) [m/s] at the paper's energy on the box of side ``length``."""
+    grid = SpectralGrid(PeriodicBox(length, n))
     b = make_backend(grid, threads=1)
     c = random_isotropic(grid, 0.135, 300.0, seed=1)
     u = b.empty_physical(3)
