@@ -73,6 +73,7 @@ def measure(u, count: int, steps: int, diameter: float = D) -> None:
     alpha = volume_fraction(count, L, D)
     state = (c.x.copy(), c.v.copy(), c.uf.copy())
     frame = K.whole_frame(u.shape[1])
+    up = K.point_major(u)
     models = {"dps": DeterministicCollisions()}
 
     def reset():
@@ -81,7 +82,7 @@ def measure(u, count: int, steps: int, diameter: float = D) -> None:
 
     def push(n_calls, per_call):
         for _ in range(n_calls):
-            K.advance(c.x, c.v, c.uf, u, frame, u.shape[1] / L, L, c.inv_tau_stokes, c.re_coef, DT, per_call,
+            K.advance(c.x, c.v, c.uf, up, frame, u.shape[1] / L, L, c.inv_tau_stokes, c.re_coef, DT, per_call,
                       K.TRICUBIC, K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
 
     def advance(model, step):
@@ -155,9 +156,10 @@ def measure_stochastic(u, count: int, steps: int) -> None:
                                                                              NUMBA)))
 
     frame = K.whole_frame(u.shape[1])
+    up = K.point_major(u)
 
     def push():
-        K.advance(c.x, c.v, c.uf, u, frame, 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, substeps, K.TRICUBIC,
+        K.advance(c.x, c.v, c.uf, up, frame, 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, substeps, K.TRICUBIC,
                   K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
 
     def reset():

@@ -38,6 +38,7 @@ def sweep(u, count: int, steps: int, length: float = L, models=MODELS) -> dict[s
     """Seconds per fluid step (``SUBSTEPS`` sub-steps) of each of ``models`` for ``count`` case-I particles in the
     box of side ``length`` with the grid velocity ``u`` (3, n, n, n); the models interleaved over ``steps``."""
     n = u.shape[1]
+    up = K.point_major(u)
     c = case_cloud(u, count, D, length)
     state = (c.x.copy(), c.v.copy(), c.uf.copy())
     ws = Workspace()
@@ -47,14 +48,14 @@ def sweep(u, count: int, steps: int, length: float = L, models=MODELS) -> dict[s
             a[...] = b
 
     def none_step(step):
-        K.advance(c.x, c.v, c.uf, u, K.whole_frame(n), n / length, length, c.inv_tau_stokes, c.re_coef, DT,
+        K.advance(c.x, c.v, c.uf, up, K.whole_frame(n), n / length, length, c.inv_tau_stokes, c.re_coef, DT,
                   SUBSTEPS, K.TRICUBIC, K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
 
     def dps_step(step):
         for _ in range(SUBSTEPS):
             w = ws.ensure(c.count)
             np.copyto(w.x0, c.x)
-            K.advance(c.x, c.v, c.uf, u, K.whole_frame(n), n / length, length, c.inv_tau_stokes, c.re_coef, DT, 1,
+            K.advance(c.x, c.v, c.uf, up, K.whole_frame(n), n / length, length, c.inv_tau_stokes, c.re_coef, DT, 1,
                       K.TRICUBIC, K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
             collide_substep(w.x0, c.x, c.v, D, length, DT, workspace=w)
 

@@ -32,12 +32,13 @@ from particles import DT, D, L, case_cloud, field  # noqa: E402  (same directory
 def phases(c, u, ws):
     """One sub-step, phase by phase: a dict of seconds, and the collision count."""
     frame = K.whole_frame(u.shape[1])
+    up = K.point_major(u)
     t = {}
     n = c.count
     x0 = ws.x0
     np.copyto(x0, c.x)
     s = time.perf_counter()
-    K.advance(c.x, c.v, c.uf, u, frame, u.shape[1] / L, L, c.inv_tau_stokes, c.re_coef, DT, 1, K.TRICUBIC,
+    K.advance(c.x, c.v, c.uf, up, frame, u.shape[1] / L, L, c.inv_tau_stokes, c.re_coef, DT, 1, K.TRICUBIC,
               K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
     t["push"] = time.perf_counter() - s
     s = time.perf_counter()
@@ -80,7 +81,7 @@ def phases(c, u, ws):
     t["records"] = time.perf_counter() - s
     s = time.perf_counter()
     moved = np.unique(np.concatenate([out["p"], out["q"]]))
-    K.interpolate_subset(u, frame, c.x, moved, u.shape[1] / L, K.TRICUBIC, c.uf)
+    K.interpolate_subset(up, frame, c.x, moved, u.shape[1] / L, K.TRICUBIC, c.uf)
     t["fluid seen at moved"] = time.perf_counter() - s
     return t, ncoll, nc
 

@@ -1,18 +1,21 @@
-"""What bounds the tricubic interpolation: the shipped kernel against the same stencil summed in another order.
+"""What bounds the tricubic interpolation: the shipped kernel against the same stencil in other layouts and orders.
 
     python benchmarks/interpolation_order.py [--count 625000] [--repeats 10]
 
 The shipped kernel (:func:`stocoll.particles.kernels.tricubic`) sums its 64
 stencil points in one fixed order, ``r += (w_x w_y w_z) u`` point by point,
 which is what keeps every result bit-identical between releases and thread
-counts. Timed against it, in the same run and on the same cell-sorted
-particles of a 64^3 field: the trilinear kernel (8 points), and two throw-away
-tricubic kernels that sum in another order, which the shipped one may not:
-the 4 points along the last axis first (a short dependency chain, four
-independent sums per row), with and without fused multiply-adds. Prints
-interpolations per second per thread count, the largest difference from the
-shipped kernel over the field's rms, and the triad bandwidth measured in the
-same run.
+counts; it reads a point-major field (N, N, N, 3) and is written out plane by
+plane and row by row. Timed against it, in the same run and on the same
+cell-sorted particles of a 64^3 field: the same sums in the same order from
+the fluid's component-major field (3, N, N, N) with loops over the stencil
+(the kernel as it was before, same values); the trilinear kernel (8 points);
+and two throw-away tricubic kernels that sum in another order, which the
+shipped one may not: the 4 points along the last axis first (a short
+dependency chain, four independent sums per row), with and without fused
+multiply-adds. Prints interpolations per second per thread count, the largest
+difference from the shipped kernel over the field's rms, and the triad
+bandwidth measured in the same run.
 """
 
 from __future__ import annotations
@@ -31,10 +34,40 @@ from limits import triad_bandwidth  # noqa: E402
 
 
 @njit(inline="always")
-def tricubic_last_axis_first(u, x0, x1, x2, inv_dx, frame):
-    """The tricubic stencil summed along the last axis first, rows weighted after (throw-away)."""
+def tricubic_component_major(u, x0, x1, x2, inv_dx, frame):
+    """The shipped stencil and order from a (3, N, N, N) field, with loops over the stencil (the earlier
+    kernel, throw-away)."""
     n = frame[0]
     m0, m1, m2 = u.shape[1], u.shape[2], u.shape[3]
+    i, tx = K._cell(x0, inv_dx, n)
+    j, ty = K._cell(x1, inv_dx, n)
+    k, tz = K._cell(x2, inv_dx, n)
+    wx = K._lagrange4(tx)
+    wy = K._lagrange4(ty)
+    wz = K._lagrange4(tz)
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    for a in range(4):
+        ia = K._local(i + a - 1, frame[1], m0, n)
+        for b in range(4):
+            jb = K._local(j + b - 1, frame[2], m1, n)
+            wab = wx[a] * wy[b]
+            for c in range(4):
+                kc = K._local(k + c - 1, frame[3], m2, n)
+                w = wab * wz[c]
+                r0 += w * u[0, ia, jb, kc]
+                r1 += w * u[1, ia, jb, kc]
+                r2 += w * u[2, ia, jb, kc]
+    return r0, r1, r2
+
+
+@njit(inline="always")
+def tricubic_last_axis_first(u, x0, x1, x2, inv_dx, frame):
+    """The tricubic stencil of a point-major field summed along the last axis first, rows weighted after
+    (throw-away)."""
+    n = frame[0]
+    m0, m1, m2 = u.shape[0], u.shape[1], u.shape[2]
     i, tx = K._cell(x0, inv_dx, n)
     j, ty = K._cell(x1, inv_dx, n)
     k, tz = K._cell(x2, inv_dx, n)
@@ -56,9 +89,9 @@ def tricubic_last_axis_first(u, x0, x1, x2, inv_dx, frame):
         for b in range(4):
             jb = K._local(j + b - 1, frame[2], m1, n)
             wb = wy[b]
-            s0 += wb * ((z0 * u[0, ia, jb, k0] + z1 * u[0, ia, jb, k1]) + (z2 * u[0, ia, jb, k2] + z3 * u[0, ia, jb, k3]))
-            s1 += wb * ((z0 * u[1, ia, jb, k0] + z1 * u[1, ia, jb, k1]) + (z2 * u[1, ia, jb, k2] + z3 * u[1, ia, jb, k3]))
-            s2 += wb * ((z0 * u[2, ia, jb, k0] + z1 * u[2, ia, jb, k1]) + (z2 * u[2, ia, jb, k2] + z3 * u[2, ia, jb, k3]))
+            s0 += wb * ((z0 * u[ia, jb, k0, 0] + z1 * u[ia, jb, k1, 0]) + (z2 * u[ia, jb, k2, 0] + z3 * u[ia, jb, k3, 0]))
+            s1 += wb * ((z0 * u[ia, jb, k0, 1] + z1 * u[ia, jb, k1, 1]) + (z2 * u[ia, jb, k2, 1] + z3 * u[ia, jb, k3, 1]))
+            s2 += wb * ((z0 * u[ia, jb, k0, 2] + z1 * u[ia, jb, k1, 2]) + (z2 * u[ia, jb, k2, 2] + z3 * u[ia, jb, k3, 2]))
         r0 += wx[a] * s0
         r1 += wx[a] * s1
         r2 += wx[a] * s2
@@ -76,11 +109,13 @@ def _every(kernel, fastmath=False):
     return run
 
 
+#: name -> (kernel, whether it reads the component-major field)
 KERNELS = {
-    "tricubic, shipped order": _every(K.tricubic),
-    "tricubic, last axis first": _every(tricubic_last_axis_first),
-    "tricubic, last axis first + FMA": _every(tricubic_last_axis_first, {"contract"}),
-    "trilinear, shipped": _every(K.trilinear),
+    "tricubic, shipped order": (_every(K.tricubic), False),
+    "tricubic, (3, N, N, N) and loops": (_every(tricubic_component_major), True),
+    "tricubic, last axis first": (_every(tricubic_last_axis_first), False),
+    "tricubic, last axis first + FMA": (_every(tricubic_last_axis_first, {"contract"}), False),
+    "trilinear, shipped": (_every(K.trilinear), False),
 }
 
 
@@ -100,17 +135,19 @@ def main(argv=None):
     x = rng.random((3, args.count)) * length
     x = np.ascontiguousarray(x[:, K.cell_order(x, n / length, n)])
     frame = K.whole_frame(n)
+    up = K.point_major(u)
     out = {name: np.empty((3, args.count)) for name in KERNELS}
-    for name, f in KERNELS.items():
-        f(u, frame, x, n / length, out[name])
+    fields = {name: u if component_major else up for name, (_, component_major) in KERNELS.items()}
+    for name, (f, _) in KERNELS.items():
+        f(fields[name], frame, x, n / length, out[name])
     ref = out["tricubic, shipped order"]
     for t in sorted({1, threads}):
         numba.set_num_threads(t)
         best = dict.fromkeys(KERNELS, np.inf)
         for _ in range(args.repeats):
-            for name, f in KERNELS.items():
+            for name, (f, _) in KERNELS.items():
                 s = time.perf_counter()
-                f(u, frame, x, n / length, out[name])
+                f(fields[name], frame, x, n / length, out[name])
                 best[name] = min(best[name], time.perf_counter() - s)
         print(f"{args.count} cell-sorted points, 64^3 field, {t} thread(s), best of {args.repeats}:")
         for name in KERNELS:

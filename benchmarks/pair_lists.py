@@ -32,6 +32,7 @@ def main(argv=None):
     print(limits_report(triad_bandwidth()))
     u = field(64)
     frame = K.whole_frame(64)
+    up = K.point_major(u)
     skip = a.substeps // 4
     for subcells in (1, 2):
         for way in ("from scratch", "from the last lists"):
@@ -43,7 +44,7 @@ def main(argv=None):
             t_push = t_lists = 0.0
             for s in range(a.substeps):
                 t0 = time.perf_counter()
-                K.advance(c.x, c.v, c.uf, u, frame, 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, 1, K.TRICUBIC,
+                K.advance(c.x, c.v, c.uf, up, frame, 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, 1, K.TRICUBIC,
                           K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
                 t1 = time.perf_counter()
                 if way == "from scratch":

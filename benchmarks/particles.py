@@ -42,7 +42,7 @@ def case_cloud(u: np.ndarray, count: int, diameter: float = D, length: float = L
     c = make_cloud(count, length, diameter, RHO_P, seed=2)
     c.set_fluid(RHO_F, MU)
     c.sort_by_cell(n, length)
-    K.interpolate(u, K.whole_frame(n), c.x, n / length, K.TRICUBIC, c.uf)
+    K.interpolate(K.point_major(u), K.whole_frame(n), c.x, n / length, K.TRICUBIC, c.uf)
     c.v[...] = c.uf
     return c
 
@@ -69,13 +69,14 @@ def best_time(fn, repeats=5) -> float:
 
 def rate(cloud, u, scheme: int, integrator: int, substeps=10) -> float:
     n = u.shape[1]
-    K.interpolate(u, K.whole_frame(n), cloud.x, n / L, scheme, cloud.uf)
+    up = K.point_major(u)
+    K.interpolate(up, K.whole_frame(n), cloud.x, n / L, scheme, cloud.uf)
     cloud.v[...] = cloud.uf
     x0, v0, f0 = cloud.x.copy(), cloud.v.copy(), cloud.uf.copy()
 
     def call():
         cloud.x[...], cloud.v[...], cloud.uf[...] = x0, v0, f0
-        K.advance(cloud.x, cloud.v, cloud.uf, u, K.whole_frame(n), n / L, L, cloud.inv_tau_stokes, cloud.re_coef, DT, substeps,
+        K.advance(cloud.x, cloud.v, cloud.uf, up, K.whole_frame(n), n / L, L, cloud.inv_tau_stokes, cloud.re_coef, DT, substeps,
                   scheme, K.SCHILLER_NAUMANN, integrator, K.NO_GRAVITY, K.NO_IMPULSE)
 
     t_copy = best_time(lambda: (np.copyto(cloud.x, x0), np.copyto(cloud.v, v0), np.copyto(cloud.uf, f0)))

@@ -8,7 +8,10 @@ MPI- or GPU-resident backend is one more instance registered in
 ``numerics.kernels`` chooses one. The same seam for transforms is
 :mod:`stocoll.backend`.
 
-Functions of a backend (shapes: particles ``(3, n)``, grid ``(3, N, N, N)``):
+Functions of a backend (shapes: particles ``(3, n)``; the grid velocity that the push and the
+interpolations read is point-major, ``(N, N, N, 3)``, made once per step by
+``stocoll.particles.kernels.point_major`` (``StepContext.points``); the grid that ``spread`` writes is
+``(3, N, N, N)``, as the fluid's):
 
 - ``advance``: the push of ``stocoll.particles.kernels.advance``;
 - ``interpolate``, ``interpolate_subset``: the fluid velocity at all or some particles;

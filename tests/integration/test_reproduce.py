@@ -1,6 +1,7 @@
 """`stocoll reproduce --scale smoke` and `stocoll report` end to end: every figure and table is produced."""
 
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -9,8 +10,30 @@ from click.testing import CliRunner
 
 from stocoll.cli import main
 from stocoll.report import FIGURES, rebuild_report
+from stocoll.simulation import _cpu_name
 
 DATA = Path(__file__).resolve().parents[1] / "data"
+#: the processor that wrote tests/data/smoke_table_before.json
+SMOKE_TABLE_PROCESSOR = "Intel(R) Xeon(R) Processor"
+#: on another processor the same code gives other last bits (the libraries pick their vector code for the
+#: processor: FFTW's plans, NumPy's loops; which of them differs was not checked): on an AMD EPYC, at most
+#: 9.2e-15 relative (R_fp^coll), with the code of 2026-12-16 and of 2026-12-17 alike (their tables there are
+#: identical to the last bit); ten times that is allowed on other processors
+ROUND_OFF_ACROSS_PROCESSORS = 1e-13
+
+
+def _differences(got: list[dict], want: list[dict], rel: float) -> list[str]:
+    """The entries of two tables (rows of dicts) that differ: floats by more than ``rel`` relative, anything
+    else at all."""
+    out = []
+    for i, (g, w) in enumerate(zip(got, want)):
+        for k, v in w.items():
+            a = g.get(k)
+            same = (math.isclose(a, v, rel_tol=rel, abs_tol=0.0) if isinstance(a, float) and isinstance(v, float)
+                    else a == v)
+            if not same:
+                out.append(f"row {i} ({w.get('case')}, {w.get('model')}) {k}: {a!r} against {v!r}")
+    return out + ([f"{len(got)} rows against {len(want)}"] if len(got) != len(want) else [])
 
 
 def test_smoke_reproduction_writes_every_figure_and_table(tmp_path):
@@ -28,10 +51,14 @@ def test_smoke_reproduction_writes_every_figure_and_table(tmp_path):
         (c, m) for c in ("caseI", "caseII", "caseIII", "caseIV")
         for m in ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")}
     # every number the same as before the cloud objects and registries, bit for bit (wall-time ratios aside;
-    # columns added since are not in the committed file)
+    # columns added since are not in the committed file) on the kind of processor that wrote the file
     before = json.loads((DATA / "smoke_table_before.json").read_text())
-    assert [{k: r[k] for k in b if k != "cost / DPS"} for r, b in zip(rows, before)] == \
-        [{k: v for k, v in b.items() if k != "cost / DPS"} for b in before]
+    got = [{k: r[k] for k in b if k != "cost / DPS"} for r, b in zip(rows, before)]
+    want = [{k: v for k, v in b.items() if k != "cost / DPS"} for b in before]
+    if _cpu_name() == SMOKE_TABLE_PROCESSOR:
+        assert got == want
+    else:
+        assert _differences(got, want, ROUND_OFF_ACROSS_PROCESSORS) == []
     dps = [r for r in rows if r["model"] == "dps"]
     assert all(r["g(d)"] is None or r["g(d)"] >= 0 for r in dps) and "ghost f [1/s]" in dps[0]
     assert "R_fp Table 3" in text and "## Wall time" in text and "## Configuration" in text

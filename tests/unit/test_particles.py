@@ -22,8 +22,8 @@ def uniform_field(n, value):
 def run(u, x, v, inv_tau, re_coef, dt, substeps, scheme=0, law=0, integrator=0):
     n = u.shape[1]
     uf = np.empty_like(x)
-    K.interpolate(u, K.whole_frame(n), x, n / L, scheme, uf)
-    K.advance(x, v, uf, u, K.whole_frame(n), n / L, L, inv_tau, re_coef, dt, substeps, scheme, law, integrator,
+    K.interpolate(K.point_major(u), K.whole_frame(n), x, n / L, scheme, uf)
+    K.advance(x, v, uf, K.point_major(u), K.whole_frame(n), n / L, L, inv_tau, re_coef, dt, substeps, scheme, law, integrator,
               K.NO_GRAVITY, K.NO_IMPULSE)
     return uf
 
@@ -96,7 +96,7 @@ def test_interpolation_order(scheme, order):
     for n in (16, 32, 64):
         u, f = smooth_field(n)
         out = np.empty_like(pts)
-        K.interpolate(u, K.whole_frame(n), pts, n / L, scheme, out)
+        K.interpolate(K.point_major(u), K.whole_frame(n), pts, n / L, scheme, out)
         errs.append(np.abs(out - f(*pts)).max())
     rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(rates > order - 0.25), rates
@@ -108,7 +108,7 @@ def test_interpolation_is_exact_at_nodes_and_periodic():
     pts = np.array([[0.0, L / n * 3, L - 1e-17], [0.0, L / n * 5, 0.0], [L / n, 0.0, L - 1e-17]])
     for scheme in (K.TRILINEAR, K.TRICUBIC):
         out = np.empty_like(pts)
-        K.interpolate(u, K.whole_frame(n), pts, n / L, scheme, out)
+        K.interpolate(K.point_major(u), K.whole_frame(n), pts, n / L, scheme, out)
         np.testing.assert_allclose(out, f(*pts), atol=1e-9)
 
 
@@ -139,9 +139,9 @@ def test_tracers_follow_abc_pathlines_at_the_interpolation_order(scheme, order):
         u = vel(*np.meshgrid(g, g, g, indexing="ij"))
         x = x0.copy()
         uf = np.empty_like(x)
-        K.interpolate(u, K.whole_frame(n), x, n / L, scheme, uf)
+        K.interpolate(K.point_major(u), K.whole_frame(n), x, n / L, scheme, uf)
         v = uf.copy()
-        K.advance(x, v, uf, u, K.whole_frame(n), n / L, L, np.full(50, 1e9), np.zeros(50), dt, steps, scheme, 0,
+        K.advance(x, v, uf, K.point_major(u), K.whole_frame(n), n / L, L, np.full(50, 1e9), np.zeros(50), dt, steps, scheme, 0,
                   K.EXPONENTIAL, K.NO_GRAVITY, K.NO_IMPULSE)
         errs.append(np.abs((x - ref + L / 2) % L - L / 2).max())
     assert errs[1] < 0.05 * L * (2.0 ** -order) ** 2  # small in absolute terms, too
@@ -225,7 +225,7 @@ def test_interpolation_of_a_spectral_field_against_exact_evaluation(scheme, orde
         c[:, ix[:, None, None] % n, iy[None, :, None] % n, iz[None, None, :]] = c16
         u = np.fft.irfftn(c * n**3, s=(n, n, n), axes=(1, 2, 3))
         out = np.empty_like(pts)
-        K.interpolate(np.ascontiguousarray(u), K.whole_frame(n), pts, n / L, scheme, out)
+        K.interpolate(K.point_major(u), K.whole_frame(n), pts, n / L, scheme, out)
         errs.append(np.abs(out - exact).max())
     rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert rates[-1] > order - 0.3, rates
@@ -269,7 +269,7 @@ def test_spread_is_the_transpose_of_the_interpolation(scheme, n):
     out = np.zeros((3, n, n, n))
     K.spread(x, q, 1.0, frame, n / L, scheme, out)
     uf = np.empty_like(x)
-    K.interpolate(u, frame, x, n / L, scheme, uf)
+    K.interpolate(K.point_major(u), frame, x, n / L, scheme, uf)
     assert np.sum(out * u) == pytest.approx(np.sum(q * uf), rel=1e-12)
     np.testing.assert_allclose(out.sum(axis=(1, 2, 3)), q.sum(axis=1), rtol=0, atol=1e-12)
     threads = numba.get_num_threads()

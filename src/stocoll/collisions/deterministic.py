@@ -83,7 +83,7 @@ class DeterministicCollisions(CollisionModel):
                                         cloud.size_class if cloud.polydisperse else None, self.restitution, mass))
             if rec["collisions"]:
                 moved = np.unique(np.concatenate([rec["p"], rec["q"]]))
-                k.interpolate_subset(ctx.velocity, ctx.frame, cloud.x, moved, ctx.inv_dx, interpolation, cloud.uf)
+                k.interpolate_subset(ctx.points, ctx.frame, cloud.x, moved, ctx.inv_dx, interpolation, cloud.uf)
             self.collision_seconds += _time.perf_counter() - t0
         return records
 
@@ -158,7 +158,7 @@ class DeterministicCollisions(CollisionModel):
             if rec["collisions"]:
                 moved = np.unique(np.concatenate([rec["p"], rec["q"]]))
                 moved = moved[moved < n]
-                k.interpolate_subset(ctx.velocity, ctx.frame, cloud.x, moved, ctx.inv_dx, interpolation, cloud.uf)
+                k.interpolate_subset(ctx.points, ctx.frame, cloud.x, moved, ctx.inv_dx, interpolation, cloud.uf)
             self.collision_seconds += _time.perf_counter() - t0
         return records
 

@@ -251,7 +251,7 @@ class NeighbourCollisions(RealPartnerCollisions):
             self.w_max = self._bound_relative_velocity(cloud)
         else:
             self._ensure_capacity(0.0)
-        ctx.kernels.stochastic_neighbour(cloud.x, cloud.v, cloud.uf, cloud.inv_tau_stokes, cloud.re_coef, cloud.ids, ctx.velocity,
+        ctx.kernels.stochastic_neighbour(cloud.x, cloud.v, cloud.uf, cloud.inv_tau_stokes, cloud.re_coef, cloud.ids, ctx.points,
                                          ctx.frame, ctx.inv_dx, self.length, self.dtp, self.substeps,
                                          cloud.mover.codes, cloud.gravity, cloud.impulse, active, self.restitution,
                                          self.key, step, self.records, self.record_count, self.sums, self.capacity,

@@ -908,7 +908,7 @@ class StochasticCollisions(CollisionModel):
         else:
             self.coefs[:] = 0.0
             self._ensure_capacity(0.0)
-        common = (cloud.x, cloud.v, cloud.uf, cloud.inv_tau_stokes, cloud.re_coef, cloud.ids, ctx.velocity, ctx.frame,
+        common = (cloud.x, cloud.v, cloud.uf, cloud.inv_tau_stokes, cloud.re_coef, cloud.ids, ctx.points, ctx.frame,
                   ctx.inv_dx, self.length, self.dtp, self.substeps, cloud.mover.codes, cloud.gravity, cloud.impulse,
                   active, self.coefs, 1 if self.cells is None else self.cells.side, cloud.size_class, self.pairs,
                   self.class_p, self.restitution, self.key, step,

@@ -3,7 +3,11 @@
 Pure, typed, allocation-free, parallel over particles (``prange``); each
 particle's sub-steps run inside one pass with its state in registers, as
 ``shared/design/PERFORMANCE.md`` advises. Shapes: positions, velocities
-``(3, n)``; grid velocity ``(3, N, N, N)`` on the points ``x_j = j dx``.
+``(3, n)``; the grid velocity the interpolations read is point-major,
+``(N, N, N, 3)`` on the points ``x_j = j dx`` (:func:`point_major`): the three
+components of a grid point lie side by side, so a stencil point is one load of
+one cache line, not three (measured: the tricubic interpolation 1.45 times
+faster than from the fluid's ``(3, N, N, N)``, with the same values).
 
 Codes (the component registries in :mod:`stocoll.particles` map names to them):
 interpolation 0 trilinear, 1 tricubic Lagrange (4x4x4); drag 0 Stokes,
@@ -36,6 +40,25 @@ def _cell(x, inv_dx, n):
     return i, t
 
 
+def point_major(u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """The grid velocity ``u`` (3, m0, m1, m2) [m/s] as the interpolations read it: (m0, m1, m2, 3), C order
+    (into ``out`` when given, of that shape)."""
+    if out is None:
+        out = np.empty(u.shape[1:] + (3,))
+    _point_major(u, out)
+    return out
+
+
+@njit(**_PAR)
+def _point_major(u, out):
+    for i in prange(u.shape[1]):
+        for j in range(u.shape[2]):
+            for k in range(u.shape[3]):
+                out[i, j, k, 0] = u[0, i, j, k]
+                out[i, j, k, 1] = u[1, i, j, k]
+                out[i, j, k, 2] = u[2, i, j, k]
+
+
 def whole_frame(n: int) -> np.ndarray:
     """The frame of a whole periodic field of ``n`` points per side (see :func:`_local`)."""
     return np.array([n, 0, 0, 0], dtype=np.int64)
@@ -60,7 +83,7 @@ def _local(i, origin, m, n):
 
 @njit(**_INL)
 def trilinear(u, x0, x1, x2, inv_dx, frame):
-    """Trilinear interpolation of the three components of ``u`` at a point in [0, L)^3.
+    """Trilinear interpolation of the three components of ``u`` (m0, m1, m2, 3) at a point in [0, L)^3.
 
     ``frame = (N, origin_0, origin_1, origin_2)``: ``u`` holds the grid points from
     the origins on (:func:`_local`); ``(N, 0, 0, 0)`` for the whole field.
@@ -69,7 +92,7 @@ def trilinear(u, x0, x1, x2, inv_dx, frame):
     i, tx = _cell(x0, inv_dx, n)
     j, ty = _cell(x1, inv_dx, n)
     k, tz = _cell(x2, inv_dx, n)
-    m0, m1, m2 = u.shape[1], u.shape[2], u.shape[3]
+    m0, m1, m2 = u.shape[0], u.shape[1], u.shape[2]
     i1 = _local(i + 1, frame[1], m0, n)
     j1 = _local(j + 1, frame[2], m1, n)
     k1 = _local(k + 1, frame[3], m2, n)
@@ -89,9 +112,9 @@ def trilinear(u, x0, x1, x2, inv_dx, frame):
             for c in range(2):
                 kc = k if c == 0 else k1
                 w = wab * (wz0 if c == 0 else tz)
-                r0 += w * u[0, ia, jb, kc]
-                r1 += w * u[1, ia, jb, kc]
-                r2 += w * u[2, ia, jb, kc]
+                r0 += w * u[ia, jb, kc, 0]
+                r1 += w * u[ia, jb, kc, 1]
+                r2 += w * u[ia, jb, kc, 2]
     return r0, r1, r2
 
 
@@ -105,33 +128,73 @@ def _lagrange4(t):
 
 
 @njit(**_INL)
+def _tricubic_row(u, ia, jb, k0, k1, k2, k3, wab, wz, r0, r1, r2):
+    """The four points ``k0..k3`` of the stencil row ``(ia, jb)`` of :func:`tricubic`, weights ``wab wz[c]``,
+    added to ``(r0, r1, r2)`` in that order."""
+    w = wab * wz[0]
+    r0 += w * u[ia, jb, k0, 0]
+    r1 += w * u[ia, jb, k0, 1]
+    r2 += w * u[ia, jb, k0, 2]
+    w = wab * wz[1]
+    r0 += w * u[ia, jb, k1, 0]
+    r1 += w * u[ia, jb, k1, 1]
+    r2 += w * u[ia, jb, k1, 2]
+    w = wab * wz[2]
+    r0 += w * u[ia, jb, k2, 0]
+    r1 += w * u[ia, jb, k2, 1]
+    r2 += w * u[ia, jb, k2, 2]
+    w = wab * wz[3]
+    r0 += w * u[ia, jb, k3, 0]
+    r1 += w * u[ia, jb, k3, 1]
+    r2 += w * u[ia, jb, k3, 2]
+    return r0, r1, r2
+
+
+@njit(**_INL)
+def _tricubic_plane(u, ia, j0, j1, j2, j3, k0, k1, k2, k3, wa, wy, wz, r0, r1, r2):
+    """The sixteen points of the stencil plane ``ia`` of :func:`tricubic`, rows ``j0..j3`` in order."""
+    r0, r1, r2 = _tricubic_row(u, ia, j0, k0, k1, k2, k3, wa * wy[0], wz, r0, r1, r2)
+    r0, r1, r2 = _tricubic_row(u, ia, j1, k0, k1, k2, k3, wa * wy[1], wz, r0, r1, r2)
+    r0, r1, r2 = _tricubic_row(u, ia, j2, k0, k1, k2, k3, wa * wy[2], wz, r0, r1, r2)
+    r0, r1, r2 = _tricubic_row(u, ia, j3, k0, k1, k2, k3, wa * wy[3], wz, r0, r1, r2)
+    return r0, r1, r2
+
+
+@njit(**_INL)
 def tricubic(u, x0, x1, x2, inv_dx, frame):
     """Third-order (tricubic Lagrange, 4x4x4 stencil) periodic interpolation, as in the paper's DPS.
 
-    ``frame`` as for :func:`trilinear`.
+    ``u`` (m0, m1, m2, 3) and ``frame`` as for :func:`trilinear`. The value is
+    ``sum_a sum_b sum_c (wx_a wy_b) wz_c u[a, b, c]``, added point by point in
+    that order. The stencil is written out plane by plane and row by row, with
+    its twelve indices found once: loops over the weight tuples would index
+    them by a variable (a jump table per point) and wrap each index again at
+    every point.
     """
     n = frame[0]
-    m0, m1, m2 = u.shape[1], u.shape[2], u.shape[3]
+    m0, m1, m2 = u.shape[0], u.shape[1], u.shape[2]
     i, tx = _cell(x0, inv_dx, n)
     j, ty = _cell(x1, inv_dx, n)
     k, tz = _cell(x2, inv_dx, n)
     wx = _lagrange4(tx)
     wy = _lagrange4(ty)
     wz = _lagrange4(tz)
+    o0, o1, o2 = frame[1], frame[2], frame[3]
+    j0, j1 = _local(j - 1, o1, m1, n), _local(j, o1, m1, n)
+    j2, j3 = _local(j + 1, o1, m1, n), _local(j + 2, o1, m1, n)
+    k0, k1 = _local(k - 1, o2, m2, n), _local(k, o2, m2, n)
+    k2, k3 = _local(k + 1, o2, m2, n), _local(k + 2, o2, m2, n)
     r0 = 0.0
     r1 = 0.0
     r2 = 0.0
-    for a in range(4):
-        ia = _local(i + a - 1, frame[1], m0, n)
-        for b in range(4):
-            jb = _local(j + b - 1, frame[2], m1, n)
-            wab = wx[a] * wy[b]
-            for c in range(4):
-                kc = _local(k + c - 1, frame[3], m2, n)
-                w = wab * wz[c]
-                r0 += w * u[0, ia, jb, kc]
-                r1 += w * u[1, ia, jb, kc]
-                r2 += w * u[2, ia, jb, kc]
+    r0, r1, r2 = _tricubic_plane(u, _local(i - 1, o0, m0, n), j0, j1, j2, j3, k0, k1, k2, k3, wx[0], wy, wz,
+                                 r0, r1, r2)
+    r0, r1, r2 = _tricubic_plane(u, _local(i, o0, m0, n), j0, j1, j2, j3, k0, k1, k2, k3, wx[1], wy, wz,
+                                 r0, r1, r2)
+    r0, r1, r2 = _tricubic_plane(u, _local(i + 1, o0, m0, n), j0, j1, j2, j3, k0, k1, k2, k3, wx[2], wy, wz,
+                                 r0, r1, r2)
+    r0, r1, r2 = _tricubic_plane(u, _local(i + 2, o0, m0, n), j0, j1, j2, j3, k0, k1, k2, k3, wx[3], wy, wz,
+                                 r0, r1, r2)
     return r0, r1, r2
 
 
@@ -193,7 +256,8 @@ def _periodic(x, length):
 
 @njit(cache=True, nogil=True)
 def interpolate_subset(u, frame, x, idx, inv_dx, interpolation, out):
-    """``out[:, p] = u(x[:, p])`` for the particles ``p`` in ``idx`` (after collisions moved them)."""
+    """``out[:, p] = u(x[:, p])`` for the particles ``p`` in ``idx`` (after collisions moved them); ``u``
+    point-major (:func:`point_major`)."""
     for m in range(idx.size):
         p = idx[m]
         r0, r1, r2 = interpolate_one(u, frame, x[0, p], x[1, p], x[2, p], inv_dx, interpolation)
@@ -204,7 +268,8 @@ def interpolate_subset(u, frame, x, idx, inv_dx, interpolation, out):
 
 @njit(**_PAR)
 def interpolate(u, frame, x, inv_dx, interpolation, out):
-    """Fluid velocity at every particle: ``out[:, p] = u(x[:, p])`` (``frame`` as for :func:`trilinear`)."""
+    """Fluid velocity at every particle: ``out[:, p] = u(x[:, p])``, ``u`` point-major (:func:`point_major`;
+    ``frame`` as for :func:`trilinear`)."""
     for p in prange(x.shape[1]):
         r0, r1, r2 = interpolate_one(u, frame, x[0, p], x[1, p], x[2, p], inv_dx, interpolation)
         out[0, p] = r0
@@ -279,7 +344,8 @@ CHUNK = 256
 @njit(**_PAR)
 def advance(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, substeps, interpolation, law, integrator,
             gravity, impulse):
-    """Advance every particle by ``substeps`` sub-steps of ``dt`` on the frozen grid velocity ``u``.
+    """Advance every particle by ``substeps`` sub-steps of ``dt`` on the frozen grid velocity ``u``
+    (point-major, :func:`point_major`).
 
     Equation of motion (paper Eqs. 6–10, with a body force): ``dx/dt = v``,
     ``dv/dt = (u_f - v) / tau_p + g'``, ``tau_p = tau_stokes / f_D(Re_p)``,

@@ -158,7 +158,7 @@ class Mover:
         the frozen ``ctx.velocity`` (a :class:`~stocoll.particles.cloud.StepContext`), with the cloud's body
         acceleration; a two-way cloud's drag impulse accumulates in ``cloud.impulse``."""
         interpolation, law, integrator = self.codes
-        ctx.kernels.advance(cloud.x, cloud.v, cloud.uf, ctx.velocity, ctx.frame, ctx.inv_dx, ctx.length,
+        ctx.kernels.advance(cloud.x, cloud.v, cloud.uf, ctx.points, ctx.frame, ctx.inv_dx, ctx.length,
                             cloud.inv_tau_stokes, cloud.re_coef, ctx.dt, ctx.substeps if substeps is None else substeps,
                             interpolation, law, integrator, cloud.gravity, cloud.impulse)
 
