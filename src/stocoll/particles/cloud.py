@@ -60,7 +60,7 @@ class StepContext:
 
     @cached_property
     def points(self) -> np.ndarray:
-        """``velocity`` point-major, (N, N, N, 3) (:func:`stocoll.particles.kernels.point_major`): the field the
+        """``velocity`` point-major, (N, N, N, 3) (``stocoll.particles.kernels.point_major``): the field the
         interpolations read; made once per step, on first use."""
         return numba_kernels.point_major(self.velocity)
 
