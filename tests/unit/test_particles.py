@@ -294,3 +294,44 @@ def test_spread_slabs_of_one_parity_never_share_a_plane():
         for s in range(nslab):
             for t in range(s + 2, nslab, 2):
                 assert not touched[s] & touched[t], (m, s, t)
+
+
+@pytest.mark.parametrize("scheme", [K.TRILINEAR, K.TRICUBIC])
+def test_interpolation_is_the_weighted_sum_of_the_stencil_in_its_order(scheme):
+    """The kernel reads the point-major copy of the field (``point_major``: (N, N, N, 3), each point's three
+    components together) and returns, bit for bit, the stencil's weighted sum taken point by point in the order
+    a, b, c with weights ``(wx_a wy_b) wz_c``, evaluated here in plain Python on the fluid's (3, N, N, N) field,
+    at points whose stencils cross the periodic boundary too."""
+    n = 12
+    rng = np.random.default_rng(7)
+    u = rng.standard_normal((3, n, n, n))
+    up = K.point_major(u)
+    assert up.shape == (n, n, n, 3) and up.flags.c_contiguous
+    np.testing.assert_array_equal(up, np.moveaxis(u, 0, -1))
+    x = rng.random((3, 200)) * L
+    x[:, :4] = [[0.0, L - 1e-12, 0.5 * L / n, L * (n - 0.5) / n]] * 3  # at and across the boundary
+    out = np.empty_like(x)
+    K.interpolate(up, K.whole_frame(n), x, n / L, scheme, out)
+    for p in range(x.shape[1]):
+        cells, weights = [], []
+        for d in range(3):
+            s = x[d, p] * (n / L)  # as the kernel: the position times the inverse spacing
+            i = int(s)
+            t = s - i
+            if scheme == K.TRICUBIC:
+                tm1, tm2, tp1 = t - 1.0, t - 2.0, t + 1.0
+                w = (-t * tm1 * tm2 / 6.0, tp1 * tm1 * tm2 / 2.0, -tp1 * t * tm2 / 2.0, tp1 * t * tm1 / 6.0)
+                cells.append([(i + a - 1) % n for a in range(4)])
+            else:
+                w = (1.0 - t, t)
+                cells.append([i % n, (i + 1) % n])
+            weights.append(w)
+        want = [0.0, 0.0, 0.0]
+        for ia, wa in zip(cells[0], weights[0]):
+            for jb, wb in zip(cells[1], weights[1]):
+                wab = wa * wb
+                for kc, wc in zip(cells[2], weights[2]):
+                    w = wab * wc
+                    for comp in range(3):
+                        want[comp] += w * u[comp, ia, jb, kc]
+        assert list(out[:, p]) == want, p
