@@ -9,10 +9,10 @@ MPI- or GPU-resident backend is one more instance registered in
 :mod:`stocoll.backend`.
 
 Functions of a backend (shapes: particles ``(3, n)``; the grid velocity that the push and the
-interpolations read is point-major, ``(N, N, N, 3)``, made once per step by
-``stocoll.particles.kernels.point_major`` (``StepContext.points``); the grid that ``spread`` writes is
-``(3, N, N, N)``, as the fluid's):
+interpolations read is point-major, ``(N, N, N, 3)``, made once per step by ``point_major``
+(``StepContext.points``); the grid that ``spread`` writes is ``(3, N, N, N)``, as the fluid's):
 
+- ``point_major``: the grid velocity ``(3, N, N, N)`` as the push and the interpolations read it, ``(N, N, N, 3)``;
 - ``advance``: the push of ``stocoll.particles.kernels.advance``;
 - ``interpolate``, ``interpolate_subset``: the fluid velocity at all or some particles;
 - ``cell_order``: the permutation that sorts particles by grid cell;
@@ -53,6 +53,7 @@ class KernelBackend:
     """A named set of kernels with the signatures of the Numba ones (see the module docstring)."""
 
     name: str
+    point_major: Callable
     advance: Callable
     interpolate: Callable
     interpolate_subset: Callable
@@ -83,6 +84,7 @@ class KernelBackend:
 
 NUMBA = KERNEL_BACKENDS.register("numba", KernelBackend(
     name="numba",
+    point_major=particle_kernels.point_major,
     advance=particle_kernels.advance,
     interpolate=particle_kernels.interpolate,
     interpolate_subset=particle_kernels.interpolate_subset,

@@ -35,7 +35,8 @@ class StepContext:
     """What a cloud needs to advance over one fluid step.
 
     ``velocity`` (3, N, N, N) the frozen fluid velocity at ``t_n`` [m/s] (on MPI ranks, the rank's
-    block with its ghost layer), and :attr:`points` the same as the kernels read it; ``frame`` the grid points it holds, ``(N, origin_0, origin_1, origin_2)``
+    block with its ghost layer), and :attr:`points` the same as the kernels read it; ``frame`` the grid
+    points it holds, ``(N, origin_0, origin_1, origin_2)``
     (``stocoll.particles.kernels.trilinear``; ``None``: the whole field); ``inv_dx = N / L`` [1/m];
     ``length`` ``L`` [m]; ``dt`` the particle sub-step [s] and ``substeps`` their number; ``step`` the
     fluid step index ``n`` and ``time`` ``t_n`` [s]; ``kernels`` the kernel backend (:mod:`stocoll.kernels`);
@@ -60,9 +61,9 @@ class StepContext:
 
     @cached_property
     def points(self) -> np.ndarray:
-        """``velocity`` point-major, (N, N, N, 3) (``stocoll.particles.kernels.point_major``): the field the
+        """``velocity`` point-major, (N, N, N, 3) (the kernel backend's ``point_major``): the field the
         interpolations read; made once per step, on first use."""
-        return numba_kernels.point_major(self.velocity)
+        return self.kernels.point_major(self.velocity)
 
     @property
     def grid_points(self) -> int:
@@ -285,7 +286,7 @@ class ParticleCloud:
         for tracers) or ``'zero'``; the collision model's start (its on-line estimates). ``frame``: the grid
         points ``velocity`` holds (default: the whole field)."""
         frame = numba_kernels.whole_frame(velocity.shape[1]) if frame is None else frame
-        kernels.interpolate(numba_kernels.point_major(velocity), frame, self.x, inv_dx, self.mover.codes[0], self.uf)
+        kernels.interpolate(kernels.point_major(velocity), frame, self.x, inv_dx, self.mover.codes[0], self.uf)
         self.v[...] = self.uf if (self.initial_velocity == "fluid" or self.mover.tracer) else 0.0
         self.collisions.initialize(self, kernels)
 
