@@ -31,6 +31,18 @@ def _triad(a, b, c, s):
         a[i] = b[i] + s * c[i]
 
 
+def best_time(fn, repeats: int = 5, warmup: bool = True) -> float:
+    """The best of ``repeats`` timed calls of ``fn`` [s], after one untimed call if ``warmup``."""
+    if warmup:
+        fn()
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def triad_bandwidth(mbytes: int = 256, repeats: int = 10) -> float:
     """Best sustained triad bandwidth [bytes/s] over arrays of ``mbytes`` MB each."""
     n = mbytes * 2**20 // 8
@@ -62,17 +74,10 @@ class FFTProbe:
         self._inv.execute()
 
     def time(self, repeats: int = 3) -> float:
-        """Best time of ``repeats`` forward and of ``repeats`` inverse transforms, averaged [s]."""
-
-        def best(fn):
-            t = np.inf
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                fn()
-                t = min(t, time.perf_counter() - t0)
-            return t
-
-        return 0.5 * (best(self._fwd.execute) + best(self._inv.execute))
+        """Best time of ``repeats`` forward and of ``repeats`` inverse transforms, averaged [s] (the plans ran
+        once when made: no warm-up here)."""
+        return 0.5 * (best_time(self._fwd.execute, repeats, warmup=False)
+                      + best_time(self._inv.execute, repeats, warmup=False))
 
 
 def fft_time(n: int, threads: int, repeats: int = 3) -> float:

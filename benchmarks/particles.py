@@ -14,7 +14,6 @@ per particle from 50 000 to 2 000 000 particles. Machine details first.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numba
 import numpy as np
@@ -25,7 +24,7 @@ from stocoll.grid import PeriodicBox, SpectralGrid
 from stocoll.particles import INTEGRATORS, INTERPOLATIONS, make_cloud
 from stocoll.particles import kernels as K
 
-from limits import particle_roofline, triad_bandwidth  # noqa: E402  (same directory)
+from limits import best_time, particle_roofline, triad_bandwidth  # noqa: E402  (same directory)
 from limits import report as limits_report  # noqa: E402
 
 L, D, RHO_P, RHO_F, MU = 0.128, 6.56e-4, 25.0, 1.17, 1.72e-5
@@ -55,16 +54,6 @@ def field(n: int, length: float = L) -> np.ndarray:
     u = b.empty_physical(3)
     b.inverse(np.array(c, dtype=complex), u)
     return np.ascontiguousarray(u)
-
-
-def best_time(fn, repeats=5) -> float:
-    fn()
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def rate(cloud, u, scheme: int, integrator: int, substeps=10) -> float:
