@@ -207,15 +207,16 @@ def test_the_calibrated_flows_change_the_forcing_only():
 
 
 def test_the_real_partner_variants_join_a_reproduction_when_asked_for():
-    """``--models all`` adds the neighbour-LFA and pairs-LFA clouds (local n_p in every case: their partners
-    are local); the
-    paper's five stay the default; an unknown model is refused by name."""
+    """``--models all`` adds the variants' clouds to every case, each a valid config (the neighbour-LFA and
+    pairs-LFA clouds with the local n_p in every case: their partners are local); the paper's five stay the
+    default; an unknown model is refused by name."""
     from stocoll.config import load_config
     from stocoll.reproduction import ALL_MODELS, MODELS, build_config, split_name
 
     assert not {"neighbour-lfa", "pairs-lfa"} & set(MODELS) and {"neighbour-lfa", "pairs-lfa"} <= set(ALL_MODELS)
-    cfg = load_config(build_config("full", ("I", "IV"), ALL_MODELS))
+    cfg = load_config(build_config("full", ("I", "II", "III", "IV"), ALL_MODELS))  # every cloud name valid
     clouds = {c.name: c for c in cfg.particles}
+    assert {split_name(name)[1] for name in clouds if split_name(name)} == set(ALL_MODELS)
     for case in ("caseI", "caseIV"):
         for model, kind in (("neighbour-lfa", "neighbour"), ("pairs-lfa", "pairs")):
             c = clouds[f"{case}-{model}"]

@@ -105,3 +105,81 @@ def test_the_collisions_of_one_sub_step_alone_are_refused_with_the_reason():
     model = COLLISION_MODELS["csop-acceleration"](seed=1)
     with pytest.raises(ValueError, match="collides only in whole fluid steps"):
         model.collide(None, 0, 0, None)
+
+
+# --------------------------------------------------------------------------- the fluid's own acceleration
+#: an unsteady, divergence-free flow in the unit cube [m/s]: u = U (cos(w t) sin(k y), sin(k z), sin(k x))
+U, OMEGA, K = 1.0, 10.0, 2.0 * math.pi
+
+
+def abc_velocity(x, y, z, t):
+    return np.array([U * math.cos(OMEGA * t) * np.sin(K * y), U * np.sin(K * z), U * np.sin(K * x)])
+
+
+def abc_acceleration(x, y, z, t):
+    """``Du/Dt = du/dt + (u . grad) u`` of :func:`abc_velocity`, and ``du/dt`` alone [m/s^2]."""
+    c, s = math.cos(OMEGA * t), math.sin(OMEGA * t)
+    dudt = np.array([-U * OMEGA * s * np.sin(K * y), 0.0 * x, 0.0 * x])
+    advective = np.array([U * np.sin(K * z) * U * K * c * np.cos(K * y), U * np.sin(K * x) * U * K * np.cos(K * z),
+                          U * c * np.sin(K * y) * U * K * np.cos(K * x)])
+    return dudt + advective, dudt
+
+
+def test_the_fluid_acceleration_is_du_dt_of_an_analytic_flow_not_the_rate_at_a_fixed_point():
+    """``csop-fluid-acceleration`` on the analytic flow above, 32^3 tricubic, fluid step 1e-3 s (CFL 0.03):
+    its ``Du/Dt`` at heavy particles that hardly move is the flow's to the scheme's first order in ``dt``
+    (``dt |d^2u/dt^2| / |Du/Dt|`` ~ 1 %) and the interpolation's ``(k dx)^3`` (< 1 %); the particle's own rate
+    along its path would be ``du/dt`` alone, which differs from it by the advective term."""
+    from stocoll.config.schema import ParticleCloudConfig
+    from stocoll.kernels import NUMBA
+    from stocoll.particles import Mover, StepContext, make_cloud
+
+    grid, length, dt, substeps, t0, n = 32, 1.0, 1e-3, 5, 0.1, 4000
+    cc = ParticleCloudConfig(name="heavy", count=n, diameter=1e-3, density=1000.0,
+                             collisions="csop-fluid-acceleration",
+                             stochastic=dict(start_step=10**6, lagrangian_time=1.0, seed=2))
+    model = COLLISION_MODELS[cc.collisions].from_config(cc)
+    cloud = make_cloud(n, length, 1e-3, 1000.0, 5, name="heavy", mover=Mover("stokes", "tricubic", "verlet"),
+                       collisions=model)
+    cloud.inv_tau_stokes[:] = 1e-6  # particles that hardly move: their path rate is du/dt
+    axes = np.meshgrid(*(np.arange(grid) * length / grid,) * 3, indexing="ij")
+
+    def context(step):
+        u = abc_velocity(*axes, t0 + step * dt)
+        return u, StepContext(u, grid / length, length, dt / substeps, substeps, step, t0 + step * dt, NUMBA)
+
+    model.bind(cloud, length, grid, dt, substeps)
+    u0, ctx = context(0)
+    cloud.initialize(u0, grid / length, NUMBA)
+    cloud.v[...] = 0.0
+    for step in range(3):
+        at = cloud.x.copy()
+        cloud.advance(ctx)
+        model.after_step(cloud, ctx)
+        if step == 0:
+            assert not np.any(model.rate_arguments()[0]), "no acceleration in the first step"
+        else:
+            rate = model.rate_arguments()[0]
+            # the semi-Lagrangian difference is centred half a step back
+            want, dudt = abc_acceleration(*at, t0 + (step - 0.5) * dt)
+            rms = math.sqrt(np.mean(want**2))
+            assert math.sqrt(np.mean((rate - want) ** 2)) < 0.02 * rms
+            assert math.sqrt(np.mean((dudt - want) ** 2)) > 0.5 * rms  # the advective term matters here
+        _, ctx = context(step + 1)
+
+
+def test_a_step_without_after_step_is_refused_with_the_reason():
+    from stocoll.kernels import NUMBA
+    from stocoll.particles import Mover, StepContext, make_cloud
+
+    cc = ParticleCloudConfig(name="gas", count=100, diameter=6.56e-4, density=50.0,
+                             collisions="csop-fluid-acceleration", stochastic=dict(lagrangian_time=1.0))
+    model = COLLISION_MODELS[cc.collisions].from_config(cc)
+    cloud = make_cloud(100, 1.0, 6.56e-4, 50.0, 1, name="gas", mover=Mover("stokes", "trilinear", "verlet"),
+                       collisions=model)
+    u = np.zeros((3, 8, 8, 8))
+    model.bind(cloud, 1.0, 8, 1e-3, 2)
+    cloud.initialize(u, 8.0, NUMBA)
+    cloud.advance(StepContext(u, 8.0, 1.0, 5e-4, 2, 0, 0.0, NUMBA))
+    with pytest.raises(RuntimeError, match="must call the model's after_step"):
+        cloud.advance(StepContext(u, 8.0, 1.0, 5e-4, 2, 1, 1e-3, NUMBA))

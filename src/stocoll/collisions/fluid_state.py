@@ -1,4 +1,4 @@
-"""CSOP conditioned on the fluid's state: the fluid velocity seen and its rate of change along the path.
+"""CSOP conditioned on the fluid's state: the fluid velocity seen and its acceleration.
 
 CSOP (paper Eq. 30) draws the partner of a real particle exchangeable with it
 given the fluid velocity ``u_f`` it sees now. Where the fluid seen is smooth at
@@ -10,26 +10,34 @@ alone then has the particle's covariance with ``u_f`` but not with the fluid's
 future, and each collision adds covariance that the drag would not have built
 (``docs/stochastic.md``, why CSOP-LFA keeps too much energy).
 
-This model conditions the partner on both, per component (homogeneous flow,
+These models condition the partner on both, per component (homogeneous flow,
 zero mean velocity):
 
-    v2 = B_u u_f + B_a a_f + sigma_r xi,    (B_u, B_a) = S^-1 c,    sigma_r^2 = sigma_p^2 - B . c,
+    v2 = B_u u_f + B_a a + sigma_r xi,    (B_u, B_a) = S^-1 c,    sigma_r^2 = sigma_p^2 - B . c,
 
-with ``a_f = (u_f(t_n) - u_f(t_{n-1})) / dt_f`` the fluid acceleration seen along the particle's path over
-the last fluid step (frozen over the step's sub-steps, like the fluid velocity), ``S`` the covariance of
-``(u_f, a_f)`` and ``c`` their covariances with ``v``, all on-line over the cloud (per component: the
-dot products over 3; running averages of time constant ``stochastic.estimates_window``), ``xi`` three
-standard normals. ``B_u u_f + B_a a_f`` is the best linear prediction of ``v`` from the fluid's state and
-``sigma_r^2`` what it leaves, so ``v2`` has the particle's variance and its covariances with ``u_f`` and
-``a_f``: the two are exchangeable given the fluid's state, and the collisions keep, on average, the energy and
-both covariances (the argument of CSOP's Eq. 18, with the state in place of ``u_f``). ``R_pp`` does not
-enter; the one implied, ``B . c / sigma_p^2``, is written as ``model_r_pp``. When ``a_f`` carries no
-information (the first step, or a flow without change along the path), ``B_a = 0`` and the partner is Eq. 54's.
+with ``S`` the covariance of ``(u_f, a)`` and ``c`` their covariances with ``v``, all on-line over the cloud
+(per component: the dot products over 3; running averages of time constant ``stochastic.estimates_window``),
+``xi`` three standard normals. ``B_u u_f + B_a a`` is the best linear prediction of ``v`` from the fluid's
+state and ``sigma_r^2`` what it leaves, so ``v2`` has the particle's variance and its covariances with ``u_f``
+and ``a``: the two are exchangeable given the fluid's state, and the collisions keep, on average, the energy
+and both covariances (the argument of CSOP's Eq. 18, with the state in place of ``u_f``). ``R_pp`` does not
+enter; the one implied, ``B . c / sigma_p^2``, is written as ``model_r_pp``. When ``a`` carries no
+information (the first step, or a flow that does not change), ``B_a = 0`` and the partner is Eq. 54's.
+
+The two models differ in the acceleration ``a`` (frozen over a fluid step's sub-steps, like the fluid
+velocity):
+
+- ``csop-acceleration`` (:class:`AccelerationCSOP`): ``a_f = (u_f(t_n) - u_f(t_{n-1})) / dt_f``, the fluid
+  acceleration seen along the particle's own path over the last fluid step. It holds ``v . grad u``, a part
+  set by the particle's own velocity, which a neighbour at the same place does not share.
+- ``csop-fluid-acceleration`` (:class:`FluidAccelerationCSOP`): the fluid's own (Lagrangian) acceleration
+  ``Du/Dt = du/dt + u . grad u`` at the particle, a field that every particle at that place shares, by a
+  semi-Lagrangian difference (:func:`fluid_acceleration`).
 
 The frequency is the LFA's (Eq. 36, the local or global ``n_p``); the acceptance, impact point and
-update are CSOP's (:mod:`.stochastic`). The cloud carries ``u_f`` at the start of the last fluid step,
-``uf_last_step`` (3, n), sorted, migrated between ranks and checkpointed with the particles. One size class,
-global estimates, and the collisions of whole fluid steps only (``stocoll.collide`` is refused).
+update are CSOP's (:mod:`.stochastic`). Each model keeps one per-particle array on its cloud (sorted,
+migrated between ranks and checkpointed with the particles). One size class, global estimates, and the
+collisions of whole fluid steps only (``stocoll.collide`` is refused).
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ import math
 
 import numpy as np
 
+from ..particles.domain import MARGIN, GhostLayerError
 from .estimates import ModelStatistics
 from .frequency import collision_probability, gfa_frequency
 from .model import COLLISION_MODELS
@@ -45,8 +54,11 @@ from .stochastic import StochasticCollisions
 
 #: the running moments, per particle, in this order: <v.v>, <v.u_f>, <u_f.u_f>, <v.a_f>, <u_f.a_f>, <a_f.a_f>
 STATE_MOMENTS = ("vv", "vu", "uu", "va", "ua", "aa")
-#: the per-particle array the cloud carries for the model: u_f at the start of the last fluid step [m/s]
+#: the per-particle array the cloud carries for ``csop-acceleration``: u_f at the start of the last fluid step [m/s]
 LAST_STEP = "uf_last_step"
+#: the per-particle array the cloud carries for ``csop-fluid-acceleration``: the fluid velocity of the last
+#: fluid step at the departure point of the fluid now at the particle [m/s]
+DEPARTURE = "uf_departure"
 
 
 def state_moments(v: np.ndarray, uf: np.ndarray, rate: np.ndarray) -> np.ndarray:
@@ -78,12 +90,34 @@ def state_coefficients(moments) -> tuple[float, float, float]:
     return bu, ba, math.sqrt(max(vv - explained, 0.0) / 3.0)
 
 
+def departure_points(x: np.ndarray, uf: np.ndarray, dt: float, length: float) -> np.ndarray:
+    """``x - u_f dt`` in [0, L)^3: where the fluid now at ``x`` (3, n) [m] was ``dt`` [s] earlier, to first
+    order, with ``u_f`` (3, n) [m/s] the fluid velocity at ``x`` (the semi-Lagrangian departure point)."""
+    back = np.mod(x - uf * dt, length)
+    back[back >= length] = 0.0  # -tiny + L rounds to L
+    return back
+
+
+def fluid_acceleration(u_now: np.ndarray, u_departure: np.ndarray, dt: float) -> np.ndarray:
+    """The fluid's Lagrangian acceleration ``Du/Dt = du/dt + (u . grad) u`` [m/s^2] at the particles, (3, n):
+
+        Du/Dt (x, t_n) = (u(x, t_n) - u(x - u(x, t_{n-1}) dt, t_{n-1})) / dt + O(dt),
+
+    from ``u_now = u(x, t_n)`` and ``u_departure = u(x - u dt, t_{n-1})`` (3, n) [m/s] (the second taken at the
+    end of the last fluid step, :func:`departure_points`) and the fluid step ``dt`` [s]."""
+    return (u_now - u_departure) / dt
+
+
 @COLLISION_MODELS.register("csop-acceleration")
 class AccelerationCSOP(StochasticCollisions):
-    """CSOP with the partner conditioned on the fluid velocity seen and its rate of change along the path (the
-    module docstring derives it); the LFA's frequency."""
+    """CSOP with the partner conditioned on the fluid velocity seen and its rate of change along the particle's
+    path (the module docstring derives it); the LFA's frequency."""
 
     partner = "csop"  # the base class's inputs (R_fp, R_pp) are written for comparison; the partner is below
+    #: the per-particle array the model keeps on its cloud
+    carried = LAST_STEP
+    #: what the acceleration is, for messages and descriptions
+    acceleration = "a_f along the path"
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
@@ -96,57 +130,63 @@ class AccelerationCSOP(StochasticCollisions):
     @classmethod
     def check_config(cls, cloud_config) -> None:
         """Refuse, from the settings alone, what the model does not do: the GFA, estimates per cell, given
-        ``R_fp`` or variances (its partner needs the moments of ``a_f`` too), size classes."""
+        ``R_fp`` or variances (its partner needs the moments of the acceleration too), size classes."""
         cls._check_cell_pair_settings(cloud_config)
         s = cloud_config.stochastic
-        name = cloud_config.name
+        name, model = cloud_config.name, cloud_config.collisions
         if s.frequency != "lfa":
             raise ValueError(f"cloud {name!r}: stochastic.frequency = {s.frequency!r} with collisions = "
-                             f"'csop-acceleration': the model draws its partner for the local frequency; allowed: "
-                             f"'lfa'")
+                             f"{model!r}: the model draws its partner for the local frequency; allowed: 'lfa'")
         if s.estimates != "global":
             raise ValueError(f"cloud {name!r}: stochastic.estimates = {s.estimates!r} with collisions = "
-                             f"'csop-acceleration': its moments are the cloud's; allowed: 'global'")
+                             f"{model!r}: its moments are the cloud's; allowed: 'global'")
         for key in ("q_p2", "q_fatp2", "r_fp"):
             if getattr(s, key) != "online":
                 raise ValueError(f"cloud {name!r}: stochastic.{key} = {getattr(s, key)!r} with collisions = "
-                                 f"'csop-acceleration': its partner is built from the cloud's own moments of "
-                                 f"v, u_f and a_f; allowed: 'online'")
+                                 f"{model!r}: its partner is built from the cloud's own moments of v, u_f and "
+                                 f"the acceleration; allowed: 'online'")
 
     def describe(self) -> str:
-        return (f"CSOP conditioned on u_f and a_f-{self.frequency.describe()}, g0 {self.settings.g0}, "
-                f"e_c = {self.restitution:g}")
+        return (f"CSOP conditioned on u_f and {self.acceleration}-{self.frequency.describe()}, "
+                f"g0 {self.settings.g0}, e_c = {self.restitution:g}")
 
     def bind(self, cloud, length: float, grid_points: int, dt: float, substeps: int, comm=None) -> None:
         super().bind(cloud, length, grid_points, dt, substeps, comm)
         if self.classes > 1:
-            raise ValueError(f"cloud {self.stream!r}: collisions = 'csop-acceleration' with {self.classes} size "
+            raise ValueError(f"cloud {self.stream!r}: collisions = {self.name!r} with {self.classes} size "
                              f"classes: the model is of one size class")
-        cloud.add_particle_array(LAST_STEP, cloud.uf.copy())
+        cloud.add_particle_array(self.carried, cloud.uf.copy())
 
     def initialize(self, cloud, kernels) -> None:
-        """Start from the initial state: ``u_f`` of the start as the last step's (``a_f = 0`` in the first step)."""
+        """Start from the initial state: ``u_f`` of the start as the last step's (no acceleration in the first
+        step)."""
         super().initialize(cloud, kernels)
-        getattr(cloud, LAST_STEP)[...] = cloud.uf
-        self._blend_state(cloud, np.zeros_like(cloud.uf))
+        getattr(cloud, self.carried)[...] = cloud.uf
+        self._blend_state(cloud, cloud.uf, np.zeros_like(cloud.uf))
 
     def rate_arguments(self) -> tuple[np.ndarray, np.ndarray]:
-        """The LFA kernel's ``rate`` (``a_f`` (3, n) [m/s^2]) and ``state_coefs`` ``(B_u, B_a)``."""
+        """The LFA kernel's ``rate`` (the acceleration (3, n) [m/s^2]) and ``state_coefs`` ``(B_u, B_a)``."""
         return self.rate, self.state_coefs
 
     def advance(self, cloud, ctx) -> list:
-        """One fluid step: ``a_f`` over the last step from the cloud's ``u_f`` now and then, the moments of the
-        fluid's state blended into the running averages, then the fused push and LFA collisions."""
+        """One fluid step: the acceleration (:meth:`_state`), the moments of the fluid's state blended into the
+        running averages, then the fused push and LFA collisions."""
         if self._bound is None:
             self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
-        last = getattr(cloud, LAST_STEP)
-        self.rate = (cloud.uf - last) / self.dt
-        last[...] = cloud.uf
-        self._blend_state(cloud, self.rate)
+        uf, self.rate = self._state(cloud, ctx)
+        self._blend_state(cloud, uf, self.rate)
         return super().advance(cloud, ctx)
 
-    def _blend_state(self, cloud, rate: np.ndarray) -> None:
-        sums = self.comm.allreduce_sum(state_moments(cloud.v, cloud.uf, rate))  # a rank without particles: 0
+    def _state(self, cloud, ctx) -> tuple[np.ndarray, np.ndarray]:
+        """``(u_f, a_f)`` at the start of the step, each (3, n): ``a_f`` from the cloud's ``u_f`` now and at the
+        start of the last step (which becomes the ``u_f`` of now)."""
+        last = getattr(cloud, LAST_STEP)
+        rate = (cloud.uf - last) / self.dt
+        last[...] = cloud.uf
+        return cloud.uf, rate
+
+    def _blend_state(self, cloud, uf: np.ndarray, rate: np.ndarray) -> None:
+        sums = self.comm.allreduce_sum(state_moments(cloud.v, uf, rate))  # a rank without particles: 0
         self.state_estimates.update(sums / max(self.total, 1), self.dt)
 
     def model_inputs(self) -> dict[str, float]:
@@ -166,9 +206,9 @@ class AccelerationCSOP(StochasticCollisions):
                 "st_t": est.st_t(self._lagrangian_time()), "q_p2": 1.5 * sp2, "f_gfa": f_gfa}
 
     def collide(self, cloud, step: int, substep: int, kernels) -> list:
-        raise ValueError(f"cloud {self.stream!r}: collisions = 'csop-acceleration' needs the fluid steps' u_f "
-                         f"along the path (its a_f), so it collides only in whole fluid steps of its cloud; the "
-                         f"collisions of one sub-step alone (stocoll.collide) are offered by 'sop' and 'csop'")
+        raise ValueError(f"cloud {self.stream!r}: collisions = {self.name!r} needs the fluid steps' fluid "
+                         f"velocity for its acceleration, so it collides only in whole fluid steps of its cloud; "
+                         f"the collisions of one sub-step alone (stocoll.collide) are offered by 'sop' and 'csop'")
 
     def state(self) -> dict:
         out = super().state()
@@ -178,3 +218,66 @@ class AccelerationCSOP(StochasticCollisions):
     def load_state(self, d: dict) -> None:
         super().load_state(d)
         self.state_estimates.load_state(d["state_estimates"])
+
+
+@COLLISION_MODELS.register("csop-fluid-acceleration")
+class FluidAccelerationCSOP(AccelerationCSOP):
+    """CSOP with the partner conditioned on the fluid velocity seen and the fluid's own acceleration ``Du/Dt``
+    at the particle (:func:`fluid_acceleration`); the LFA's frequency.
+
+    After each fluid step, once its particles are on their ranks (:meth:`after_step`), the model interpolates
+    the step's field at the departure points ``x - u_f dt`` into the cloud's ``uf_departure``; at the start of
+    the next step it interpolates the new field at the particles, and the two give ``Du/Dt``. Two
+    interpolations per particle and fluid step beyond the push.
+    """
+
+    carried = DEPARTURE
+    acceleration = "Du/Dt of the fluid"
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._departure_for = None  # the fluid step the departure values are for (None: the first; -1: used)
+
+    def initialize(self, cloud, kernels) -> None:
+        """Start from the initial state: the initial ``u_f`` as the departure values (``Du/Dt = 0`` in the first
+        step)."""
+        super().initialize(cloud, kernels)
+        self._departure_for = None
+
+    def _state(self, cloud, ctx) -> tuple[np.ndarray, np.ndarray]:
+        """``(u(x, t_n), Du/Dt(x, t_n))`` at the particles, each (3, n)."""
+        if self._departure_for is not None and self._departure_for != ctx.step:
+            raise RuntimeError(f"cloud {self.stream!r}: collisions = {self.name!r} in fluid step {ctx.step} "
+                               f"without the departure values of the step before: the driver must call the "
+                               f"model's after_step at the end of every fluid step "
+                               f"(stocoll.particles.phase.ParticlePhase does)")
+        self._departure_for = -1
+        now = np.empty_like(cloud.uf)
+        ctx.kernels.interpolate(ctx.points, ctx.frame, cloud.x, ctx.inv_dx, cloud.mover.codes[0], now)
+        return now, fluid_acceleration(now, getattr(cloud, DEPARTURE), self.dt)
+
+    def after_step(self, cloud, ctx) -> None:
+        """The step's fluid velocity at the departure points of the fluid now at the particles, into the cloud's
+        ``uf_departure`` (the particles on their owning ranks, ``ctx`` the step's; on MPI ranks a departure point
+        must stay within the ghost layer, as a particle must)."""
+        back = departure_points(cloud.x, cloud.uf, self.dt, self.length)
+        if ctx.domain is not None:
+            worst = ctx.domain.reach(back)
+            if worst > MARGIN:
+                raise GhostLayerError(
+                    f"cloud {self.stream!r}: collisions = {self.name!r}: a departure point x - u_f dt lies {worst} "
+                    f"grid cells beyond its rank's block; the ghost layer of the velocity field allows {MARGIN}: "
+                    f"lower numerics.time_step (the fluid moved more than a grid cell in a step)")
+        ctx.kernels.interpolate(ctx.points, ctx.frame, back, ctx.inv_dx, cloud.mover.codes[0],
+                                getattr(cloud, DEPARTURE))
+        self._departure_for = ctx.step + 1
+
+    def state(self) -> dict:
+        out = super().state()
+        out["departure_for"] = -2 if self._departure_for is None else self._departure_for
+        return out
+
+    def load_state(self, d: dict) -> None:
+        super().load_state(d)
+        step = int(d["departure_for"])
+        self._departure_for = None if step == -2 else step

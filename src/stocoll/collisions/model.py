@@ -23,7 +23,9 @@ what the layers above use:
 
 Its state for a checkpoint is :meth:`~CollisionModel.state` /
 :meth:`~CollisionModel.load_state`; :meth:`~CollisionModel.bind` gives it the
-cloud, the box, the grid and the time steps before the first step. Config
+cloud, the box, the grid and the time steps before the first step, and
+:meth:`~CollisionModel.after_step` the cloud after each fluid step, its
+particles on the ranks that own them and the step's field still at hand. Config
 names resolve through :data:`COLLISION_MODELS` (``particles.collisions``); a
 model is built from its cloud's config with ``from_config(cloud_config)``.
 """

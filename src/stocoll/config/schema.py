@@ -259,8 +259,10 @@ class ParticleCloudConfig(Section):
     collisions: str = _field(
         "none", "-", "particle-particle collisions: 'none', 'dps' (deterministic hard spheres, paper Sect. 2.3), "
         "or a stochastic model 'sop' (Eq. 15), 'csop' (Eq. 30), 'neighbour' (the LFA with a real neighbour as the "
-        "partner), 'pairs' (random pairs of each grid cell, both updated) or 'csop-acceleration' (CSOP's partner "
-        "conditioned on the fluid velocity seen and its rate of change along the path) set in [particles.stochastic]")
+        "partner), 'pairs' (random pairs of each grid cell, both updated), 'csop-acceleration' (CSOP's partner "
+        "conditioned on the fluid velocity seen and its rate of change along the path) or 'csop-fluid-acceleration' "
+        "(conditioned on the fluid velocity seen and the fluid's own acceleration Du/Dt there) set in "
+        "[particles.stochastic]")
     restitution: float = _field(1.0, "-", "restitution coefficient e_c of the collisions (paper: 1, elastic)",
                                 ge=0, le=1, allow_inf_nan=False)
     coupling: Literal["one-way", "two-way"] = _field(

@@ -107,6 +107,11 @@ class FreeMotion:
         cloud.mover.advance(cloud, ctx)
         return []
 
+    def after_step(self, cloud, ctx: StepContext) -> None:
+        """After the fluid step of :meth:`advance`, once the cloud's particles are on the ranks that own them
+        (``ctx`` still the step's): for a model that keeps values of the step's field at its particles; nothing
+        here."""
+
     def set_flow(self, lagrangian_time: float, taylor_time: float) -> None:
         """The fluid's Lagrangian and Taylor times [s], for the models that need them: unused here."""
 

@@ -244,8 +244,13 @@ class BlockDomain:
     def check_reach(self, cloud) -> None:
         """Refuse a particle further than ``MARGIN`` (1) cells beyond this rank's block (raises GhostLayerError;
         :meth:`migrate` makes the same check)."""
-        i = {ax: cells(cloud.x[ax], self.inv_dx, self.n) for ax in self.split}
-        self._refuse_reach(cloud, int(self.comm.allreduce_max(self._reach(i))))
+        self._refuse_reach(cloud, self.reach(cloud.x))
+
+    def reach(self, x: np.ndarray) -> int:
+        """The most grid cells any rank's points ``x`` (3, n) [m] stand beyond that rank's block (collective:
+        every rank calls it; 0 when all are in their blocks)."""
+        i = {ax: cells(x[ax], self.inv_dx, self.n) for ax in self.split}
+        return int(self.comm.allreduce_max(self._reach(i)))
 
     def _reach(self, i: dict) -> int:
         """Largest number of cells a particle of cells ``i[ax]`` stands beyond this rank's block (periodic)."""

@@ -20,7 +20,8 @@ Order of work in :meth:`ParticlePhase.advance` (called before the fluid
 step, with the velocity at ``t_n`` frozen): for each cloud, its collision
 model's ``substeps`` sub-steps of ``dt_f / substeps`` (push and collisions);
 a two-way cloud's impulse spread onto the grid; migration to the owning
-ranks; clouds are re-sorted by grid cell every ``sort_every`` steps. The
+ranks; the collision model's ``after_step`` on the migrated particles (the
+step's field still at hand); clouds are re-sorted by grid cell every ``sort_every`` steps. The
 force of the two-way clouds over the step is :attr:`ParticlePhase.force`
 (this rank's block, ghost layers summed into their owners), for the fluid
 step that follows.
@@ -174,6 +175,7 @@ class ParticlePhase:
                     self.domain.check_reach(cloud)
                 self._spread_impulse(cloud, start, ctx.frame)
             self.domain.migrate(cloud)
+            cloud.collisions.after_step(cloud, ctx)
             if self.sort_every and (step + 1) % self.sort_every == 0:
                 cloud.sort_by_cell(self.n, self.length, self.kernels)
             self.seconds[cloud.name] += _time.perf_counter() - t0
