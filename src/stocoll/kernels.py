@@ -15,6 +15,7 @@ interpolations read is point-major, ``(N, N, N, 3)``, made once per step by ``po
 - ``point_major``: the grid velocity ``(3, N, N, N)`` as the push and the interpolations read it, ``(N, N, N, 3)``;
 - ``advance``: the push of ``stocoll.particles.kernels.advance``;
 - ``interpolate``, ``interpolate_subset``: the fluid velocity at all or some particles;
+- ``interpolate_departure``: the field at the semi-Lagrangian departure points ``x - u_f dt`` of the particles;
 - ``cell_order``: the permutation that sorts particles by grid cell;
 - ``collide_substep``: every hard-sphere contact of a sub-step (``stocoll.collisions.dps.collide_substep``);
 - ``worst_overlap``: the largest overlap of a cloud, in diameters;
@@ -57,6 +58,7 @@ class KernelBackend:
     advance: Callable
     interpolate: Callable
     interpolate_subset: Callable
+    interpolate_departure: Callable
     cell_order: Callable
     collide_substep: Callable
     worst_overlap: Callable
@@ -88,6 +90,7 @@ NUMBA = KERNEL_BACKENDS.register("numba", KernelBackend(
     advance=particle_kernels.advance,
     interpolate=particle_kernels.interpolate,
     interpolate_subset=particle_kernels.interpolate_subset,
+    interpolate_departure=particle_kernels.interpolate_departure,
     cell_order=particle_kernels.cell_order,
     collide_substep=dps.collide_substep,
     worst_overlap=dps.worst_overlap,

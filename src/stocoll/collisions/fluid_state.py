@@ -90,21 +90,13 @@ def state_coefficients(moments) -> tuple[float, float, float]:
     return bu, ba, math.sqrt(max(vv - explained, 0.0) / 3.0)
 
 
-def departure_points(x: np.ndarray, uf: np.ndarray, dt: float, length: float) -> np.ndarray:
-    """``x - u_f dt`` in [0, L)^3: where the fluid now at ``x`` (3, n) [m] was ``dt`` [s] earlier, to first
-    order, with ``u_f`` (3, n) [m/s] the fluid velocity at ``x`` (the semi-Lagrangian departure point)."""
-    back = np.mod(x - uf * dt, length)
-    back[back >= length] = 0.0  # -tiny + L rounds to L
-    return back
-
-
 def fluid_acceleration(u_now: np.ndarray, u_departure: np.ndarray, dt: float) -> np.ndarray:
     """The fluid's Lagrangian acceleration ``Du/Dt = du/dt + (u . grad) u`` [m/s^2] at the particles, (3, n):
 
         Du/Dt (x, t_n) = (u(x, t_n) - u(x - u(x, t_{n-1}) dt, t_{n-1})) / dt + O(dt),
 
     from ``u_now = u(x, t_n)`` and ``u_departure = u(x - u dt, t_{n-1})`` (3, n) [m/s] (the second taken at the
-    end of the last fluid step, :func:`departure_points`) and the fluid step ``dt`` [s]."""
+    end of the last fluid step, the kernel backend's ``interpolate_departure``) and the fluid step ``dt`` [s]."""
     return (u_now - u_departure) / dt
 
 
@@ -169,7 +161,7 @@ class AccelerationCSOP(StochasticCollisions):
         return self.rate, self.state_coefs
 
     def advance(self, cloud, ctx) -> list:
-        """One fluid step: the acceleration (:meth:`_state`), the moments of the fluid's state blended into the
+        """One fluid step: the acceleration (``_state``), the moments of the fluid's state blended into the
         running averages, then the fused push and LFA collisions."""
         if self._bound is None:
             self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
@@ -223,7 +215,7 @@ class AccelerationCSOP(StochasticCollisions):
 @COLLISION_MODELS.register("csop-fluid-acceleration")
 class FluidAccelerationCSOP(AccelerationCSOP):
     """CSOP with the partner conditioned on the fluid velocity seen and the fluid's own acceleration ``Du/Dt``
-    at the particle (:func:`fluid_acceleration`); the LFA's frequency.
+    at the particle (``fluid_acceleration``); the LFA's frequency.
 
     After each fluid step, once its particles are on their ranks (:meth:`after_step`), the model interpolates
     the step's field at the departure points ``x - u_f dt`` into the cloud's ``uf_departure``; at the start of
@@ -260,24 +252,25 @@ class FluidAccelerationCSOP(AccelerationCSOP):
         """The step's fluid velocity at the departure points of the fluid now at the particles, into the cloud's
         ``uf_departure`` (the particles on their owning ranks, ``ctx`` the step's; on MPI ranks a departure point
         must stay within the ghost layer, as a particle must)."""
-        back = departure_points(cloud.x, cloud.uf, self.dt, self.length)
         if ctx.domain is not None:
-            worst = ctx.domain.reach(back)
+            worst = ctx.domain.reach(np.mod(cloud.x - cloud.uf * self.dt, self.length))
             if worst > MARGIN:
                 raise GhostLayerError(
                     f"cloud {self.stream!r}: collisions = {self.name!r}: a departure point x - u_f dt lies {worst} "
                     f"grid cells beyond its rank's block; the ghost layer of the velocity field allows {MARGIN}: "
                     f"lower numerics.time_step (the fluid moved more than a grid cell in a step)")
-        ctx.kernels.interpolate(ctx.points, ctx.frame, back, ctx.inv_dx, cloud.mover.codes[0],
-                                getattr(cloud, DEPARTURE))
+        ctx.kernels.interpolate_departure(ctx.points, ctx.frame, cloud.x, cloud.uf, self.dt, self.length,
+                                          ctx.inv_dx, cloud.mover.codes[0], getattr(cloud, DEPARTURE))
         self._departure_for = ctx.step + 1
 
     def state(self) -> dict:
+        """The base model's checkpoint state and the step the departure values are for."""
         out = super().state()
         out["departure_for"] = -2 if self._departure_for is None else self._departure_for
         return out
 
     def load_state(self, d: dict) -> None:
+        """Restore the checkpoint state of :meth:`state`."""
         super().load_state(d)
         step = int(d["departure_for"])
         self._departure_for = None if step == -2 else step

@@ -277,6 +277,21 @@ def interpolate(u, frame, x, inv_dx, interpolation, out):
         out[2, p] = r2
 
 
+@njit(**_PAR)
+def interpolate_departure(u, frame, x, uf, dt, length, inv_dx, interpolation, out):
+    """The field at the semi-Lagrangian departure points: ``out[:, p] = u(x_p - u_f,p dt)`` [m/s], the point
+    taken back into [0, L)^3, where the fluid now at ``x_p`` was ``dt`` [s] earlier to first order (``u_f``
+    (3, n) [m/s] the fluid velocity at ``x``; ``u`` point-major, ``frame`` as for :func:`trilinear`)."""
+    for p in prange(x.shape[1]):
+        d0 = _periodic(x[0, p] - uf[0, p] * dt, length)
+        d1 = _periodic(x[1, p] - uf[1, p] * dt, length)
+        d2 = _periodic(x[2, p] - uf[2, p] * dt, length)
+        r0, r1, r2 = interpolate_one(u, frame, d0, d1, d2, inv_dx, interpolation)
+        out[0, p] = r0
+        out[1, p] = r1
+        out[2, p] = r2
+
+
 @njit(**_INL)
 def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, interpolation, law,
              integrator, g0, g1, g2):
