@@ -23,6 +23,7 @@ RUNS = {
     "polydisperse": ["--count", "3000", "--steps", "1", "--rounds", "1"],
     "fluid": ["--sizes", "16", "--repeats", "2", "--no-fluidsim"],
     "pair_lists": ["--count", "3000", "--substeps", "8"],
+    "lfa_phases": ["--count", "3000", "--steps", "1"],
 }
 
 

@@ -1,0 +1,108 @@
+"""Where CSOP-LFA's fluid step spends its time beyond the collision-free push.
+
+    python benchmarks/lfa_phases.py [--count 625000] [--steps 10]
+
+Case I particles (d_p = 656 um, rho_p = 25 kg/m^3; 625 000 is the paper's
+volume fraction 0.044) in the 64^3 field of ``benchmarks/particles.py``, one
+fluid step of 10 sub-steps. Timed interleaved, each from the same start:
+
+- ``push``: the fused collision-free push of the 10 sub-steps;
+- ``csop-lfa off``: the model's fluid step with its collisions not yet on
+  (``start_step`` ahead): the fused kernel pushes and sums the moments;
+- ``csop-lfa global``: collisions on, the global ``n_p`` (no counts);
+- ``csop-lfa local``: collisions on, the local ``n_p`` of the 3x3x3 block
+  around each particle's cell (the paper's choice at this density);
+- ``block counts``: the per-step count of the local ``n_p`` alone.
+
+The differences take the LFA's cost apart: the fused kernel and its moments
+(``off - push``), the acceptance draw (a Philox block per particle and
+sub-step), its bound and the collisions (``global - off``), and the local
+count (``local - global``, of which ``block counts`` once per step).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from stocoll.particles import kernels as K
+
+from limits import report as limits_report  # noqa: E402  (same directory)
+from limits import triad_bandwidth  # noqa: E402
+from particles import DT, D, L, case_cloud, field  # noqa: E402  (same directory)
+
+SUBSTEPS = 10
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--count", type=int, default=625_000, help="particles (625 000: the paper's case I)")
+    ap.add_argument("--steps", type=int, default=10, help="fluid steps timed per variant")
+    args = ap.parse_args(argv)
+    import numba
+
+    from stocoll.collisions import COLLISION_MODELS
+    from stocoll.kernels import NUMBA
+    from stocoll.particles import StepContext
+    from stocoll.simulation import _cpu_name
+
+    print(f"machine: {_cpu_name()}, numba {numba.__version__}, {numba.get_num_threads()} threads")
+    print(limits_report(triad_bandwidth()))
+    u = field(64)
+    c = case_cloud(u, args.count, D)
+    start = (c.x.copy(), c.v.copy(), c.uf.copy())
+    models = {}
+    for name, extra in (("csop-lfa off", dict(number_density="local", start_step=10**9)),
+                        ("csop-lfa global", dict(number_density="global")),
+                        ("csop-lfa local", dict(number_density="local"))):
+        sc = COLLISION_MODELS["csop"](frequency="lfa", r_fp=0.82, lagrangian_time=0.026, seed=3, stream="csop-lfa",
+                                      **extra)
+        sc.bind(c, L, 64, DT * SUBSTEPS, SUBSTEPS)
+        sc.initialize(c, NUMBA)
+        models[name] = sc
+    frame = K.whole_frame(u.shape[1])
+    up = K.point_major(u)
+
+    def reset():
+        for a, b in zip((c.x, c.v, c.uf), start):
+            a[...] = b
+
+    def push(step):
+        K.advance(c.x, c.v, c.uf, up, frame, 64 / L, L, c.inv_tau_stokes, c.re_coef, DT, SUBSTEPS, K.TRICUBIC,
+                  K.SCHILLER_NAUMANN, K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
+
+    def model(sc):
+        def run(step):
+            c.collisions = sc
+            c.advance(StepContext(u, 64 / L, L, DT, SUBSTEPS, step, step * DT * SUBSTEPS, NUMBA))
+        return run
+
+    def counts(step):
+        models["csop-lfa local"]._count_blocks(c, NUMBA)
+
+    work = {"push": push, **{name: model(sc) for name, sc in models.items()}, "block counts": counts}
+    for run in work.values():
+        reset()
+        run(0)  # compile
+    best = dict.fromkeys(work, float("inf"))
+    for step in range(1, args.steps + 1):  # interleaved, so drifts of the machine hit all alike; best of each
+        for name, run in work.items():
+            reset()
+            t0 = time.perf_counter()
+            run(step)
+            best[name] = min(best[name], time.perf_counter() - t0)
+    tp = best["push"]
+    print(f"{args.count} particles, a fluid step of {SUBSTEPS} sub-steps, best of {args.steps}:")
+    for name, t in best.items():
+        print(f"  {name:16s} {t * 1e3:8.2f} ms   {t / tp:6.3f} x push")
+    print("  the LFA's cost over the push, taken apart [x push]:")
+    parts = {"fused kernel and moments (off - push)": best["csop-lfa off"] - tp,
+             "acceptance draws, bound, collisions (global - off)": best["csop-lfa global"] - best["csop-lfa off"],
+             "local n_p (local - global)": best["csop-lfa local"] - best["csop-lfa global"],
+             "  of which the block counts": best["block counts"]}
+    for name, t in parts.items():
+        print(f"    {name:52s} {t / tp:+7.3f}")
+
+
+if __name__ == "__main__":
+    main()
