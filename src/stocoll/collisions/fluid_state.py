@@ -117,7 +117,6 @@ class AccelerationCSOP(StochasticCollisions):
         self.state_estimates = ModelStatistics(s.estimates_window, count=len(STATE_MOMENTS))
         self.rate = np.zeros((3, 0))
         self.state_coefs = np.zeros(2)
-        self._implied_r_pp = math.nan
 
     @classmethod
     def check_config(cls, cloud_config) -> None:
