@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["philox4x32", "philox_blocks", "uniform", "normal", "normals"]
+__all__ = ["philox4x32", "philox_blocks", "uniform", "first_uniforms", "normal", "normals"]
 
 _INL = dict(cache=True, inline="always")
 
@@ -71,6 +71,20 @@ def counter(pid, step, substep, draw):
 def uniform(word):
     """A 32-bit word as a uniform number in the open interval (0, 1)."""
     return (float(word) + 0.5) * 2.3283064365386963e-10
+
+
+@njit(**_INL)
+def first_uniforms(ids, step, substep, word, k0, k1, lo, hi, out, row):
+    """``out[row, p - lo]``: word ``word`` of the first block (draw 0) of particle ``ids[p]`` at ``(step,
+    substep)`` as :func:`uniform`, for ``p`` in ``[lo, hi)``.
+
+    A loop without branches, so the compiler runs it across particles in the vector unit (Philox needs
+    only 32 x 32 -> 64-bit products); the same numbers as drawing each particle's block on its own.
+    """
+    for p in range(lo, hi):
+        c0, c1, c2, c3 = counter(ids[p], step, substep, 0)
+        r = philox4x32(c0, c1, c2, c3, k0, k1)
+        out[row, p - lo] = uniform(r[word])
 
 
 def _ziggurat_tables():

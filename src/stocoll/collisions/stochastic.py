@@ -50,7 +50,7 @@ from ..parallel import SerialComm
 from ..particles.kernels import CHUNK, _local, add_impulse, drag_factor, push_one, whole_frame
 from ..particles.moments import class_moments, cloud_moments
 from ..particles.motion import volume_fraction
-from ..philox import NORMAL_BOUND, ZIG_F, ZIG_K, ZIG_W, counter, normal, philox4x32, uniform
+from ..philox import NORMAL_BOUND, ZIG_F, ZIG_K, ZIG_W, counter, first_uniforms, normal, philox4x32, uniform
 from .correlation import RPP_MODELS
 from .estimates import CellStatistics, ModelStatistics
 from .frequency import (
@@ -78,6 +78,10 @@ PAIR_COLUMNS = 6
 _TWO_PI = 2.0 * math.pi
 #: the largest ``|xi|`` of three normals of :func:`stocoll.philox.normal`
 _XI_BOUND = math.sqrt(3.0) * NORMAL_BOUND
+#: the word of a particle's first Philox block of a sub-step that is its acceptance draw: the LFA's (its
+#: other three are the partner's normals) and the GFA's (the next two are the impact point)
+LFA_WORD = 3
+GFA_WORD = 0
 
 #: the LFA kernel's ``rate`` and ``state_coefs`` of a model whose partner is conditioned on ``u_f``
 NO_RATE = np.zeros((3, 0))
@@ -258,15 +262,15 @@ def _count_cell(x0, x1, x2, inv_dx, n, counts, count_frame):
 
 
 @njit(cache=True, inline="always")
-def _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, coefs, est_side, length, half, k0, k1, kn,
-                   wn, fn, records, o, record):
-    """One GFA try of one particle after its push in sub-step ``s``: accepted if a uniform draw is below
-    ``P = coefs[e, 3]`` (Eq. 46 with Eq. 45), then partner (Eqs. 15/30), impact point and update.
-    Returns the new velocity and whether it collided."""
+def _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, draw, pid, step, s, coefs, est_side, length, half, k0, k1,
+                   kn, wn, fn, records, o, record):
+    """One GFA try of one particle after its push in sub-step ``s``: accepted if the uniform ``draw`` (word 0
+    of its first block, :data:`GFA_WORD`) is below ``P = coefs[e, 3]`` (Eq. 46 with Eq. 45), then partner
+    (Eqs. 15/30), impact point and update. Returns the new velocity and whether it collided."""
     e = _estimate_cell(x0, x1, x2, est_side, length)
-    c0, c1, c2, c3 = counter(pid, step, s, 0)
-    r = philox4x32(c0, c1, c2, c3, k0, k1)
-    if uniform(r[0]) < coefs[e, 3]:  # partner only for accepted collisions
+    if draw < coefs[e, 3]:  # the block again, and the partner, only for accepted collisions
+        c0, c1, c2, c3 = counter(pid, step, s, 0)
+        r = philox4x32(c0, c1, c2, c3, k0, k1)
         beta = uniform(r[1])
         alpha = _TWO_PI * uniform(r[2])
         q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
@@ -281,15 +285,15 @@ def _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, coefs, est_
 
 
 @njit(cache=True, inline="always")
-def _gfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2, pid, step, s, ci, pairs, class_p, k0, k1, kn, wn,
-                           fn, records, o, record):
+def _gfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2, draw, pid, step, s, ci, pairs, class_p, k0, k1, kn,
+                           wn, fn, records, o, record):
     """:func:`_gfa_collision` for a particle of size class ``ci`` of a polydisperse cloud: accepted if a uniform
-    draw is below ``class_p[ci] = 1 - exp(-sum_k f_ik dt)``, the partner's class ``k`` drawn with probability
+    ``draw`` (as there) is below ``class_p[ci] = 1 - exp(-sum_k f_ik dt)``, the partner's class ``k`` drawn with probability
     ``f_ik / sum_k f_ik`` (``pairs[ci, :, 4]`` cumulative), then its velocity with the pair's coefficients and
     the update with its mass (``pairs[ci, k, 3]``). Returns the new velocity and whether it collided."""
-    c0, c1, c2, c3 = counter(pid, step, s, 0)
-    r = philox4x32(c0, c1, c2, c3, k0, k1)
-    if uniform(r[0]) < class_p[ci]:
+    if draw < class_p[ci]:
+        c0, c1, c2, c3 = counter(pid, step, s, 0)
+        r = philox4x32(c0, c1, c2, c3, k0, k1)
         beta = uniform(r[1])
         alpha = _TWO_PI * uniform(r[2])
         q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
@@ -355,18 +359,19 @@ def _partners_near(c, ci, pairs, weight, inv_block_volume, counts, i, j, k, loca
 
 
 @njit(cache=True, inline="always")
-def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, pid, step, s, coefs, est_side, length, half, k0, k1, zig,
-                   records, o, record, inv_dx, n, density, counts, count_frame, local):
+def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, draw, pid, step, s, coefs, est_side, length, half, k0,
+                   k1, zig, records, o, record, inv_dx, n, density, counts, count_frame, local):
     """One LFA try of one particle after its push in sub-step ``s``: partner ``a v + b' m + c' xi`` (``m =
     given``, three floats: the fluid velocity seen ``f`` for SOP and CSOP, Eqs. 15, 30; ``zig`` the ziggurat's
     tables), accepted with ``1 - exp(-g0 pi d^2 dt n_p |w|)``
     (Eqs. 36, 46), ``n_p`` local (``counts`` of the 3x3x3 block of grid cells around the particle's, ``n``
     cells per side, held as ``count_frame`` says) or global; ``density`` as :func:`advance_lfa` says.
 
-    The acceptance draw comes first: ``|w| <= |(1 - a) v - b' m| + |c'| sqrt(3) z_max``
-    (:data:`~stocoll.philox.NORMAL_BOUND`), and ``1 - exp(-x) <= x``, so a draw above
-    ``g0 pi d^2 dt n_p`` times that bound rejects whatever the normals would be, and they are not drawn:
-    the same collisions, to the last bit, as drawing the partner for every particle.
+    The acceptance ``draw`` (word 3 of the particle's first block, :data:`LFA_WORD`) comes first:
+    ``|w| <= |(1 - a) v - b' m| + |c'| sqrt(3) z_max`` (:data:`~stocoll.philox.NORMAL_BOUND`), and
+    ``1 - exp(-x) <= x``, so a draw above ``g0 pi d^2 dt n_p`` times that bound rejects whatever the
+    normals would be, and neither they nor the rest of the block are drawn: the same collisions, to the
+    last bit, as drawing the partner for every particle.
     Returns the new velocity and whether it collided."""
     lfa_rate, number_density, weight, inv_block_volume = density
     m0, m1, m2 = given
@@ -378,9 +383,6 @@ def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, pid, step, s, coef
         # the particle's own parcel is not among its partners: with weight W it
         # would add W - 1 co-located siblings, (W - 1) / (27 dx^3) too many
         npl = weight * max(counts[0, i, j, k] - 1.0, 0.0) * inv_block_volume
-    c0, c1, c2, c3 = counter(pid, step, s, 0)
-    r = philox4x32(c0, c1, c2, c3, k0, k1)
-    draw = uniform(r[3])
     a = coefs[e, 0]
     b = coefs[e, 1]
     c = coefs[e, 2]
@@ -392,6 +394,8 @@ def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, pid, step, s, coef
              + 1e-9 * (abs(v0) + abs(v1) + abs(v2) + abs(b) * (abs(m0) + abs(m1) + abs(m2))))
     if draw >= lfa_rate * npl * bound:
         return v0, v1, v2, False
+    c0, c1, c2, c3 = counter(pid, step, s, 0)
+    r = philox4x32(c0, c1, c2, c3, k0, k1)
     p0, p1, p2 = _partner(v0, v1, v2, m0, m1, m2, a, b, c, r, c0, c1, c2, c3, k0, k1, kn, wn, fn)
     w0, w1, w2, wabs = _relative_velocity(v0, v1, v2, p0, p1, p2)
     if draw < -math.expm1(-lfa_rate * npl * wabs) and wabs > 0.0:
@@ -407,7 +411,7 @@ def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, pid, step, s, coef
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion, gravity,
                 impulse, active, coefs, est_side, size_class, pairs, class_p, restitution, key, step, zig, records,
-                record_count, sums, capacity):
+                record_count, sums, capacity, draws):
     """Push every particle ``substeps`` sub-steps of ``dt_sub`` [s] and, if ``active``, try a GFA collision after
     each push.
 
@@ -424,7 +428,8 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
     loops do not write through arrays unpacked from a tuple): ``records`` (``RECORD_FIELDS``,
     nchunks * capacity) the first ``capacity`` collisions of each chunk, ``record_count`` (nchunks,) the
     collisions per chunk, and ``sums`` (nchunks, K, 4) the chunk sums of ``v.v, u_f.u_f, v.u_f, 1/tau_p``
-    per size class at the end.
+    per size class at the end; ``draws`` (nchunks, CHUNK) a work array for each chunk's acceptance draws,
+    drawn for the whole chunk before its particles are pushed (:func:`~stocoll.philox.first_uniforms`).
     """
     interpolation, law, integrator = motion
     g0, g1, g2 = gravity[0], gravity[1], gravity[2]
@@ -441,6 +446,8 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
         m = 0
         base = ch * capacity
         for s in range(substeps):
+            if active:
+                first_uniforms(ids, step, s, GFA_WORD, k0, k1, lo, hi, draws, ch)
             for p in range(lo, hi):
                 x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
                     x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
@@ -449,13 +456,13 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
                 add_impulse(impulse, p, v0 - v[0, p], v1 - v[1, p], v2 - v[2, p], g0, g1, g2, dt_sub)
                 if active:
                     if poly:
-                        v0, v1, v2, hit = _gfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s,
-                                                                 size_class[p], pairs, class_p, k0, k1, kn, wn, fn,
-                                                                 records, base + m, m < capacity)
+                        v0, v1, v2, hit = _gfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2, draws[ch, p - lo],
+                                                                 ids[p], step, s, size_class[p], pairs, class_p, k0,
+                                                                 k1, kn, wn, fn, records, base + m, m < capacity)
                     else:
-                        v0, v1, v2, hit = _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s, coefs,
-                                                         est_side, length, half, k0, k1, kn, wn, fn, records,
-                                                         base + m, m < capacity)
+                        v0, v1, v2, hit = _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, draws[ch, p - lo], ids[p],
+                                                         step, s, coefs, est_side, length, half, k0, k1, kn, wn, fn,
+                                                         records, base + m, m < capacity)
                     if hit:
                         m += 1
                 _store(x, v, uf, p, x0, x1, x2, v0, v1, v2, f0, f1, f2)
@@ -466,7 +473,7 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion, gravity,
                 impulse, active, coefs, est_side, size_class, pairs, class_p, restitution, key, step, zig, records,
-                record_count, sums, capacity, density, counts, count_frame, rate, state_coefs):
+                record_count, sums, capacity, draws, density, counts, count_frame, rate, state_coefs):
     """Push every particle ``substeps`` sub-steps of ``dt_sub`` [s] and, if ``active``, try an LFA collision after
     each push.
 
@@ -502,6 +509,8 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
         m = 0
         base = ch * capacity
         for s in range(substeps):
+            if active and not poly:
+                first_uniforms(ids, step, s, LFA_WORD, k0, k1, lo, hi, draws, ch)
             for p in range(lo, hi):
                 x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
                     x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
@@ -519,8 +528,8 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
                                                                  base + m, m < capacity, inv_dx, n, density, counts,
                                                                  count_frame, local)
                     else:
-                        v0, v1, v2, hit = _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, ids[p],
-                                                         step, s, coefs, est_side, length, half, k0, k1, zig, records,
+                        v0, v1, v2, hit = _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given,
+                                                         draws[ch, p - lo], ids[p], step, s, coefs, est_side, length, half, k0, k1, zig, records,
                                                          base + m, m < capacity, inv_dx, n, density, counts,
                                                          count_frame, local)
                     if hit:
@@ -532,9 +541,9 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def collide_gfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class_p, restitution, key, step, substep,
-                zig, records, record_count, capacity):
+                zig, records, record_count, capacity, draws):
     """The GFA collisions of one sub-step alone, on particles pushed by the caller (``v`` updated in place);
-    draws as :func:`advance_gfa` in sub-step ``substep`` of ``step``. Records and counts per chunk of
+    draws as :func:`advance_gfa` in sub-step ``substep`` of ``step`` (``draws`` the work array as there). Records and counts per chunk of
     :data:`~stocoll.particles.kernels.CHUNK` particles as there."""
     poly = pairs.shape[0] > 1
     kn, wn, fn = zig
@@ -546,16 +555,20 @@ def collide_gfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class
     for ch in prange(nchunks):
         m = 0
         base = ch * capacity
-        for p in range(ch * CHUNK, min(ch * CHUNK + CHUNK, npart)):
+        lo = ch * CHUNK
+        hi = min(lo + CHUNK, npart)
+        first_uniforms(ids, step, substep, GFA_WORD, k0, k1, lo, hi, draws, ch)
+        for p in range(lo, hi):
             if poly:
                 v0, v1, v2, hit = _gfa_collision_classes(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
-                                                         uf[0, p], uf[1, p], uf[2, p], ids[p], step, substep,
-                                                         size_class[p], pairs, class_p, k0, k1, kn, wn, fn, records,
-                                                         base + m, m < capacity)
+                                                         uf[0, p], uf[1, p], uf[2, p], draws[ch, p - lo], ids[p],
+                                                         step, substep, size_class[p], pairs, class_p, k0, k1, kn,
+                                                         wn, fn, records, base + m, m < capacity)
             else:
                 v0, v1, v2, hit = _gfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p],
-                                                 uf[1, p], uf[2, p], ids[p], step, substep, coefs, est_side, length,
-                                                 half, k0, k1, kn, wn, fn, records, base + m, m < capacity)
+                                                 uf[1, p], uf[2, p], draws[ch, p - lo], ids[p], step, substep,
+                                                 coefs, est_side, length, half, k0, k1, kn, wn, fn, records,
+                                                 base + m, m < capacity)
             if hit:
                 m += 1
                 v[0, p] = v0
@@ -566,7 +579,7 @@ def collide_gfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def collide_lfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class_p, restitution, key, step, substep,
-                zig, records, record_count, capacity, inv_dx, n, density, counts, count_frame):
+                zig, records, record_count, capacity, draws, inv_dx, n, density, counts, count_frame):
     """The LFA collisions of one sub-step alone, on particles pushed by the caller (``v`` updated in place);
     as :func:`collide_gfa`, with ``inv_dx``, ``n`` cells per side, ``density``, ``counts`` and
     ``count_frame`` as :func:`advance_lfa` takes them."""
@@ -581,7 +594,11 @@ def collide_lfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class
     for ch in prange(nchunks):
         m = 0
         base = ch * capacity
-        for p in range(ch * CHUNK, min(ch * CHUNK + CHUNK, npart)):
+        lo = ch * CHUNK
+        hi = min(lo + CHUNK, npart)
+        if not poly:
+            first_uniforms(ids, step, substep, LFA_WORD, k0, k1, lo, hi, draws, ch)
+        for p in range(lo, hi):
             if poly:
                 v0, v1, v2, hit = _lfa_collision_classes(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
                                                          uf[0, p], uf[1, p], uf[2, p], ids[p], step, substep,
@@ -590,8 +607,8 @@ def collide_lfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class
                                                          count_frame, local)
             else:
                 v0, v1, v2, hit = _lfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p],
-                                                 uf[1, p], uf[2, p], (uf[0, p], uf[1, p], uf[2, p]), ids[p],
-                                                 step, substep, coefs, est_side, length,
+                                                 uf[1, p], uf[2, p], (uf[0, p], uf[1, p], uf[2, p]),
+                                                 draws[ch, p - lo], ids[p], step, substep, coefs, est_side, length,
                                                  half, k0, k1, zig, records, base + m, m < capacity, inv_dx,
                                                  n, density, counts, count_frame, local)
             if hit:
@@ -786,6 +803,7 @@ class StochasticCollisions(CollisionModel):
         self.records = np.empty((RECORD_FIELDS, self.nchunks * self.capacity))
         self.record_count = np.zeros(self.nchunks, dtype=np.int64)
         self.sums = np.zeros((self.nchunks, self.classes, 4))
+        self.draws = np.empty((self.nchunks, CHUNK))
 
     # -- inputs -------------------------------------------------------------------------------------
     def initialize(self, cloud, kernels) -> None:
@@ -948,7 +966,7 @@ class StochasticCollisions(CollisionModel):
                   ctx.inv_dx, self.length, self.dtp, self.substeps, cloud.mover.codes, cloud.gravity, cloud.impulse,
                   active, self.coefs, 1 if self.cells is None else self.cells.side, cloud.size_class, self.pairs,
                   self.class_p, self.restitution, self.key, step,
-                  (ZIG_K, ZIG_W, ZIG_F), self.records, self.record_count, self.sums, self.capacity)
+                  (ZIG_K, ZIG_W, ZIG_F), self.records, self.record_count, self.sums, self.capacity, self.draws)
         kernel = getattr(ctx.kernels, self.frequency.kernel)
         kernel(*common, *self.frequency.kernel_arguments(self))
         return self._finish_step(cloud, active, inp, time)
@@ -1004,6 +1022,7 @@ class StochasticCollisions(CollisionModel):
         inp = self.model_inputs()
         prob = collision_probability(inp["f_gfa"], self.dtp)
         guess = self.frequency.capacity_guess(max(prob, float(self.coefs[:, 3].max())), self._last_probability)
+        self._size_work(cloud.count)
         self._ensure_capacity(1.5 * guess / self.substeps)  # one sub-step, not a fluid step
         if self.frequency.local:
             self._count_blocks(cloud, kernels)
@@ -1011,7 +1030,7 @@ class StochasticCollisions(CollisionModel):
         kernel(cloud.x, cloud.v, cloud.uf, cloud.ids, self.length, self.coefs,
                1 if self.cells is None else self.cells.side, cloud.size_class, self.pairs, self.class_p,
                self.restitution, self.key, step, substep,
-               (ZIG_K, ZIG_W, ZIG_F), self.records, self.record_count, self.capacity,
+               (ZIG_K, ZIG_W, ZIG_F), self.records, self.record_count, self.capacity, self.draws,
                *self.frequency.collision_arguments(self))
         total = int(self.record_count.sum())
         self._last_probability = total / cloud.count
