@@ -199,7 +199,7 @@ def test_lfa_collides_exactly_the_particles_whose_draw_is_below_the_probability_
     count = np.zeros(chunks, dtype=np.int64)
     after = v.copy()
     collide_lfa(x, after, f, ids, 0.1, coefs, 1, np.zeros(n, dtype=np.int64), np.zeros((1, 1, 6)), np.zeros(1), 1.0,
-                key, step, 0, (ZIG_K, ZIG_W, ZIG_F), records, count, capacity, np.empty((chunks, 256)), 640.0, 64, (rate, 1.0, 1.0, 1.0),
+                key, step, 0, (ZIG_K, ZIG_W, ZIG_F), records, count, capacity, np.empty((chunks, 2, 256)), 640.0, 64, (rate, 1.0, 1.0, 1.0),
                 np.zeros((1, 0, 0, 0), dtype=np.int32), whole_frame(64))
     changed = np.any(after != v, axis=0)
     assert collides.sum() > 0.05 * n

@@ -287,10 +287,11 @@ def _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, draw, pid, step, s, coefs
 @njit(cache=True, inline="always")
 def _gfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2, draw, pid, step, s, ci, pairs, class_p, k0, k1, kn,
                            wn, fn, records, o, record):
-    """:func:`_gfa_collision` for a particle of size class ``ci`` of a polydisperse cloud: accepted if a uniform
-    ``draw`` (as there) is below ``class_p[ci] = 1 - exp(-sum_k f_ik dt)``, the partner's class ``k`` drawn with probability
-    ``f_ik / sum_k f_ik`` (``pairs[ci, :, 4]`` cumulative), then its velocity with the pair's coefficients and
-    the update with its mass (``pairs[ci, k, 3]``). Returns the new velocity and whether it collided."""
+    """:func:`_gfa_collision` for a particle of size class ``ci`` of a polydisperse cloud: accepted if the
+    uniform ``draw`` (as there) is below ``class_p[ci] = 1 - exp(-sum_k f_ik dt)``, the partner's class ``k``
+    drawn with probability ``f_ik / sum_k f_ik`` (``pairs[ci, :, 4]`` cumulative), then its velocity with the
+    pair's coefficients and the update with its mass (``pairs[ci, k, 3]``). Returns the new velocity and
+    whether it collided."""
     if draw < class_p[ci]:
         c0, c1, c2, c3 = counter(pid, step, s, 0)
         r = philox4x32(c0, c1, c2, c3, k0, k1)
@@ -359,23 +360,16 @@ def _partners_near(c, ci, pairs, weight, inv_block_volume, counts, i, j, k, loca
 
 
 @njit(cache=True, inline="always")
-def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, draw, pid, step, s, coefs, est_side, length, half, k0,
-                   k1, zig, records, o, record, inv_dx, n, density, counts, count_frame, local):
-    """One LFA try of one particle after its push in sub-step ``s``: partner ``a v + b' m + c' xi`` (``m =
-    given``, three floats: the fluid velocity seen ``f`` for SOP and CSOP, Eqs. 15, 30; ``zig`` the ziggurat's
-    tables), accepted with ``1 - exp(-g0 pi d^2 dt n_p |w|)``
-    (Eqs. 36, 46), ``n_p`` local (``counts`` of the 3x3x3 block of grid cells around the particle's, ``n``
-    cells per side, held as ``count_frame`` says) or global; ``density`` as :func:`advance_lfa` says.
-
-    The acceptance ``draw`` (word 3 of the particle's first block, :data:`LFA_WORD`) comes first:
-    ``|w| <= |(1 - a) v - b' m| + |c'| sqrt(3) z_max`` (:data:`~stocoll.philox.NORMAL_BOUND`), and
-    ``1 - exp(-x) <= x``, so a draw above ``g0 pi d^2 dt n_p`` times that bound rejects whatever the
-    normals would be, and neither they nor the rest of the block are drawn: the same collisions, to the
-    last bit, as drawing the partner for every particle.
-    Returns the new velocity and whether it collided."""
+def _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, density, inv_dx, n, counts, count_frame,
+                   local):
+    """The LFA's rate and bound for one particle after its push: its estimate cell ``e``, the rate
+    ``g0 pi d^2 dt n_p`` and that rate times ``|(1 - a) v - b' m| + |c'| sqrt(3) z_max``
+    (:data:`~stocoll.philox.NORMAL_BOUND`), a bound on its probability of collision
+    ``1 - exp(-g0 pi d^2 dt n_p |w|)`` whatever its partner's normals (``1 - exp(-x) <= x``).
+    ``n_p`` local (``counts`` of the 3x3x3 block of grid cells around the particle's, ``n`` cells per side,
+    held as ``count_frame`` says) or global; ``density`` and ``given`` as :func:`_lfa_collision` says."""
     lfa_rate, number_density, weight, inv_block_volume = density
     m0, m1, m2 = given
-    kn, wn, fn = zig
     e = _estimate_cell(x0, x1, x2, est_side, length)
     npl = number_density
     if local:
@@ -392,13 +386,34 @@ def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, draw, pid, step, s
     # the last term covers the round-off of w = v - (a v + b' m + c' xi) against d - c' xi
     bound = (math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) + abs(c) * _XI_BOUND
              + 1e-9 * (abs(v0) + abs(v1) + abs(v2) + abs(b) * (abs(m0) + abs(m1) + abs(m2))))
-    if draw >= lfa_rate * npl * bound:
+    rate = lfa_rate * npl
+    return e, rate, rate * bound
+
+
+@njit(cache=True, inline="always")
+def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, draw, pid, step, s, coefs, est_side, length, half, k0,
+                   k1, zig, records, o, record, inv_dx, n, density, counts, count_frame, local):
+    """One LFA try of one particle after its push in sub-step ``s``: partner ``a v + b' m + c' xi`` (``m =
+    given``, three floats: the fluid velocity seen ``f`` for SOP and CSOP, Eqs. 15, 30; ``zig`` the ziggurat's
+    tables), accepted with ``1 - exp(-g0 pi d^2 dt n_p |w|)`` (Eqs. 36, 46), ``n_p`` as
+    :func:`_lfa_threshold` says; ``density`` as :func:`advance_lfa` says.
+
+    The acceptance ``draw`` (word 3 of the particle's first block, :data:`LFA_WORD`) comes first: a draw
+    at or above the bound of :func:`_lfa_threshold` rejects whatever the normals would be, and neither
+    they nor the rest of the block are drawn: the same collisions, to the last bit, as drawing the
+    partner for every particle. Returns the new velocity and whether it collided."""
+    m0, m1, m2 = given
+    kn, wn, fn = zig
+    e, rate, threshold = _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, density, inv_dx, n,
+                                        counts, count_frame, local)
+    if draw >= threshold:
         return v0, v1, v2, False
     c0, c1, c2, c3 = counter(pid, step, s, 0)
     r = philox4x32(c0, c1, c2, c3, k0, k1)
-    p0, p1, p2 = _partner(v0, v1, v2, m0, m1, m2, a, b, c, r, c0, c1, c2, c3, k0, k1, kn, wn, fn)
+    p0, p1, p2 = _partner(v0, v1, v2, m0, m1, m2, coefs[e, 0], coefs[e, 1], coefs[e, 2], r, c0, c1, c2, c3, k0, k1,
+                          kn, wn, fn)
     w0, w1, w2, wabs = _relative_velocity(v0, v1, v2, p0, p1, p2)
-    if draw < -math.expm1(-lfa_rate * npl * wabs) and wabs > 0.0:
+    if draw < -math.expm1(-rate * wabs) and wabs > 0.0:
         q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
         beta = uniform(q[0])
         alpha = _TWO_PI * uniform(q[1])
@@ -406,6 +421,45 @@ def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, draw, pid, step, s
                               record)
         return v0, v1, v2, True
     return v0, v1, v2, False
+
+
+@njit(cache=True, inline="always")
+def _given(f0, f1, f2, rate, bu, ba, p, rated):
+    """What the partner is conditioned on: ``u_f``, or the fluid's state ``B_u u_f + B_a rate[:, p]``."""
+    if rated:
+        return bu * f0 + ba * rate[0, p], bu * f1 + ba * rate[1, p], bu * f2 + ba * rate[2, p]
+    return f0, f1, f2
+
+
+@njit(cache=True, inline="always")
+def _lfa_chunk(x, v, uf, ids, rate, rated, bu, ba, lo, hi, work, step, s, coefs, est_side, length, half, k0, k1,
+               zig, records, base, m, capacity, inv_dx, n, density, counts, count_frame, local):
+    """The LFA tries of the particles ``[lo, hi)`` of one chunk, pushed in sub-step ``s`` (``v`` updated in
+    place), in three passes: their acceptance draws (:func:`~stocoll.philox.first_uniforms`, into
+    ``work[0]``), their bounds (:func:`_lfa_threshold`, into ``work[1]``), both loops without the rare
+    collision's code, so they run tight; then :func:`_lfa_collision` for the few whose draw is below
+    their bound, in particle order. ``m`` collisions of the chunk so far, recorded from ``base``;
+    returns their number after."""
+    first_uniforms(ids, step, s, LFA_WORD, k0, k1, lo, hi, work, 0)
+    for p in range(lo, hi):
+        f0, f1, f2 = uf[0, p], uf[1, p], uf[2, p]
+        work[1, p - lo] = _lfa_threshold(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
+                                         _given(f0, f1, f2, rate, bu, ba, p, rated), coefs, est_side, length,
+                                         density, inv_dx, n, counts, count_frame, local)[2]
+    for p in range(lo, hi):
+        if work[0, p - lo] >= work[1, p - lo]:
+            continue
+        f0, f1, f2 = uf[0, p], uf[1, p], uf[2, p]
+        v0, v1, v2, hit = _lfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], f0, f1, f2,
+                                         _given(f0, f1, f2, rate, bu, ba, p, rated), work[0, p - lo], ids[p],
+                                         step, s, coefs, est_side, length, half, k0, k1, zig, records, base + m,
+                                         m < capacity, inv_dx, n, density, counts, count_frame, local)
+        if hit:
+            m += 1
+            v[0, p] = v0
+            v[1, p] = v1
+            v[2, p] = v2
+    return m
 
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
@@ -428,8 +482,9 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
     loops do not write through arrays unpacked from a tuple): ``records`` (``RECORD_FIELDS``,
     nchunks * capacity) the first ``capacity`` collisions of each chunk, ``record_count`` (nchunks,) the
     collisions per chunk, and ``sums`` (nchunks, K, 4) the chunk sums of ``v.v, u_f.u_f, v.u_f, 1/tau_p``
-    per size class at the end; ``draws`` (nchunks, CHUNK) a work array for each chunk's acceptance draws,
-    drawn for the whole chunk before its particles are pushed (:func:`~stocoll.philox.first_uniforms`).
+    per size class at the end; ``draws`` (nchunks, 2, CHUNK) a work array for each chunk's acceptance draws
+    (drawn for the whole chunk before its particles are pushed, :func:`~stocoll.philox.first_uniforms`)
+    and, for the LFA, their bounds (:func:`_lfa_chunk`).
     """
     interpolation, law, integrator = motion
     g0, g1, g2 = gravity[0], gravity[1], gravity[2]
@@ -447,7 +502,7 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
         base = ch * capacity
         for s in range(substeps):
             if active:
-                first_uniforms(ids, step, s, GFA_WORD, k0, k1, lo, hi, draws, ch)
+                first_uniforms(ids, step, s, GFA_WORD, k0, k1, lo, hi, draws[ch], 0)
             for p in range(lo, hi):
                 x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
                     x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
@@ -456,13 +511,14 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
                 add_impulse(impulse, p, v0 - v[0, p], v1 - v[1, p], v2 - v[2, p], g0, g1, g2, dt_sub)
                 if active:
                     if poly:
-                        v0, v1, v2, hit = _gfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2, draws[ch, p - lo],
-                                                                 ids[p], step, s, size_class[p], pairs, class_p, k0,
-                                                                 k1, kn, wn, fn, records, base + m, m < capacity)
+                        v0, v1, v2, hit = _gfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2,
+                                                                 draws[ch, 0, p - lo], ids[p], step, s,
+                                                                 size_class[p], pairs, class_p, k0, k1, kn, wn, fn,
+                                                                 records, base + m, m < capacity)
                     else:
-                        v0, v1, v2, hit = _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, draws[ch, p - lo], ids[p],
-                                                         step, s, coefs, est_side, length, half, k0, k1, kn, wn, fn,
-                                                         records, base + m, m < capacity)
+                        v0, v1, v2, hit = _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, draws[ch, 0, p - lo],
+                                                         ids[p], step, s, coefs, est_side, length, half, k0, k1,
+                                                         kn, wn, fn, records, base + m, m < capacity)
                     if hit:
                         m += 1
                 _store(x, v, uf, p, x0, x1, x2, v0, v1, v2, f0, f1, f2)
@@ -509,32 +565,24 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
         m = 0
         base = ch * capacity
         for s in range(substeps):
-            if active and not poly:
-                first_uniforms(ids, step, s, LFA_WORD, k0, k1, lo, hi, draws, ch)
             for p in range(lo, hi):
                 x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
                     x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
                     u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator,
                     g0, g1, g2)
                 add_impulse(impulse, p, v0 - v[0, p], v1 - v[1, p], v2 - v[2, p], g0, g1, g2, dt_sub)
-                if active:
-                    if rated:
-                        given = (bu * f0 + ba * rate[0, p], bu * f1 + ba * rate[1, p], bu * f2 + ba * rate[2, p])
-                    else:
-                        given = (f0, f1, f2)
-                    if poly:
-                        v0, v1, v2, hit = _lfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s,
-                                                                 size_class[p], pairs, k0, k1, kn, wn, fn, records,
-                                                                 base + m, m < capacity, inv_dx, n, density, counts,
-                                                                 count_frame, local)
-                    else:
-                        v0, v1, v2, hit = _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given,
-                                                         draws[ch, p - lo], ids[p], step, s, coefs, est_side, length, half, k0, k1, zig, records,
-                                                         base + m, m < capacity, inv_dx, n, density, counts,
-                                                         count_frame, local)
+                if active and poly:
+                    v0, v1, v2, hit = _lfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s,
+                                                             size_class[p], pairs, k0, k1, kn, wn, fn, records,
+                                                             base + m, m < capacity, inv_dx, n, density, counts,
+                                                             count_frame, local)
                     if hit:
                         m += 1
                 _store(x, v, uf, p, x0, x1, x2, v0, v1, v2, f0, f1, f2)
+            if active and not poly:  # after the chunk's push: its collisions, each particle's after its own push
+                m = _lfa_chunk(x, v, uf, ids, rate, rated, bu, ba, lo, hi, draws[ch], step, s, coefs, est_side,
+                               length, half, k0, k1, zig, records, base, m, capacity, inv_dx, n, density, counts,
+                               count_frame, local)
         record_count[ch] = m
         _chunk_sums(v, uf, re_coef, inv_tau_stokes, law, lo, hi, size_class, sums, ch)
 
@@ -543,8 +591,8 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
 def collide_gfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class_p, restitution, key, step, substep,
                 zig, records, record_count, capacity, draws):
     """The GFA collisions of one sub-step alone, on particles pushed by the caller (``v`` updated in place);
-    draws as :func:`advance_gfa` in sub-step ``substep`` of ``step`` (``draws`` the work array as there). Records and counts per chunk of
-    :data:`~stocoll.particles.kernels.CHUNK` particles as there."""
+    draws as :func:`advance_gfa` in sub-step ``substep`` of ``step`` (``draws`` the work array as there).
+    Records and counts per chunk of :data:`~stocoll.particles.kernels.CHUNK` particles as there."""
     poly = pairs.shape[0] > 1
     kn, wn, fn = zig
     npart = x.shape[1]
@@ -557,16 +605,16 @@ def collide_gfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class
         base = ch * capacity
         lo = ch * CHUNK
         hi = min(lo + CHUNK, npart)
-        first_uniforms(ids, step, substep, GFA_WORD, k0, k1, lo, hi, draws, ch)
+        first_uniforms(ids, step, substep, GFA_WORD, k0, k1, lo, hi, draws[ch], 0)
         for p in range(lo, hi):
             if poly:
                 v0, v1, v2, hit = _gfa_collision_classes(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
-                                                         uf[0, p], uf[1, p], uf[2, p], draws[ch, p - lo], ids[p],
+                                                         uf[0, p], uf[1, p], uf[2, p], draws[ch, 0, p - lo], ids[p],
                                                          step, substep, size_class[p], pairs, class_p, k0, k1, kn,
                                                          wn, fn, records, base + m, m < capacity)
             else:
                 v0, v1, v2, hit = _gfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p],
-                                                 uf[1, p], uf[2, p], draws[ch, p - lo], ids[p], step, substep,
+                                                 uf[1, p], uf[2, p], draws[ch, 0, p - lo], ids[p], step, substep,
                                                  coefs, est_side, length, half, k0, k1, kn, wn, fn, records,
                                                  base + m, m < capacity)
             if hit:
@@ -597,25 +645,21 @@ def collide_lfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class
         lo = ch * CHUNK
         hi = min(lo + CHUNK, npart)
         if not poly:
-            first_uniforms(ids, step, substep, LFA_WORD, k0, k1, lo, hi, draws, ch)
-        for p in range(lo, hi):
-            if poly:
+            m = _lfa_chunk(x, v, uf, ids, NO_RATE, False, 0.0, 0.0, lo, hi, draws[ch], step, substep, coefs,
+                           est_side, length, half, k0, k1, zig, records, base, m, capacity, inv_dx, n, density,
+                           counts, count_frame, local)
+        else:
+            for p in range(lo, hi):
                 v0, v1, v2, hit = _lfa_collision_classes(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
                                                          uf[0, p], uf[1, p], uf[2, p], ids[p], step, substep,
                                                          size_class[p], pairs, k0, k1, kn, wn, fn, records,
                                                          base + m, m < capacity, inv_dx, n, density, counts,
                                                          count_frame, local)
-            else:
-                v0, v1, v2, hit = _lfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p],
-                                                 uf[1, p], uf[2, p], (uf[0, p], uf[1, p], uf[2, p]),
-                                                 draws[ch, p - lo], ids[p], step, substep, coefs, est_side, length,
-                                                 half, k0, k1, zig, records, base + m, m < capacity, inv_dx,
-                                                 n, density, counts, count_frame, local)
-            if hit:
-                m += 1
-                v[0, p] = v0
-                v[1, p] = v1
-                v[2, p] = v2
+                if hit:
+                    m += 1
+                    v[0, p] = v0
+                    v[1, p] = v1
+                    v[2, p] = v2
         record_count[ch] = m
 
 
@@ -803,7 +847,7 @@ class StochasticCollisions(CollisionModel):
         self.records = np.empty((RECORD_FIELDS, self.nchunks * self.capacity))
         self.record_count = np.zeros(self.nchunks, dtype=np.int64)
         self.sums = np.zeros((self.nchunks, self.classes, 4))
-        self.draws = np.empty((self.nchunks, CHUNK))
+        self.draws = np.empty((self.nchunks, 2, CHUNK))
 
     # -- inputs -------------------------------------------------------------------------------------
     def initialize(self, cloud, kernels) -> None:
