@@ -4,7 +4,8 @@
 
 Case I particles (d_p = 656 um, rho_p = 25 kg/m^3; 625 000 is the paper's
 volume fraction 0.044) in the 64^3 field of ``benchmarks/particles.py``, one
-fluid step of 10 sub-steps. Timed interleaved, each from the same start:
+fluid step of 10 sub-steps. Timed interleaved, each from the same start, each
+round's times over that round's push, the median over the rounds:
 
 - ``push``: the fused collision-free push of the 10 sub-steps;
 - ``csop-lfa off``: the model's fluid step with its collisions not yet on
@@ -24,6 +25,8 @@ from __future__ import annotations
 
 import argparse
 import time
+
+import numpy as np
 
 from stocoll.particles import kernels as K
 
@@ -84,24 +87,27 @@ def main(argv=None):
     for run in work.values():
         reset()
         run(0)  # compile
-    best = dict.fromkeys(work, float("inf"))
-    for step in range(1, args.steps + 1):  # interleaved, so drifts of the machine hit all alike; best of each
+    times = {name: [] for name in work}
+    for step in range(1, args.steps + 1):  # interleaved, so drifts of the machine hit all alike
         for name, run in work.items():
             reset()
             t0 = time.perf_counter()
             run(step)
-            best[name] = min(best[name], time.perf_counter() - t0)
-    tp = best["push"]
-    print(f"{args.count} particles, a fluid step of {SUBSTEPS} sub-steps, best of {args.steps}:")
-    for name, t in best.items():
-        print(f"  {name:16s} {t * 1e3:8.2f} ms   {t / tp:6.3f} x push")
+            times[name].append(time.perf_counter() - t0)
+    # each variant against the push of the same round, the median over the rounds: the machine's slow
+    # spells last seconds, so the best of each variant alone may come from different spells
+    ratio = {name: float(np.median(np.array(t) / np.array(times["push"]))) for name, t in times.items()}
+    print(f"{args.count} particles, a fluid step of {SUBSTEPS} sub-steps, {args.steps} rounds: the best time, "
+          "and the median over the rounds of the time over the same round's push:")
+    for name, t in times.items():
+        print(f"  {name:16s} {min(t) * 1e3:8.2f} ms   {ratio[name]:6.3f} x push")
     print("  the LFA's cost over the push, taken apart [x push]:")
-    parts = {"fused kernel and moments (off - push)": best["csop-lfa off"] - tp,
-             "acceptance draws, bound, collisions (global - off)": best["csop-lfa global"] - best["csop-lfa off"],
-             "local n_p (local - global)": best["csop-lfa local"] - best["csop-lfa global"],
-             "  of which the block counts": best["block counts"]}
-    for name, t in parts.items():
-        print(f"    {name:52s} {t / tp:+7.3f}")
+    parts = {"fused kernel and moments (off - push)": ratio["csop-lfa off"] - 1.0,
+             "acceptance draws, bound, collisions (global - off)": ratio["csop-lfa global"] - ratio["csop-lfa off"],
+             "local n_p (local - global)": ratio["csop-lfa local"] - ratio["csop-lfa global"],
+             "  of which the block counts": ratio["block counts"]}
+    for name, r in parts.items():
+        print(f"    {name:52s} {r:+7.3f}")
 
 
 if __name__ == "__main__":
