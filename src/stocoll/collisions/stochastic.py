@@ -362,8 +362,9 @@ def _partners_near(c, ci, pairs, weight, inv_block_volume, counts, i, j, k, loca
 @njit(cache=True, inline="always")
 def _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, density, inv_dx, n, counts, count_frame,
                    local):
-    """The LFA's rate and bound for one particle after its push: its estimate cell ``e``, the rate
-    ``g0 pi d^2 dt n_p`` and that rate times ``|(1 - a) v - b' m| + |c'| sqrt(3) z_max``
+    """The LFA's bound for one particle after its push: its estimate cell ``e``, its probability of collision
+    per unit ``|w|``, ``per_speed = g0 pi d^2 dt n_p`` [s/m], and ``per_speed`` times
+    ``|(1 - a) v - b' m| + |c'| sqrt(3) z_max``
     (:data:`~stocoll.philox.NORMAL_BOUND`), a bound on its probability of collision
     ``1 - exp(-g0 pi d^2 dt n_p |w|)`` whatever its partner's normals (``1 - exp(-x) <= x``).
     ``n_p`` local (``counts`` of the 3x3x3 block of grid cells around the particle's, ``n`` cells per side,
@@ -386,8 +387,8 @@ def _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, densi
     # the last term covers the round-off of w = v - (a v + b' m + c' xi) against d - c' xi
     bound = (math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) + abs(c) * _XI_BOUND
              + 1e-9 * (abs(v0) + abs(v1) + abs(v2) + abs(b) * (abs(m0) + abs(m1) + abs(m2))))
-    rate = lfa_rate * npl
-    return e, rate, rate * bound
+    per_speed = lfa_rate * npl
+    return e, per_speed, per_speed * bound
 
 
 @njit(cache=True, inline="always")
@@ -404,7 +405,7 @@ def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, draw, pid, step, s
     partner for every particle. Returns the new velocity and whether it collided."""
     m0, m1, m2 = given
     kn, wn, fn = zig
-    e, rate, threshold = _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, density, inv_dx, n,
+    e, per_speed, threshold = _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, density, inv_dx, n,
                                         counts, count_frame, local)
     if draw >= threshold:
         return v0, v1, v2, False
@@ -413,7 +414,7 @@ def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, draw, pid, step, s
     p0, p1, p2 = _partner(v0, v1, v2, m0, m1, m2, coefs[e, 0], coefs[e, 1], coefs[e, 2], r, c0, c1, c2, c3, k0, k1,
                           kn, wn, fn)
     w0, w1, w2, wabs = _relative_velocity(v0, v1, v2, p0, p1, p2)
-    if draw < -math.expm1(-rate * wabs) and wabs > 0.0:
+    if draw < -math.expm1(-per_speed * wabs) and wabs > 0.0:
         q = philox4x32(c0, c1, c2, c3 + np.uint64(1), k0, k1)
         beta = uniform(q[0])
         alpha = _TWO_PI * uniform(q[1])
