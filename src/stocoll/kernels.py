@@ -9,10 +9,10 @@ MPI- or GPU-resident backend is one more instance registered in
 :mod:`stocoll.backend`.
 
 Functions of a backend (shapes: particles ``(3, n)``; the grid velocity that the push and the
-interpolations read is point-major, ``(N, N, N, 3)``, made once per step by ``point_major``
+interpolations read is point-major, ``(N, N, N, 4)`` (three components and a zero pad), made once per step by ``point_major``
 (``StepContext.points``); the grid that ``spread`` writes is ``(3, N, N, N)``, as the fluid's):
 
-- ``point_major``: the grid velocity ``(3, N, N, N)`` as the push and the interpolations read it, ``(N, N, N, 3)``;
+- ``point_major``: the grid velocity ``(3, N, N, N)`` as the push and the interpolations read it, ``(N, N, N, 4)``;
 - ``advance``: the push of ``stocoll.particles.kernels.advance``;
 - ``interpolate``, ``interpolate_subset``: the fluid velocity at all or some particles;
 - ``interpolate_departure``: the field at the semi-Lagrangian departure points ``x - u_f dt`` of the particles;

@@ -321,17 +321,18 @@ def test_spread_slabs_of_one_parity_never_share_a_plane():
 
 @pytest.mark.parametrize("scheme", [K.TRILINEAR, K.TRICUBIC])
 def test_interpolation_is_the_weighted_sum_of_the_stencil_in_its_order(scheme):
-    """The kernel reads the point-major copy of the field (``point_major``: (N, N, N, 3), each point's three
-    components together) and returns, bit for bit, the stencil's weighted sum taken point by point in the order
+    """The kernel reads the point-major copy of the field (``point_major``: (N, N, N, 4), each point's three
+    components together and a zero pad) and returns, bit for bit, the stencil's weighted sum taken point by point in the order
     a, b, c with weights ``(wx_a wy_b) wz_c``, evaluated here in plain Python on the fluid's (3, N, N, N) field,
     at points whose stencils cross the periodic boundary too."""
     n = 12
     rng = np.random.default_rng(7)
     u = rng.standard_normal((3, n, n, n))
     up = K.point_major(u)
-    assert up.shape == (n, n, n, 3) and up.flags.c_contiguous
-    np.testing.assert_array_equal(up, np.moveaxis(u, 0, -1))
-    x = rng.random((3, 200)) * L
+    assert up.shape == (n, n, n, 4) and up.flags.c_contiguous
+    np.testing.assert_array_equal(up[..., :3], np.moveaxis(u, 0, -1))
+    assert not up[..., 3].any()
+    x = rng.random((3, 201)) * L  # an odd count: the tricubic pairs and the one left over
     x[:, :4] = [[0.0, L - 1e-12, 0.5 * L / n, L * (n - 0.5) / n]] * 3  # at and across the boundary
     out = np.empty_like(x)
     K.interpolate(up, K.whole_frame(n), x, n / L, scheme, out)
@@ -358,3 +359,38 @@ def test_interpolation_is_the_weighted_sum_of_the_stencil_in_its_order(scheme):
                     for comp in range(3):
                         want[comp] += w * u[comp, ia, jb, kc]
         assert list(out[:, p]) == want, p
+
+
+@pytest.mark.parametrize("scheme", [K.TRILINEAR, K.TRICUBIC])
+@pytest.mark.parametrize("integrator", [K.VERLET, K.EXPONENTIAL])
+def test_chunk_passes_are_the_one_particle_sub_step(scheme, integrator):
+    """``advance`` pushes a chunk in three passes (drag and positions, interpolation two particles at a time,
+    velocities); every particle's result is, bit for bit, :func:`push_one` applied to it alone, sub-step
+    after sub-step, with Schiller–Naumann drag, a body force and the drag impulse, for a count that leaves
+    a short last chunk and an odd particle in it."""
+    n, count, substeps, dt = 12, K.CHUNK + 7, 3, 2e-4
+    rng = np.random.default_rng(11)
+    up = K.point_major(0.3 * rng.standard_normal((3, n, n, n)))
+    frame = K.whole_frame(n)
+    x = rng.random((3, count)) * L
+    v = 0.2 * rng.standard_normal((3, count))
+    uf = np.empty_like(x)
+    K.interpolate(up, frame, x, n / L, scheme, uf)
+    inv_tau, re_coef = rng.uniform(50.0, 500.0, count), rng.uniform(0.0, 40.0, count)
+    gravity = np.array([0.0, 0.0, -9.81])
+    impulse = np.zeros((3, count))
+    expected = [x.copy(), v.copy(), uf.copy(), np.zeros((3, count))]
+    for p in range(count):
+        state = tuple(a[c, p] for a in expected[:3] for c in range(3))
+        for _ in range(substeps):
+            new = K.push_one(*state, up, frame, n / L, L, inv_tau[p], re_coef[p], dt, scheme, K.SCHILLER_NAUMANN,
+                             integrator, *gravity)
+            expected[3][:, p] += np.array(new[3:6]) - state[3:6] - gravity * dt
+            state = new
+        for a, block in zip(expected[:3], (state[0:3], state[3:6], state[6:9])):
+            a[:, p] = block
+    K.advance(x, v, uf, up, frame, n / L, L, inv_tau, re_coef, dt, substeps, scheme, K.SCHILLER_NAUMANN, integrator,
+              gravity, impulse)
+    for got, want in zip((x, v, uf), expected[:3]):
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(impulse, expected[3])

@@ -47,7 +47,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..parallel import SerialComm
-from ..particles.kernels import CHUNK, _local, add_impulse, drag_factor, push_one, whole_frame
+from ..particles.kernels import CHUNK, _local, drag_factor, push_chunk, whole_frame
 from ..particles.moments import class_moments, cloud_moments
 from ..particles.motion import volume_fraction
 from ..philox import NORMAL_BOUND, ZIG_F, ZIG_K, ZIG_W, counter, first_uniforms, normal, philox4x32, uniform
@@ -463,6 +463,53 @@ def _lfa_chunk(x, v, uf, ids, rate, rated, bu, ba, lo, hi, work, step, s, coefs,
     return m
 
 
+@njit(cache=True, inline="always")
+def _gfa_chunk(x, v, uf, ids, size_class, lo, hi, work, step, s, poly, coefs, est_side, length, half, pairs,
+               class_p, k0, k1, zig, records, base, m, capacity):
+    """The GFA collisions of the pushed particles ``lo <= p < hi`` in sub-step ``s`` of ``step``, in particle
+    order: the chunk's acceptance draws first (:func:`~stocoll.philox.first_uniforms`, into ``work[0]``),
+    then each particle's try (:func:`_gfa_collision`, or :func:`_gfa_collision_classes` when ``poly``).
+    ``m`` collisions of the chunk so far, recorded from ``base``; returns their number after."""
+    kn, wn, fn = zig
+    first_uniforms(ids, step, s, GFA_WORD, k0, k1, lo, hi, work, 0)
+    for p in range(lo, hi):
+        if poly:
+            v0, v1, v2, hit = _gfa_collision_classes(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
+                                                     uf[0, p], uf[1, p], uf[2, p], work[0, p - lo], ids[p], step,
+                                                     s, size_class[p], pairs, class_p, k0, k1, kn, wn, fn,
+                                                     records, base + m, m < capacity)
+        else:
+            v0, v1, v2, hit = _gfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p],
+                                             uf[1, p], uf[2, p], work[0, p - lo], ids[p], step, s, coefs, est_side,
+                                             length, half, k0, k1, kn, wn, fn, records, base + m, m < capacity)
+        if hit:
+            m += 1
+            v[0, p] = v0
+            v[1, p] = v1
+            v[2, p] = v2
+    return m
+
+
+@njit(cache=True, inline="always")
+def _lfa_classes_chunk(x, v, uf, ids, size_class, lo, hi, step, s, pairs, k0, k1, zig, records, base, m, capacity,
+                       inv_dx, n, density, counts, count_frame, local):
+    """The LFA collisions of a polydisperse cloud's pushed particles ``lo <= p < hi`` in sub-step ``s`` of
+    ``step``, in particle order (:func:`_lfa_collision_classes`); ``m`` and the return as
+    :func:`_gfa_chunk`."""
+    kn, wn, fn = zig
+    for p in range(lo, hi):
+        v0, v1, v2, hit = _lfa_collision_classes(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p],
+                                                 uf[1, p], uf[2, p], ids[p], step, s, size_class[p], pairs, k0, k1,
+                                                 kn, wn, fn, records, base + m, m < capacity, inv_dx, n, density,
+                                                 counts, count_frame, local)
+        if hit:
+            m += 1
+            v[0, p] = v0
+            v[1, p] = v1
+            v[2, p] = v2
+    return m
+
+
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length, dt_sub, substeps, motion, gravity,
                 impulse, active, coefs, est_side, size_class, pairs, class_p, restitution, key, step, zig, records,
@@ -489,7 +536,6 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
     """
     interpolation, law, integrator = motion
     g0, g1, g2 = gravity[0], gravity[1], gravity[2]
-    kn, wn, fn = zig
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
     half = 0.5 * (1.0 + restitution)
@@ -501,28 +547,13 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
         hi = min(lo + CHUNK, npart)
         m = 0
         base = ch * capacity
+        work = np.empty((4, CHUNK))  # the push's, per chunk (see stocoll.particles.kernels.advance)
         for s in range(substeps):
-            if active:
-                first_uniforms(ids, step, s, GFA_WORD, k0, k1, lo, hi, draws[ch], 0)
-            for p in range(lo, hi):
-                x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
-                    x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                    u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator,
-                    g0, g1, g2)
-                add_impulse(impulse, p, v0 - v[0, p], v1 - v[1, p], v2 - v[2, p], g0, g1, g2, dt_sub)
-                if active:
-                    if poly:
-                        v0, v1, v2, hit = _gfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2,
-                                                                 draws[ch, 0, p - lo], ids[p], step, s,
-                                                                 size_class[p], pairs, class_p, k0, k1, kn, wn, fn,
-                                                                 records, base + m, m < capacity)
-                    else:
-                        v0, v1, v2, hit = _gfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, draws[ch, 0, p - lo],
-                                                         ids[p], step, s, coefs, est_side, length, half, k0, k1,
-                                                         kn, wn, fn, records, base + m, m < capacity)
-                    if hit:
-                        m += 1
-                _store(x, v, uf, p, x0, x1, x2, v0, v1, v2, f0, f1, f2)
+            push_chunk(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt_sub, interpolation, law,
+                       integrator, g0, g1, g2, impulse, lo, hi, work)
+            if active:  # after the chunk's push: its collisions, each particle's after its own push
+                m = _gfa_chunk(x, v, uf, ids, size_class, lo, hi, draws[ch], step, s, poly, coefs, est_side,
+                               length, half, pairs, class_p, k0, k1, zig, records, base, m, capacity)
         record_count[ch] = m
         _chunk_sums(v, uf, re_coef, inv_tau_stokes, law, lo, hi, size_class, sums, ch)
 
@@ -548,7 +579,6 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
     """
     interpolation, law, integrator = motion
     g0, g1, g2 = gravity[0], gravity[1], gravity[2]
-    kn, wn, fn = zig
     n = frame[0]
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
@@ -565,22 +595,16 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
         hi = min(lo + CHUNK, npart)
         m = 0
         base = ch * capacity
+        work = np.empty((4, CHUNK))  # the push's, per chunk (see stocoll.particles.kernels.advance)
         for s in range(substeps):
-            for p in range(lo, hi):
-                x0, x1, x2, v0, v1, v2, f0, f1, f2 = push_one(
-                    x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                    u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt_sub, interpolation, law, integrator,
-                    g0, g1, g2)
-                add_impulse(impulse, p, v0 - v[0, p], v1 - v[1, p], v2 - v[2, p], g0, g1, g2, dt_sub)
-                if active and poly:
-                    v0, v1, v2, hit = _lfa_collision_classes(x0, x1, x2, v0, v1, v2, f0, f1, f2, ids[p], step, s,
-                                                             size_class[p], pairs, k0, k1, kn, wn, fn, records,
-                                                             base + m, m < capacity, inv_dx, n, density, counts,
-                                                             count_frame, local)
-                    if hit:
-                        m += 1
-                _store(x, v, uf, p, x0, x1, x2, v0, v1, v2, f0, f1, f2)
-            if active and not poly:  # after the chunk's push: its collisions, each particle's after its own push
+            push_chunk(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt_sub, interpolation, law,
+                       integrator, g0, g1, g2, impulse, lo, hi, work)
+            if not active:  # after the chunk's push: its collisions, each particle's after its own push
+                continue
+            if poly:
+                m = _lfa_classes_chunk(x, v, uf, ids, size_class, lo, hi, step, s, pairs, k0, k1, zig, records, base,
+                                       m, capacity, inv_dx, n, density, counts, count_frame, local)
+            else:
                 m = _lfa_chunk(x, v, uf, ids, rate, rated, bu, ba, lo, hi, draws[ch], step, s, coefs, est_side,
                                length, half, k0, k1, zig, records, base, m, capacity, inv_dx, n, density, counts,
                                count_frame, local)
@@ -595,35 +619,16 @@ def collide_gfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class
     draws as :func:`advance_gfa` in sub-step ``substep`` of ``step`` (``draws`` the work array as there).
     Records and counts per chunk of :data:`~stocoll.particles.kernels.CHUNK` particles as there."""
     poly = pairs.shape[0] > 1
-    kn, wn, fn = zig
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
     half = 0.5 * (1.0 + restitution)
     k0 = np.uint64(key[0])
     k1 = np.uint64(key[1])
     for ch in prange(nchunks):
-        m = 0
-        base = ch * capacity
         lo = ch * CHUNK
-        hi = min(lo + CHUNK, npart)
-        first_uniforms(ids, step, substep, GFA_WORD, k0, k1, lo, hi, draws[ch], 0)
-        for p in range(lo, hi):
-            if poly:
-                v0, v1, v2, hit = _gfa_collision_classes(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
-                                                         uf[0, p], uf[1, p], uf[2, p], draws[ch, 0, p - lo], ids[p],
-                                                         step, substep, size_class[p], pairs, class_p, k0, k1, kn,
-                                                         wn, fn, records, base + m, m < capacity)
-            else:
-                v0, v1, v2, hit = _gfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p],
-                                                 uf[1, p], uf[2, p], draws[ch, 0, p - lo], ids[p], step, substep,
-                                                 coefs, est_side, length, half, k0, k1, kn, wn, fn, records,
-                                                 base + m, m < capacity)
-            if hit:
-                m += 1
-                v[0, p] = v0
-                v[1, p] = v1
-                v[2, p] = v2
-        record_count[ch] = m
+        record_count[ch] = _gfa_chunk(x, v, uf, ids, size_class, lo, min(lo + CHUNK, npart), draws[ch], step,
+                                      substep, poly, coefs, est_side, length, half, pairs, class_p, k0, k1, zig,
+                                      records, ch * capacity, 0, capacity)
 
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
@@ -632,7 +637,6 @@ def collide_lfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class
     """The LFA collisions of one sub-step alone, on particles pushed by the caller (``v`` updated in place);
     as :func:`collide_gfa`, with ``inv_dx``, ``n`` cells per side, ``density``, ``counts`` and
     ``count_frame`` as :func:`advance_lfa` takes them."""
-    kn, wn, fn = zig
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
     half = 0.5 * (1.0 + restitution)
@@ -641,26 +645,16 @@ def collide_lfa(x, v, uf, ids, length, coefs, est_side, size_class, pairs, class
     local = counts.shape[1] > 0
     poly = pairs.shape[0] > 1
     for ch in prange(nchunks):
-        m = 0
         base = ch * capacity
         lo = ch * CHUNK
         hi = min(lo + CHUNK, npart)
-        if not poly:
-            m = _lfa_chunk(x, v, uf, ids, NO_RATE, False, 0.0, 0.0, lo, hi, draws[ch], step, substep, coefs,
-                           est_side, length, half, k0, k1, zig, records, base, m, capacity, inv_dx, n, density,
-                           counts, count_frame, local)
+        if poly:
+            m = _lfa_classes_chunk(x, v, uf, ids, size_class, lo, hi, step, substep, pairs, k0, k1, zig, records,
+                                   base, 0, capacity, inv_dx, n, density, counts, count_frame, local)
         else:
-            for p in range(lo, hi):
-                v0, v1, v2, hit = _lfa_collision_classes(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
-                                                         uf[0, p], uf[1, p], uf[2, p], ids[p], step, substep,
-                                                         size_class[p], pairs, k0, k1, kn, wn, fn, records,
-                                                         base + m, m < capacity, inv_dx, n, density, counts,
-                                                         count_frame, local)
-                if hit:
-                    m += 1
-                    v[0, p] = v0
-                    v[1, p] = v1
-                    v[2, p] = v2
+            m = _lfa_chunk(x, v, uf, ids, NO_RATE, False, 0.0, 0.0, lo, hi, draws[ch], step, substep, coefs,
+                           est_side, length, half, k0, k1, zig, records, base, 0, capacity, inv_dx, n, density,
+                           counts, count_frame, local)
         record_count[ch] = m
 
 

@@ -61,7 +61,7 @@ class StepContext:
 
     @cached_property
     def points(self) -> np.ndarray:
-        """``velocity`` point-major, (N, N, N, 3) (the kernel backend's ``point_major``): the field the
+        """``velocity`` point-major, (N, N, N, 4) (the kernel backend's ``point_major``): the field the
         interpolations read; made once per step, on first use."""
         return self.kernels.point_major(self.velocity)
 

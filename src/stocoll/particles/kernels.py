@@ -4,10 +4,17 @@ Pure, typed, allocation-free, parallel over particles (``prange``); each
 particle's sub-steps run inside one pass with its state in registers, as
 ``shared/design/PERFORMANCE.md`` advises. Shapes: positions, velocities
 ``(3, n)``; the grid velocity the interpolations read is point-major,
-``(N, N, N, 3)`` on the points ``x_j = j dx`` (:func:`point_major`): the three
-components of a grid point lie side by side, so a stencil point is one load of
-one cache line, not three (measured: the tricubic interpolation 1.45 times
-faster than from the fluid's ``(3, N, N, N)``, with the same values).
+``(N, N, N, 4)`` on the points ``x_j = j dx`` (:func:`point_major`): the three
+components of a grid point and a zero pad lie side by side, so a stencil point
+is one vector load (:func:`stocoll.particles.simd.point_add`), not three
+loads from three arrays.
+
+A sub-step of a chunk of particles runs in three passes (:func:`push_chunk`):
+the drag and the new positions, the interpolation at the new positions two
+particles at a time, the new velocities. Each particle's operations are those
+of :func:`push_one`, in the same order, so the results are the same to the
+last bit; the passes let the core work on independent particles at once,
+where one particle's sub-step is one long chain of dependent operations.
 
 Codes (the component registries in :mod:`stocoll.particles` map names to them):
 interpolation 0 trilinear, 1 tricubic Lagrange (4x4x4); drag 0 Stokes,
@@ -21,8 +28,13 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .simd import POINT_WIDTH, point_add
+
 _PAR = dict(cache=True, parallel=True, nogil=True, fastmath=False)
 _INL = dict(cache=True, inline="always")
+#: the vector stencil's helpers: separate compiled functions, which LLVM inlines (Numba's own inlining of
+#: their nested tuples takes minutes to compile)
+_VEC = dict(cache=True)
 
 TRILINEAR, TRICUBIC = 0, 1
 STOKES, SCHILLER_NAUMANN = 0, 1
@@ -41,10 +53,10 @@ def _cell(x, inv_dx, n):
 
 
 def point_major(u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """The grid velocity ``u`` (3, m0, m1, m2) [m/s] as the interpolations read it: (m0, m1, m2, 3), C order
-    (into ``out`` when given, of that shape)."""
+    """The grid velocity ``u`` (3, m0, m1, m2) [m/s] as the interpolations read it: (m0, m1, m2,
+    ``POINT_WIDTH``), C order, the three components and a zero (into ``out`` when given, of that shape)."""
     if out is None:
-        out = np.empty(u.shape[1:] + (3,))
+        out = np.empty(u.shape[1:] + (POINT_WIDTH,))
     _point_major(u, out)
     return out
 
@@ -57,6 +69,7 @@ def _point_major(u, out):
                 out[i, j, k, 0] = u[0, i, j, k]
                 out[i, j, k, 1] = u[1, i, j, k]
                 out[i, j, k, 2] = u[2, i, j, k]
+                out[i, j, k, 3] = 0.0
 
 
 def whole_frame(n: int) -> np.ndarray:
@@ -83,7 +96,7 @@ def _local(i, origin, m, n):
 
 @njit(**_INL)
 def trilinear(u, x0, x1, x2, inv_dx, frame):
-    """Trilinear interpolation of the three components of ``u`` (m0, m1, m2, 3) at a point in [0, L)^3.
+    """Trilinear interpolation of the three components of ``u`` (m0, m1, m2, 4) at a point in [0, L)^3.
 
     ``frame = (N, origin_0, origin_1, origin_2)``: ``u`` holds the grid points from
     the origins on (:func:`_local`); ``(N, 0, 0, 0)`` for the whole field.
@@ -127,75 +140,133 @@ def _lagrange4(t):
     return (-t * tm1 * tm2 / 6.0, tp1 * tm1 * tm2 / 2.0, -tp1 * t * tm2 / 2.0, tp1 * t * tm1 / 6.0)
 
 
-@njit(**_INL)
-def _tricubic_row(u, ia, jb, k0, k1, k2, k3, wab, wz, r0, r1, r2):
-    """The four points ``k0..k3`` of the stencil row ``(ia, jb)`` of :func:`tricubic`, weights ``wab wz[c]``,
+@njit(**_VEC)
+def _stencil_offsets(x, inv_dx, n, origin, m, stride):
+    """Flat offsets in ``u`` of the stencil points ``i - 1 .. i + 2`` along one axis of :func:`tricubic`,
+    ``i`` the cell of the coordinate ``x`` (:func:`_cell`, :func:`_local`, times the axis' ``stride``)."""
+    i, _ = _cell(x, inv_dx, n)
+    return (_local(i - 1, origin, m, n) * stride, _local(i, origin, m, n) * stride,
+            _local(i + 1, origin, m, n) * stride, _local(i + 2, origin, m, n) * stride)
+
+
+@njit(**_VEC)
+def _stencil_weights(x, inv_dx, n):
+    """The four weights along one axis of :func:`tricubic` at the coordinate ``x`` (:func:`_lagrange4`)."""
+    _, t = _cell(x, inv_dx, n)
+    return _lagrange4(t)
+
+
+@njit(**_VEC)
+def _tricubic_row(u, row, ok, wab, wz, r0, r1, r2):
+    """The four points of the stencil row at flat offset ``row`` of :func:`tricubic`, weights ``wab wz[c]``,
     added to ``(r0, r1, r2)`` in that order."""
-    w = wab * wz[0]
-    r0 += w * u[ia, jb, k0, 0]
-    r1 += w * u[ia, jb, k0, 1]
-    r2 += w * u[ia, jb, k0, 2]
-    w = wab * wz[1]
-    r0 += w * u[ia, jb, k1, 0]
-    r1 += w * u[ia, jb, k1, 1]
-    r2 += w * u[ia, jb, k1, 2]
-    w = wab * wz[2]
-    r0 += w * u[ia, jb, k2, 0]
-    r1 += w * u[ia, jb, k2, 1]
-    r2 += w * u[ia, jb, k2, 2]
-    w = wab * wz[3]
-    r0 += w * u[ia, jb, k3, 0]
-    r1 += w * u[ia, jb, k3, 1]
-    r2 += w * u[ia, jb, k3, 2]
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz[0], u, row + ok[0])
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz[1], u, row + ok[1])
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz[2], u, row + ok[2])
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz[3], u, row + ok[3])
     return r0, r1, r2
 
 
-@njit(**_INL)
-def _tricubic_plane(u, ia, j0, j1, j2, j3, k0, k1, k2, k3, wa, wy, wz, r0, r1, r2):
-    """The sixteen points of the stencil plane ``ia`` of :func:`tricubic`, rows ``j0..j3`` in order."""
-    r0, r1, r2 = _tricubic_row(u, ia, j0, k0, k1, k2, k3, wa * wy[0], wz, r0, r1, r2)
-    r0, r1, r2 = _tricubic_row(u, ia, j1, k0, k1, k2, k3, wa * wy[1], wz, r0, r1, r2)
-    r0, r1, r2 = _tricubic_row(u, ia, j2, k0, k1, k2, k3, wa * wy[2], wz, r0, r1, r2)
-    r0, r1, r2 = _tricubic_row(u, ia, j3, k0, k1, k2, k3, wa * wy[3], wz, r0, r1, r2)
+@njit(**_VEC)
+def _tricubic_plane(u, plane, oj, ok, wa, wy, wz, r0, r1, r2):
+    """The sixteen points of the stencil plane at flat offset ``plane`` of :func:`tricubic`, rows in order."""
+    r0, r1, r2 = _tricubic_row(u, plane + oj[0], ok, wa * wy[0], wz, r0, r1, r2)
+    r0, r1, r2 = _tricubic_row(u, plane + oj[1], ok, wa * wy[1], wz, r0, r1, r2)
+    r0, r1, r2 = _tricubic_row(u, plane + oj[2], ok, wa * wy[2], wz, r0, r1, r2)
+    r0, r1, r2 = _tricubic_row(u, plane + oj[3], ok, wa * wy[3], wz, r0, r1, r2)
     return r0, r1, r2
 
 
-@njit(**_INL)
+@njit(**_VEC)
 def tricubic(u, x0, x1, x2, inv_dx, frame):
     """Third-order (tricubic Lagrange, 4x4x4 stencil) periodic interpolation, as in the paper's DPS.
 
-    ``u`` (m0, m1, m2, 3) and ``frame`` as for :func:`trilinear`. The value is
+    ``u`` (m0, m1, m2, 4) and ``frame`` as for :func:`trilinear`. The value is
     ``sum_a sum_b sum_c (wx_a wy_b) wz_c u[a, b, c]``, added point by point in
-    that order. The stencil is written out plane by plane and row by row, with
-    its twelve indices found once: loops over the weight tuples would index
-    them by a variable (a jump table per point) and wrap each index again at
-    every point.
+    that order, a point's three components in one vector operation
+    (:func:`~stocoll.particles.simd.point_add`). The stencil is written out plane
+    by plane and row by row, with its twelve offsets found once: loops over the
+    weight tuples would index them by a variable (a jump table per point).
     """
     n = frame[0]
-    m0, m1, m2 = u.shape[0], u.shape[1], u.shape[2]
-    i, tx = _cell(x0, inv_dx, n)
-    j, ty = _cell(x1, inv_dx, n)
-    k, tz = _cell(x2, inv_dx, n)
-    wx = _lagrange4(tx)
-    wy = _lagrange4(ty)
-    wz = _lagrange4(tz)
-    o0, o1, o2 = frame[1], frame[2], frame[3]
-    j0, j1 = _local(j - 1, o1, m1, n), _local(j, o1, m1, n)
-    j2, j3 = _local(j + 1, o1, m1, n), _local(j + 2, o1, m1, n)
-    k0, k1 = _local(k - 1, o2, m2, n), _local(k, o2, m2, n)
-    k2, k3 = _local(k + 1, o2, m2, n), _local(k + 2, o2, m2, n)
+    m1, m2 = u.shape[1], u.shape[2]
+    s1 = m2 * POINT_WIDTH
+    oi = _stencil_offsets(x0, inv_dx, n, frame[1], u.shape[0], m1 * s1)
+    oj = _stencil_offsets(x1, inv_dx, n, frame[2], m1, s1)
+    ok = _stencil_offsets(x2, inv_dx, n, frame[3], m2, POINT_WIDTH)
+    wx = _stencil_weights(x0, inv_dx, n)
+    wy = _stencil_weights(x1, inv_dx, n)
+    wz = _stencil_weights(x2, inv_dx, n)
     r0 = 0.0
     r1 = 0.0
     r2 = 0.0
-    r0, r1, r2 = _tricubic_plane(u, _local(i - 1, o0, m0, n), j0, j1, j2, j3, k0, k1, k2, k3, wx[0], wy, wz,
-                                 r0, r1, r2)
-    r0, r1, r2 = _tricubic_plane(u, _local(i, o0, m0, n), j0, j1, j2, j3, k0, k1, k2, k3, wx[1], wy, wz,
-                                 r0, r1, r2)
-    r0, r1, r2 = _tricubic_plane(u, _local(i + 1, o0, m0, n), j0, j1, j2, j3, k0, k1, k2, k3, wx[2], wy, wz,
-                                 r0, r1, r2)
-    r0, r1, r2 = _tricubic_plane(u, _local(i + 2, o0, m0, n), j0, j1, j2, j3, k0, k1, k2, k3, wx[3], wy, wz,
-                                 r0, r1, r2)
+    r0, r1, r2 = _tricubic_plane(u, oi[0], oj, ok, wx[0], wy, wz, r0, r1, r2)
+    r0, r1, r2 = _tricubic_plane(u, oi[1], oj, ok, wx[1], wy, wz, r0, r1, r2)
+    r0, r1, r2 = _tricubic_plane(u, oi[2], oj, ok, wx[2], wy, wz, r0, r1, r2)
+    r0, r1, r2 = _tricubic_plane(u, oi[3], oj, ok, wx[3], wy, wz, r0, r1, r2)
     return r0, r1, r2
+
+
+@njit(**_VEC)
+def _tricubic_row_pair(u, row, ok, wab, wz, r0, r1, r2, rowb, okb, wabb, wzb, q0, q1, q2):
+    """:func:`_tricubic_row` of two points at once, their additions interleaved (``r``, ``q`` their sums)."""
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz[0], u, row + ok[0])
+    q0, q1, q2 = point_add(q0, q1, q2, wabb * wzb[0], u, rowb + okb[0])
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz[1], u, row + ok[1])
+    q0, q1, q2 = point_add(q0, q1, q2, wabb * wzb[1], u, rowb + okb[1])
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz[2], u, row + ok[2])
+    q0, q1, q2 = point_add(q0, q1, q2, wabb * wzb[2], u, rowb + okb[2])
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz[3], u, row + ok[3])
+    q0, q1, q2 = point_add(q0, q1, q2, wabb * wzb[3], u, rowb + okb[3])
+    return r0, r1, r2, q0, q1, q2
+
+
+@njit(**_VEC)
+def _tricubic_plane_pair(u, plane, oj, ok, wa, wy, wz, r0, r1, r2, planeb, pj, pk, wb, vy, vz, q0, q1, q2):
+    """:func:`_tricubic_plane` of two points at once (the second's offsets and weights ``planeb, pj, pk,
+    wb, vy, vz``)."""
+    r0, r1, r2, q0, q1, q2 = _tricubic_row_pair(u, plane + oj[0], ok, wa * wy[0], wz, r0, r1, r2,
+                                                planeb + pj[0], pk, wb * vy[0], vz, q0, q1, q2)
+    r0, r1, r2, q0, q1, q2 = _tricubic_row_pair(u, plane + oj[1], ok, wa * wy[1], wz, r0, r1, r2,
+                                                planeb + pj[1], pk, wb * vy[1], vz, q0, q1, q2)
+    r0, r1, r2, q0, q1, q2 = _tricubic_row_pair(u, plane + oj[2], ok, wa * wy[2], wz, r0, r1, r2,
+                                                planeb + pj[2], pk, wb * vy[2], vz, q0, q1, q2)
+    r0, r1, r2, q0, q1, q2 = _tricubic_row_pair(u, plane + oj[3], ok, wa * wy[3], wz, r0, r1, r2,
+                                                planeb + pj[3], pk, wb * vy[3], vz, q0, q1, q2)
+    return r0, r1, r2, q0, q1, q2
+
+
+@njit(**_VEC)
+def tricubic_pair(u, x0, x1, x2, y0, y1, y2, inv_dx, frame):
+    """:func:`tricubic` at two points ``x`` and ``y``, each summed in its own order as there (the same
+    values to the last bit), their additions interleaved: each sum is a chain of 64 dependent additions,
+    and two chains keep the core busy where one leaves it waiting. Returns six floats."""
+    n = frame[0]
+    m1, m2 = u.shape[1], u.shape[2]
+    s1 = m2 * POINT_WIDTH
+    s0 = m1 * s1
+    oi = _stencil_offsets(x0, inv_dx, n, frame[1], u.shape[0], s0)
+    oj = _stencil_offsets(x1, inv_dx, n, frame[2], m1, s1)
+    ok = _stencil_offsets(x2, inv_dx, n, frame[3], m2, POINT_WIDTH)
+    pi = _stencil_offsets(y0, inv_dx, n, frame[1], u.shape[0], s0)
+    pj = _stencil_offsets(y1, inv_dx, n, frame[2], m1, s1)
+    pk = _stencil_offsets(y2, inv_dx, n, frame[3], m2, POINT_WIDTH)
+    wx = _stencil_weights(x0, inv_dx, n)
+    wy = _stencil_weights(x1, inv_dx, n)
+    wz = _stencil_weights(x2, inv_dx, n)
+    vx = _stencil_weights(y0, inv_dx, n)
+    vy = _stencil_weights(y1, inv_dx, n)
+    vz = _stencil_weights(y2, inv_dx, n)
+    r0 = r1 = r2 = q0 = q1 = q2 = 0.0
+    r0, r1, r2, q0, q1, q2 = _tricubic_plane_pair(u, oi[0], oj, ok, wx[0], wy, wz, r0, r1, r2,
+                                                  pi[0], pj, pk, vx[0], vy, vz, q0, q1, q2)
+    r0, r1, r2, q0, q1, q2 = _tricubic_plane_pair(u, oi[1], oj, ok, wx[1], wy, wz, r0, r1, r2,
+                                                  pi[1], pj, pk, vx[1], vy, vz, q0, q1, q2)
+    r0, r1, r2, q0, q1, q2 = _tricubic_plane_pair(u, oi[2], oj, ok, wx[2], wy, wz, r0, r1, r2,
+                                                  pi[2], pj, pk, vx[2], vy, vz, q0, q1, q2)
+    r0, r1, r2, q0, q1, q2 = _tricubic_plane_pair(u, oi[3], oj, ok, wx[3], wy, wz, r0, r1, r2,
+                                                  pi[3], pj, pk, vx[3], vy, vz, q0, q1, q2)
+    return r0, r1, r2, q0, q1, q2
 
 
 @njit(**_INL)
@@ -203,6 +274,29 @@ def interpolate_one(u, frame, x0, x1, x2, inv_dx, interpolation):
     if interpolation == TRICUBIC:
         return tricubic(u, x0, x1, x2, inv_dx, frame)
     return trilinear(u, x0, x1, x2, inv_dx, frame)
+
+
+@njit(**_INL)
+def interpolate_span(u, frame, x, lo, hi, inv_dx, interpolation, out, offset):
+    """``out[:, p - offset] = u(x[:, p])`` for the particles ``lo <= p < hi``; tricubic two at a time
+    (:func:`tricubic_pair`, the same values as one at a time)."""
+    p = lo
+    if interpolation == TRICUBIC:
+        while p + 1 < hi:
+            r = tricubic_pair(u, x[0, p], x[1, p], x[2, p], x[0, p + 1], x[1, p + 1], x[2, p + 1], inv_dx, frame)
+            out[0, p - offset] = r[0]
+            out[1, p - offset] = r[1]
+            out[2, p - offset] = r[2]
+            out[0, p + 1 - offset] = r[3]
+            out[1, p + 1 - offset] = r[4]
+            out[2, p + 1 - offset] = r[5]
+            p += 2
+    while p < hi:
+        r0, r1, r2 = interpolate_one(u, frame, x[0, p], x[1, p], x[2, p], inv_dx, interpolation)
+        out[0, p - offset] = r0
+        out[1, p - offset] = r1
+        out[2, p - offset] = r2
+        p += 1
 
 
 #: Schiller–Naumann correction ``0.15 Re^0.687`` tabulated on ``Re = j / SN_TABLE_RESOLUTION``
@@ -270,11 +364,9 @@ def interpolate_subset(u, frame, x, idx, inv_dx, interpolation, out):
 def interpolate(u, frame, x, inv_dx, interpolation, out):
     """Fluid velocity at every particle: ``out[:, p] = u(x[:, p])``, ``u`` point-major (:func:`point_major`;
     ``frame`` as for :func:`trilinear`)."""
-    for p in prange(x.shape[1]):
-        r0, r1, r2 = interpolate_one(u, frame, x[0, p], x[1, p], x[2, p], inv_dx, interpolation)
-        out[0, p] = r0
-        out[1, p] = r1
-        out[2, p] = r2
+    npart = x.shape[1]
+    for ch in prange((npart + CHUNK - 1) // CHUNK):
+        interpolate_span(u, frame, x, ch * CHUNK, min((ch + 1) * CHUNK, npart), inv_dx, interpolation, out, 0)
 
 
 @njit(**_PAR)
@@ -293,10 +385,10 @@ def interpolate_departure(u, frame, x, uf, dt, length, inv_dx, interpolation, ou
 
 
 @njit(**_INL)
-def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, interpolation, law,
-             integrator, g0, g1, g2):
-    """One sub-step of one particle (see :func:`advance`): returns ``(x', v', u_f(x'))`` as nine floats.
-    ``(g0, g1, g2)`` [m/s^2]: the body acceleration (gravity less buoyancy), constant over the sub-step."""
+def _push_start(x0, x1, x2, v0, v1, v2, f0, f1, f2, length, inv_tau_stokes, re_coef, dt, law, integrator, g0, g1, g2):
+    """A sub-step of one particle up to its interpolation at the new position (see :func:`advance`):
+    returns ``(x', v, c)``, seven floats. Verlet: ``v`` as given and ``c = dt / (2 tau_p)`` for
+    :func:`_push_end`; exponential: ``v = v'``, final, and ``c = 0``."""
     w0 = f0 - v0
     w1 = f1 - v1
     w2 = f2 - v2
@@ -313,26 +405,37 @@ def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, frame, inv_dx, length, inv_t
         w2 = a2 - v2
         e = math.exp(-dt * inv_tau)
         g = (1.0 - e) / inv_tau
-        x0 = _periodic(x0 + a0 * dt - w0 * g, length)
-        x1 = _periodic(x1 + a1 * dt - w1 * g, length)
-        x2 = _periodic(x2 + a2 * dt - w2 * g, length)
-        v0 = a0 - w0 * e
-        v1 = a1 - w1 * e
-        v2 = a2 - w2 * e
-        f0, f1, f2 = interpolate_one(u, frame, x0, x1, x2, inv_dx, interpolation)
-    else:
-        c = 0.5 * dt * inv_tau
-        h = c * dt
-        q = 0.5 * dt * dt
-        x0 = _periodic(x0 + v0 * dt + h * w0 + q * g0, length)
-        x1 = _periodic(x1 + v1 * dt + h * w1 + q * g1, length)
-        x2 = _periodic(x2 + v2 * dt + h * w2 + q * g2, length)
-        f0, f1, f2 = interpolate_one(u, frame, x0, x1, x2, inv_dx, interpolation)
-        den = 1.0 / (1.0 + c)
-        v0 = (v0 + c * (w0 + f0) + g0 * dt) * den
-        v1 = (v1 + c * (w1 + f1) + g1 * dt) * den
-        v2 = (v2 + c * (w2 + f2) + g2 * dt) * den
-    return x0, x1, x2, v0, v1, v2, f0, f1, f2
+        return (_periodic(x0 + a0 * dt - w0 * g, length), _periodic(x1 + a1 * dt - w1 * g, length),
+                _periodic(x2 + a2 * dt - w2 * g, length), a0 - w0 * e, a1 - w1 * e, a2 - w2 * e, 0.0)
+    c = 0.5 * dt * inv_tau
+    h = c * dt
+    q = 0.5 * dt * dt
+    return (_periodic(x0 + v0 * dt + h * w0 + q * g0, length), _periodic(x1 + v1 * dt + h * w1 + q * g1, length),
+            _periodic(x2 + v2 * dt + h * w2 + q * g2, length), v0, v1, v2, c)
+
+
+@njit(**_INL)
+def _push_end(v0, v1, v2, f0, f1, f2, n0, n1, n2, c, dt, integrator, g0, g1, g2):
+    """The new velocity once the fluid velocity ``n`` at the new position is known: Verlet
+    ``v' = (v + c (u_f - v + n) + g' dt) / (1 + c)`` (``v``, ``u_f = f`` at the sub-step's start);
+    exponential, ``v`` (already final, :func:`_push_start`)."""
+    if integrator == EXPONENTIAL:
+        return v0, v1, v2
+    den = 1.0 / (1.0 + c)
+    return ((v0 + c * ((f0 - v0) + n0) + g0 * dt) * den, (v1 + c * ((f1 - v1) + n1) + g1 * dt) * den,
+            (v2 + c * ((f2 - v2) + n2) + g2 * dt) * den)
+
+
+@njit(**_INL)
+def push_one(x0, x1, x2, v0, v1, v2, f0, f1, f2, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, interpolation, law,
+             integrator, g0, g1, g2):
+    """One sub-step of one particle (see :func:`advance`): returns ``(x', v', u_f(x'))`` as nine floats.
+    ``(g0, g1, g2)`` [m/s^2]: the body acceleration (gravity less buoyancy), constant over the sub-step."""
+    y0, y1, y2, s0, s1, s2, c = _push_start(x0, x1, x2, v0, v1, v2, f0, f1, f2, length, inv_tau_stokes, re_coef, dt,
+                                            law, integrator, g0, g1, g2)
+    n0, n1, n2 = interpolate_one(u, frame, y0, y1, y2, inv_dx, interpolation)
+    s0, s1, s2 = _push_end(s0, s1, s2, f0, f1, f2, n0, n1, n2, c, dt, integrator, g0, g1, g2)
+    return y0, y1, y2, s0, s1, s2, n0, n1, n2
 
 
 #: the ``gravity`` and ``impulse`` arguments of :func:`advance` for a one-way cloud without a body force
@@ -351,9 +454,43 @@ def add_impulse(impulse, p, dv0, dv1, dv2, g0, g1, g2, dt):
 
 
 #: particles advanced together through all sub-steps: their state stays in L1 (a chunk of 9 x 256
-#: doubles is 18 KB) while the innermost loop runs over independent particles, so the core overlaps
-#: their interpolation gathers and drag arithmetic (one particle at a time is latency-bound)
+#: doubles is 18 KB) while the innermost loops run over independent particles (:func:`push_chunk`)
 CHUNK = 256
+
+
+@njit(**_INL)
+def push_chunk(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, interpolation, law, integrator, g0,
+               g1, g2, impulse, lo, hi, scratch):
+    """One sub-step of the particles ``lo <= p < hi`` (arrays and arguments as :func:`advance`), each as
+    :func:`push_one`, in three passes: the drag and the new positions (:func:`_push_start`), the fluid
+    velocity there (:func:`interpolate_span`, into ``scratch[0:3]``), the new velocities
+    (:func:`_push_end`). ``scratch`` (4, ``CHUNK``) holds the new ``u_f`` and ``c`` between the passes."""
+    for p in range(lo, hi):
+        y0, y1, y2, s0, s1, s2, c = _push_start(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p],
+                                                uf[1, p], uf[2, p], length, inv_tau_stokes[p], re_coef[p], dt, law,
+                                                integrator, g0, g1, g2)
+        x[0, p] = y0
+        x[1, p] = y1
+        x[2, p] = y2
+        if integrator == EXPONENTIAL:
+            add_impulse(impulse, p, s0 - v[0, p], s1 - v[1, p], s2 - v[2, p], g0, g1, g2, dt)
+            v[0, p] = s0
+            v[1, p] = s1
+            v[2, p] = s2
+        scratch[3, p - lo] = c
+    interpolate_span(u, frame, x, lo, hi, inv_dx, interpolation, scratch, lo)
+    for p in range(lo, hi):
+        n0, n1, n2 = scratch[0, p - lo], scratch[1, p - lo], scratch[2, p - lo]
+        if integrator != EXPONENTIAL:
+            s0, s1, s2 = _push_end(v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p], n0, n1, n2,
+                                   scratch[3, p - lo], dt, integrator, g0, g1, g2)
+            add_impulse(impulse, p, s0 - v[0, p], s1 - v[1, p], s2 - v[2, p], g0, g1, g2, dt)
+            v[0, p] = s0
+            v[1, p] = s1
+            v[2, p] = s2
+        uf[0, p] = n0
+        uf[1, p] = n1
+        uf[2, p] = n2
 
 
 @njit(**_PAR)
@@ -383,7 +520,8 @@ def advance(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, sub
     points ``u`` holds (:func:`trilinear`). ``impulse`` (3, n) or (3, 0): when not
     empty, each particle's drag velocity change over the sub-steps is added to it
     (:func:`add_impulse`; a two-way coupled cloud's momentum given to the fluid is
-    minus its mass times that).
+    minus its mass times that). Chunks of :data:`CHUNK` particles are advanced
+    through all their sub-steps in turn (:func:`push_chunk`).
     """
     npart = x.shape[1]
     nchunks = (npart + CHUNK - 1) // CHUNK
@@ -391,21 +529,10 @@ def advance(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, sub
     for ch in prange(nchunks):
         lo = ch * CHUNK
         hi = min(lo + CHUNK, npart)
+        work = np.empty((4, CHUNK))  # 8 KB per chunk, not per sub-step (a per-thread array would not cache)
         for _ in range(substeps):
-            for p in range(lo, hi):
-                r = push_one(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p], uf[1, p], uf[2, p],
-                             u, frame, inv_dx, length, inv_tau_stokes[p], re_coef[p], dt, interpolation, law, integrator,
-                             g0, g1, g2)
-                add_impulse(impulse, p, r[3] - v[0, p], r[4] - v[1, p], r[5] - v[2, p], g0, g1, g2, dt)
-                x[0, p] = r[0]
-                x[1, p] = r[1]
-                x[2, p] = r[2]
-                v[0, p] = r[3]
-                v[1, p] = r[4]
-                v[2, p] = r[5]
-                uf[0, p] = r[6]
-                uf[1, p] = r[7]
-                uf[2, p] = r[8]
+            push_chunk(x, v, uf, u, frame, inv_dx, length, inv_tau_stokes, re_coef, dt, interpolation, law,
+                       integrator, g0, g1, g2, impulse, lo, hi, work)
 
 
 #: fewest planes of axis 0 in a slab of :func:`spread`: a particle's stencil reaches 1 plane below its cell
