@@ -2,10 +2,11 @@
 
     python benchmarks/interpolation_order.py [--count 625000] [--repeats 10]
 
-The shipped kernel (:func:`stocoll.particles.kernels.tricubic`) sums its 64
+The shipped kernel (:func:`stocoll.particles.kernels.tricubic`, timed through
+:func:`~stocoll.particles.kernels.interpolate`) sums its 64
 stencil points in one fixed order, ``r += (w_x w_y w_z) u`` point by point,
 which is what keeps every result bit-identical between releases and thread
-counts; it reads a point-major field (N, N, N, 3) and is written out plane by
+counts; it reads a point-major field (N, N, N, 4) and is written out plane by
 plane and row by row. Timed against it, in the same run and on the same
 cell-sorted particles of a 64^3 field: the same sums in the same order from
 the fluid's component-major field (3, N, N, N) with loops over the stencil
@@ -109,9 +110,15 @@ def _every(kernel, fastmath=False):
     return run
 
 
+def _shipped(u, frame, x, inv_dx, out):
+    """The shipped kernel itself (two points at a time): a ``prange`` loop of single interpolations may be
+    vectorized with gathers by the compiler, which on some processors is several times slower."""
+    K.interpolate(u, frame, x, inv_dx, K.TRICUBIC, out)
+
+
 #: name -> (kernel, whether it reads the component-major field)
 KERNELS = {
-    "tricubic, shipped order": (_every(K.tricubic), False),
+    "tricubic, shipped order": (_shipped, False),
     "tricubic, (3, N, N, N) and loops": (_every(tricubic_component_major), True),
     "tricubic, last axis first": (_every(tricubic_last_axis_first), False),
     "tricubic, last axis first + FMA": (_every(tricubic_last_axis_first, {"contract"}), False),
