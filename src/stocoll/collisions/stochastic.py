@@ -433,6 +433,18 @@ def _given(f0, f1, f2, rate, bu, ba, p, rated):
 
 
 @njit(cache=True, inline="always")
+def _kept(v, p, v0, v1, v2, hit, m):
+    """After a particle's collision try: on a hit, its new velocity ``v[:, p] = (v0, v1, v2)`` and ``m + 1``
+    collisions of the chunk so far; otherwise ``m``."""
+    if hit:
+        v[0, p] = v0
+        v[1, p] = v1
+        v[2, p] = v2
+        return m + 1
+    return m
+
+
+@njit(cache=True, inline="always")
 def _lfa_chunk(x, v, uf, ids, rate, rated, bu, ba, lo, hi, work, step, s, coefs, est_side, length, half, k0, k1,
                zig, records, base, m, capacity, inv_dx, n, density, counts, count_frame, local):
     """The LFA tries of the particles ``[lo, hi)`` of one chunk, pushed in sub-step ``s`` (``v`` updated in
@@ -455,11 +467,7 @@ def _lfa_chunk(x, v, uf, ids, rate, rated, bu, ba, lo, hi, work, step, s, coefs,
                                          _given(f0, f1, f2, rate, bu, ba, p, rated), work[0, p - lo], ids[p],
                                          step, s, coefs, est_side, length, half, k0, k1, zig, records, base + m,
                                          m < capacity, inv_dx, n, density, counts, count_frame, local)
-        if hit:
-            m += 1
-            v[0, p] = v0
-            v[1, p] = v1
-            v[2, p] = v2
+        m = _kept(v, p, v0, v1, v2, hit, m)
     return m
 
 
@@ -482,11 +490,7 @@ def _gfa_chunk(x, v, uf, ids, size_class, lo, hi, work, step, s, poly, coefs, es
             v0, v1, v2, hit = _gfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], uf[0, p],
                                              uf[1, p], uf[2, p], work[0, p - lo], ids[p], step, s, coefs, est_side,
                                              length, half, k0, k1, kn, wn, fn, records, base + m, m < capacity)
-        if hit:
-            m += 1
-            v[0, p] = v0
-            v[1, p] = v1
-            v[2, p] = v2
+        m = _kept(v, p, v0, v1, v2, hit, m)
     return m
 
 
@@ -502,11 +506,7 @@ def _lfa_classes_chunk(x, v, uf, ids, size_class, lo, hi, step, s, pairs, k0, k1
                                                  uf[1, p], uf[2, p], ids[p], step, s, size_class[p], pairs, k0, k1,
                                                  kn, wn, fn, records, base + m, m < capacity, inv_dx, n, density,
                                                  counts, count_frame, local)
-        if hit:
-            m += 1
-            v[0, p] = v0
-            v[1, p] = v1
-            v[2, p] = v2
+        m = _kept(v, p, v0, v1, v2, hit, m)
     return m
 
 

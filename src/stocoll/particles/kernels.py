@@ -94,40 +94,46 @@ def _local(i, origin, m, n):
     return li
 
 
-@njit(**_INL)
+@njit(**_VEC)
 def trilinear(u, x0, x1, x2, inv_dx, frame):
     """Trilinear interpolation of the three components of ``u`` (m0, m1, m2, 4) at a point in [0, L)^3.
 
     ``frame = (N, origin_0, origin_1, origin_2)``: ``u`` holds the grid points from
-    the origins on (:func:`_local`); ``(N, 0, 0, 0)`` for the whole field.
+    the origins on (:func:`_local`); ``(N, 0, 0, 0)`` for the whole field. The
+    value is ``sum_a sum_b sum_c (wx_a wy_b) wz_c u[a, b, c]``, added point by
+    point in that order, a point's three components in one vector operation
+    (:func:`~stocoll.particles.simd.point_add`).
     """
     n = frame[0]
     i, tx = _cell(x0, inv_dx, n)
     j, ty = _cell(x1, inv_dx, n)
     k, tz = _cell(x2, inv_dx, n)
     m0, m1, m2 = u.shape[0], u.shape[1], u.shape[2]
-    i1 = _local(i + 1, frame[1], m0, n)
-    j1 = _local(j + 1, frame[2], m1, n)
-    k1 = _local(k + 1, frame[3], m2, n)
-    i = _local(i, frame[1], m0, n)
-    j = _local(j, frame[2], m1, n)
-    k = _local(k, frame[3], m2, n)
+    s1 = m2 * POINT_WIDTH
+    s0 = m1 * s1
+    i0 = _local(i, frame[1], m0, n) * s0
+    i1 = _local(i + 1, frame[1], m0, n) * s0
+    j0 = _local(j, frame[2], m1, n) * s1
+    j1 = _local(j + 1, frame[2], m1, n) * s1
+    k0 = _local(k, frame[3], m2, n) * POINT_WIDTH
+    k1 = _local(k + 1, frame[3], m2, n) * POINT_WIDTH
     wx0, wy0, wz0 = 1.0 - tx, 1.0 - ty, 1.0 - tz
     r0 = 0.0
     r1 = 0.0
     r2 = 0.0
-    for a in range(2):
-        ia = i if a == 0 else i1
-        wa = wx0 if a == 0 else tx
-        for b in range(2):
-            jb = j if b == 0 else j1
-            wab = wa * (wy0 if b == 0 else ty)
-            for c in range(2):
-                kc = k if c == 0 else k1
-                w = wab * (wz0 if c == 0 else tz)
-                r0 += w * u[ia, jb, kc, 0]
-                r1 += w * u[ia, jb, kc, 1]
-                r2 += w * u[ia, jb, kc, 2]
+    # written out (a, b, c) = (0, 0, 0), (0, 0, 1), (0, 1, 0), ...: the order of the sum
+    wab = wx0 * wy0
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz0, u, i0 + j0 + k0)
+    r0, r1, r2 = point_add(r0, r1, r2, wab * tz, u, i0 + j0 + k1)
+    wab = wx0 * ty
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz0, u, i0 + j1 + k0)
+    r0, r1, r2 = point_add(r0, r1, r2, wab * tz, u, i0 + j1 + k1)
+    wab = tx * wy0
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz0, u, i1 + j0 + k0)
+    r0, r1, r2 = point_add(r0, r1, r2, wab * tz, u, i1 + j0 + k1)
+    wab = tx * ty
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz0, u, i1 + j1 + k0)
+    r0, r1, r2 = point_add(r0, r1, r2, wab * tz, u, i1 + j1 + k1)
     return r0, r1, r2
 
 
