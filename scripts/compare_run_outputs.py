@@ -22,6 +22,18 @@ import h5py
 import numpy as np
 
 
+def _numeric_variables(h: h5py.File) -> list[str]:
+    """The paths of a file's numeric variables."""
+    names: list[str] = []
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Dataset) and obj.dtype.kind in "fiu":
+            names.append(name)
+
+    h.visititems(visit)
+    return names
+
+
 def _along_time(ds: h5py.Dataset) -> bool:
     """Whether the variable's first dimension is a time axis (or the variable is one)."""
     if ds.ndim == 0:
@@ -43,10 +55,7 @@ def compare(run_a: Path, run_b: Path, partial: bool) -> tuple[int, int, list[tup
         if not fb.exists():
             raise SystemExit(f"{fb}: missing (it is in {run_a})")
         with h5py.File(fa, "r") as ha, h5py.File(fb, "r") as hb:
-            names: list[str] = []
-            ha.visititems(lambda name, obj: names.append(name)
-                          if isinstance(obj, h5py.Dataset) and obj.dtype.kind in "fiu" else None)
-            for name in names:
+            for name in _numeric_variables(ha):
                 a = ha[name][()]
                 if name not in hb:
                     differ.append((fa.name, name, float("inf")))
