@@ -32,9 +32,10 @@ MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")  # the paper's
 # in the 2^3 subcells of each grid cell, nearer partners (pairs-lfa-cs-sub2), or in grid cells listed after
 # every push (pairs-lfa-cs-push); and CSOP with its fictitious partner conditioned on the fluid velocity seen
 # and its rate of change along the path, or the fluid's own acceleration there (collisions.fluid_state:
-# csop-acceleration-lfa, csop-fluid-acc-lfa)
+# csop-acceleration-lfa, csop-fluid-acc-lfa), the latter's partner correlated with the particle beyond the
+# fluid's state as the cloud's neighbours of a grid cell are (csop-fluid-acc-corr-lfa)
 VARIANTS = ("neighbour-lfa", "pairs-lfa", "pairs-lfa-cs", "pairs-lfa-cs-sub2", "pairs-lfa-cs-push",
-            "csop-acceleration-lfa", "csop-fluid-acc-lfa")
+            "csop-acceleration-lfa", "csop-fluid-acc-lfa", "csop-fluid-acc-corr-lfa")
 #: the variants whose partners are particles of the cloud (the others' are fictitious)
 REAL_PARTNER_VARIANTS = ("neighbour-lfa", "pairs-lfa", "pairs-lfa-cs", "pairs-lfa-cs-sub2", "pairs-lfa-cs-push")
 ALL_MODELS = MODELS + VARIANTS
@@ -44,7 +45,8 @@ MODEL_SETTINGS = {**{m: (*m.split("-"), {}) for m in ALL_MODELS if m.count("-") 
                   "pairs-lfa-cs-sub2": ("pairs", "lfa", {"g0": "carnahan_starling", "subcells": 2}),
                   "pairs-lfa-cs-push": ("pairs", "lfa", {"g0": "carnahan_starling", "lists": "push"}),
                   "csop-acceleration-lfa": ("csop-acceleration", "lfa", {}),
-                  "csop-fluid-acc-lfa": ("csop-fluid-acceleration", "lfa", {})}
+                  "csop-fluid-acc-lfa": ("csop-fluid-acceleration", "lfa", {}),
+                  "csop-fluid-acc-corr-lfa": ("csop-fluid-acceleration", "lfa", {"residual_correlation": "cells"})}
 # the flow presets a reproduction runs on: the paper's Table 1 with our choices for its unstated forcing
 # settings (``hit``), those settings calibrated on the Lagrangian time of the fluid seen (``hit-calibrated``),
 # or chosen between the two so that DPS gives Table 3's R_fp (``hit-table3``)
@@ -88,7 +90,8 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
     partners from the real particles and so the local ``n_p`` in every
     case, and ``'csop-acceleration-lfa'``, CSOP's partner conditioned on the fluid velocity seen and its rate
     of change along the path, and ``'csop-fluid-acc-lfa'``, on the fluid velocity seen and the fluid's
-    own acceleration ``Du/Dt`` there, with the LFA's ``n_p`` as CSOP-LFA's); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
+    own acceleration ``Du/Dt`` there, and ``'csop-fluid-acc-corr-lfa'``, that partner's residual correlated with
+    the particle's as the cloud's neighbours in a grid cell are, with the LFA's ``n_p`` as CSOP-LFA's); ``r_fp``: optional constant R_fp per case name ('caseI', ...) for the
     stochastic clouds instead of the on-line estimate; ``flow``: a name of ``FLOWS`` (``'paper'``: the
     ``hit`` preset's forcing, ``'calibrated'``: ``hit-calibrated``'s, ``'table3'``: ``hit-table3``'s).
     """

@@ -146,16 +146,20 @@ def test_real_partners_on_ranks_write_the_files_of_one(tmp_path, ranks):
     meets the partner it meets on one process; a run on 2 or 3 ranks writes the files of one, and half of it
     resumed from its checkpoint on another count too. So do the CSOP clouds conditioned on the fluid's
     state, whose per-particle u_f of the last step, or fluid velocity at the departure point, migrates and is
-    checkpointed with its particles."""
+    checkpointed with its particles, one of them with its partner's residual correlated as its neighbours' in
+    a rank's grid cells."""
     case = HERE / "local_partners_case.toml"
     stocoll_run(tmp_path / "one", 1, case=case)
     stocoll_run(tmp_path / "many", ranks, case=case)
     assert_same_output(tmp_path / "one", tmp_path / "many")
     with xr.open_dataset(tmp_path / "one" / "particles_neighbour.nc", engine="h5netcdf") as ds:
         assert float(ds["collisions_total"][-1]) > 100  # they collide
-    for name in ("pairs", "pairs-subcells", "csop-acceleration", "csop-fluid-acceleration"):
+    for name in ("pairs", "pairs-subcells", "csop-acceleration", "csop-fluid-acceleration", "csop-fluid-acc-corr"):
         with xr.open_dataset(tmp_path / "one" / f"particles_{name}.nc", engine="h5netcdf") as ds:
             assert float(ds["collisions_total"][-1]) > 100
+    with xr.open_dataset(tmp_path / "one" / "particles_csop-fluid-acc-corr.nc", engine="h5netcdf") as ds:
+        rho = np.asarray(ds["model_residual_correlation"])
+        assert np.all(np.abs(rho[np.isfinite(rho)]) < 1) and np.isfinite(rho[-1])  # estimated, used
     out = tmp_path / "resumed"
     run_part(out, ranks, 12, case=case)
     proc = launch([STOCOLL, "run", "--resume", str(out), "--no-plot", "--no-progress"], 1, tmp_path)

@@ -34,6 +34,19 @@ velocity):
   ``Du/Dt = du/dt + u . grad u`` at the particle, a field that every particle at that place shares, by a
   semi-Lagrangian difference (:func:`fluid_acceleration`).
 
+**Neighbours correlated beyond the fluid's state** (``stochastic.residual_correlation = rho``): real
+particles that meet came from nearby and share more of their history than the fluid at their place, so their
+residuals ``v - B s`` (``s = (u_f, a)``, ``B = (B_u, B_a)``) are correlated. With ``rho`` the partner is
+
+    v2 = B s + rho (v1 - B s) + sqrt(1 - rho^2) sigma_r xi,
+
+exchangeable with the real particle given ``s`` (the same conditional mean and variance, residual correlation
+``rho``), so the argument above holds and the collisions keep the energy and both covariances on average. Its
+relative velocity is the residuals' difference, of variance ``2 (1 - rho) sigma_r^2`` per component. ``rho``
+is a number, or ``'cells'``: the cloud's own, on-line, from the pairs of its particles listed next to each other
+(by id) in one grid cell (:func:`cell_pair_sums`), as running sums of time constant ``estimates_window``
+(:func:`residual_correlation` bounds it to ``RHO_LIMIT``).
+
 The frequency is the LFA's (Eq. 36, the local or global ``n_p``); the acceptance, impact point and
 update are CSOP's (:mod:`.stochastic`). Each model keeps one per-particle array on its cloud (sorted,
 migrated between ranks and checkpointed with the particles). One size class, global estimates, and the
@@ -50,7 +63,7 @@ from ..particles.domain import MARGIN, GhostLayerError
 from .estimates import ModelStatistics
 from .frequency import collision_probability, gfa_frequency
 from .model import COLLISION_MODELS
-from .stochastic import StochasticCollisions
+from .stochastic import STOCHASTIC_VARIABLES, StochasticCollisions
 
 #: the running moments, per particle, in this order: <v.v>, <v.u_f>, <u_f.u_f>, <v.a_f>, <u_f.a_f>, <a_f.a_f>
 STATE_MOMENTS = ("vv", "vu", "uu", "va", "ua", "aa")
@@ -90,6 +103,82 @@ def state_coefficients(moments) -> tuple[float, float, float]:
     return bu, ba, math.sqrt(max(vv - explained, 0.0) / 3.0)
 
 
+#: the largest residual correlation an on-line estimate gives the partner (``|rho|``): the partner keeps
+#: a share of its own noise, ``sqrt(1 - rho^2) >= 0.31``
+RHO_LIMIT = 0.95
+#: the output variables of the models: the stochastic models' and the residual correlation used
+STATE_VARIABLES = {**STOCHASTIC_VARIABLES, "model_residual_correlation": (
+    "1", "correlation of the partner's residual v - B s with the real particle's (stochastic.residual_correlation)")}
+
+
+def correlated_partner(sigma_r: float, rho: float) -> tuple[float, float, float]:
+    """``(a, b, c)`` of the partner ``v2 = a v1 + b (B s) + c xi`` whose residual ``v2 - B s`` has the real
+    particle's variance ``sigma_r^2`` [m^2/s^2] and correlation ``rho`` (in (-1, 1)) with the particle's
+    residual ``v1 - B s``:
+
+        v2 = B s + rho (v1 - B s) + sqrt(1 - rho^2) sigma_r xi,   (a, b, c) = (rho, 1 - rho, sqrt(1 - rho^2) sigma_r);
+
+    ``rho = 0`` gives ``(0, 1, sigma_r)``, the partner independent of the particle given the state ``s``."""
+    if not (math.isfinite(rho) and -1.0 < rho < 1.0):
+        raise ValueError(f"residual correlation rho = {rho!r}: must be a number in (-1, 1)")
+    return rho, 1.0 - rho, math.sqrt(1.0 - rho * rho) * sigma_r
+
+
+def colliding_correlation(rho: float) -> float:
+    """The residual correlation of the pairs that collide, ``(7 rho - 1) / (7 - rho)``, where partners whose
+    residual is correlated ``rho`` with the particle's (isotropic Gaussian, per-component variance ``sigma_r^2``,
+    at one fluid state) are selected in proportion to ``|w| = |r1 - r2|`` (the LFA's, and a dilute gas's,
+    selection).
+
+    ``s = r1 + r2`` and ``d = r1 - r2`` are independent, of per-component variances ``2 (1 + rho)`` and
+    ``2 (1 - rho)`` (in ``sigma_r^2``); weighting by ``|d|`` (a chi of 3 degrees) raises the second by
+    ``<|d|^3> / (3 <|d|> <d_x^2>) = 4/3`` and leaves the first, and ``cov / var = (s^2 - d^2) / (s^2 + d^2)``
+    per component. ``rho = 0`` gives the hard-sphere gas's -1/7."""
+    s2, d2 = 2.0 * (1.0 + rho), 2.0 * (1.0 - rho) * 4.0 / 3.0
+    return (s2 - d2) / (s2 + d2)
+
+
+def prior_correlation(colliding: float) -> float:
+    """The residual correlation of the partners before selection, from that of the pairs that collided
+    (:func:`colliding_correlation` inverted): ``(1 + 7 c) / (7 + c)``."""
+    return (1.0 + 7.0 * colliding) / (7.0 + colliding)
+
+
+def colliding_mean_speed(sigma_r: float, rho: float) -> float:
+    """Mean ``|w|`` [m/s] of the pairs that collide (as :func:`colliding_correlation` selects them):
+    ``<|d|^2> / <|d|> = 1.5 sqrt(pi) sqrt(1 - rho) sigma_r``."""
+    return 1.5 * math.sqrt(math.pi) * math.sqrt(1.0 - rho) * sigma_r
+
+
+def cell_pair_sums(r: np.ndarray, starts: np.ndarray, order: np.ndarray) -> np.ndarray:
+    """``(sum r_i . r_j, sum (r_i . r_i + r_j . r_j) / 2, pairs)`` (3,) over the pairs of particles listed next
+    to each other in one cell: entries ``k, k + 1`` of ``order`` within one cell's range of ``starts``
+    (:func:`~stocoll.collisions.cells.cell_lists`: cells in C order, by id within a cell), so the pairs and
+    the order of the sums depend on the cells and ids alone. ``r`` (3, m) [m/s]. The ratio of the first two is
+    the correlation of ``r`` between neighbours of a cell."""
+    listed = int(starts[-1])
+    if listed < 2:
+        return np.zeros(3)
+    cell = np.repeat(np.arange(starts.size - 1), np.diff(starts))
+    same = cell[:-1] == cell[1:]
+    i = order[:listed - 1][same]
+    j = order[1:listed][same]
+    ri, rj = r[:, i], r[:, j]
+    return np.array([float(np.einsum("ij,ij->", ri, rj)),
+                     0.5 * (float(np.einsum("ij,ij->", ri, ri)) + float(np.einsum("ij,ij->", rj, rj))),
+                     float(i.size)])
+
+
+def residual_correlation(sums) -> float:
+    """The residual correlation the partner uses from the running :func:`cell_pair_sums` per pair ``(<r_i .
+    r_j>, <(r_i . r_i + r_j . r_j) / 2>)``: their ratio, bounded to ``[-RHO_LIMIT, RHO_LIMIT]``; 0 while
+    there is none (no pairs yet)."""
+    cross, own = float(sums[0]), float(sums[1])
+    if not (math.isfinite(cross) and math.isfinite(own) and own > 0):
+        return 0.0
+    return min(max(cross / own, -RHO_LIMIT), RHO_LIMIT)
+
+
 def fluid_acceleration(u_now: np.ndarray, u_departure: np.ndarray, dt: float) -> np.ndarray:
     """The fluid's Lagrangian acceleration ``Du/Dt = du/dt + (u . grad) u`` [m/s^2] at the particles, (3, n):
 
@@ -106,6 +195,8 @@ class AccelerationCSOP(StochasticCollisions):
     path (the module docstring derives it); the LFA's frequency."""
 
     partner = "csop"  # the base class's inputs (R_fp, R_pp) are written for comparison; the partner is below
+    correlated_residuals = True
+    output_variables = STATE_VARIABLES
     #: the per-particle array the model keeps on its cloud
     carried = LAST_STEP
     #: what the acceleration is, for messages and descriptions
@@ -117,12 +208,17 @@ class AccelerationCSOP(StochasticCollisions):
         self.state_estimates = ModelStatistics(s.estimates_window, count=len(STATE_MOMENTS))
         self.rate = np.zeros((3, 0))
         self.state_coefs = np.zeros(2)
+        rho = s.residual_correlation
+        self.residual_estimates = ModelStatistics(s.estimates_window, count=2) if rho == "cells" else None
+        self.given_rho = None if rho == "cells" else float(rho)
+        self.last_inputs["model_residual_correlation"] = math.nan
+        self._lists = (np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64))  # starts, order
 
     @classmethod
     def check_config(cls, cloud_config) -> None:
         """Refuse, from the settings alone, what the model does not do: the GFA, estimates per cell, given
         ``R_fp`` or variances (its partner needs the moments of the acceleration too), size classes."""
-        cls._check_cell_pair_settings(cloud_config)
+        cls._check_foreign_settings(cloud_config)
         s = cloud_config.stochastic
         name, model = cloud_config.name, cloud_config.collisions
         if s.frequency != "lfa":
@@ -138,7 +234,10 @@ class AccelerationCSOP(StochasticCollisions):
                                  f"the acceleration; allowed: 'online'")
 
     def describe(self) -> str:
-        return (f"CSOP conditioned on u_f and {self.acceleration}-{self.frequency.describe()}, "
+        rho = self.settings.residual_correlation
+        beyond = "" if rho == 0.0 else (", residual correlation of the cell's neighbours" if rho == "cells"
+                                        else f", residual correlation {rho:g}")
+        return (f"CSOP conditioned on u_f and {self.acceleration}-{self.frequency.describe()}{beyond}, "
                 f"g0 {self.settings.g0}, e_c = {self.restitution:g}")
 
     def bind(self, cloud, length: float, grid_points: int, dt: float, substeps: int, comm=None) -> None:
@@ -166,7 +265,45 @@ class AccelerationCSOP(StochasticCollisions):
             self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
         uf, self.rate = self._state(cloud, ctx)
         self._blend_state(cloud, uf, self.rate)
+        if self.residual_estimates is not None:
+            self._blend_residuals(cloud, ctx, uf, self.rate)
         return super().advance(cloud, ctx)
+
+    def _blend_residuals(self, cloud, ctx, uf: np.ndarray, rate: np.ndarray) -> None:
+        """The residuals ``v - B_u u_f - B_a a`` of the cloud's particles (``B`` of the running moments), and
+        their :func:`cell_pair_sums` over the grid cells (a rank's own, which hold its particles at the start
+        of a fluid step) blended into the running averages."""
+        bu, ba, _ = state_coefficients(self.state_estimates.moments)
+        r = cloud.v - bu * uf - ba * rate
+        domain = ctx.domain
+        if domain is not None and domain.ranks > 1:
+            shape, frame = domain.cell_frame(0)
+        else:
+            shape, frame = (self.n,) * 3, np.array([self.n, 0, 0, 0], dtype=np.int64)
+        shape = np.asarray(shape, dtype=np.int64)
+        starts, order = self._lists
+        cells = int(np.prod(shape))
+        if starts.size != cells + 1:
+            starts = np.zeros(cells + 1, dtype=np.int64)
+        if order.size < cloud.count:
+            order = np.empty(int(1.2 * cloud.count) + 16, dtype=np.int64)
+        self._lists = (starts, order)
+        listed = ctx.kernels.pair_lists(cloud.x, cloud.ids, self.n / self.length, frame, shape, starts, order)
+        if listed != cloud.count:
+            raise RuntimeError(f"cloud {self.stream!r}: {cloud.count - listed} particles outside this rank's block "
+                               "at the start of a fluid step; stochastic.residual_correlation = 'cells' needs each "
+                               "rank to hold the particles of its cells")
+        sums = self.comm.allreduce_sum(cell_pair_sums(r, starts, order))
+        if sums[2] > 0:
+            self.residual_estimates.update(sums[:2] / sums[2], self.dt)
+
+    @property
+    def rho(self) -> float:
+        """The residual correlation the partner uses: the given one, or the cloud's on-line
+        (:func:`residual_correlation`)."""
+        if self.given_rho is not None:
+            return self.given_rho
+        return residual_correlation(self.residual_estimates.moments)
 
     def _state(self, cloud, ctx) -> tuple[np.ndarray, np.ndarray]:
         """``(u_f, a_f)`` at the start of the step, each (3, n): ``a_f`` from the cloud's ``u_f`` now and at the
@@ -191,10 +328,19 @@ class AccelerationCSOP(StochasticCollisions):
         sp2 = vv / 3.0
         r_fp = est.r_fp
         f_gfa = gfa_frequency(self.g0, self.diameter, self.number_density, sp2, r_fp)
-        self.coefs[:] = (0.0, 1.0, sigma_r, collision_probability(f_gfa, self.dtp))
-        r_pp = 1.0 - 3.0 * sigma_r * sigma_r / vv if vv > 0 else math.nan
-        return {"a": 0.0, "b": 1.0, "c": sigma_r, "r_fp": r_fp, "r_pp": r_pp,
-                "st_t": est.st_t(self._lagrangian_time()), "q_p2": 1.5 * sp2, "f_gfa": f_gfa}
+        rho = self.rho
+        a, b, c = correlated_partner(sigma_r, rho)
+        self.coefs[:] = (a, b, c, collision_probability(f_gfa, self.dtp))
+        r_pp = 1.0 - 3.0 * sigma_r * sigma_r * (1.0 - rho) / vv if vv > 0 else math.nan
+        return {"a": a, "b": b, "c": c, "r_fp": r_fp, "r_pp": r_pp,
+                "st_t": est.st_t(self._lagrangian_time()), "q_p2": 1.5 * sp2, "f_gfa": f_gfa, "rho_r": rho}
+
+    def _finish_step(self, cloud, active: bool, inp: dict, time: float, records=None,
+                     collisions: int | None = None) -> list:
+        """The base model's end of a step, and the residual correlation used written with the inputs."""
+        out = super()._finish_step(cloud, active, inp, time, records, collisions)
+        self.last_inputs["model_residual_correlation"] = float(inp.get("rho_r", math.nan)) if active else math.nan
+        return out
 
     def collide(self, cloud, step: int, substep: int, kernels) -> list:
         raise ValueError(f"cloud {self.stream!r}: collisions = {self.name!r} needs the fluid steps' fluid "
@@ -204,11 +350,15 @@ class AccelerationCSOP(StochasticCollisions):
     def state(self) -> dict:
         out = super().state()
         out["state_estimates"] = self.state_estimates.state()
+        if self.residual_estimates is not None:
+            out["residual_estimates"] = self.residual_estimates.state()
         return out
 
     def load_state(self, d: dict) -> None:
         super().load_state(d)
         self.state_estimates.load_state(d["state_estimates"])
+        if self.residual_estimates is not None:
+            self.residual_estimates.load_state(d["residual_estimates"])
 
 
 @COLLISION_MODELS.register("csop-fluid-acceleration")

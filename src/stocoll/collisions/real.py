@@ -25,7 +25,7 @@ class RealPartnerCollisions(StochasticCollisions):
 
     @classmethod
     def check_config(cls, cloud_config) -> None:
-        cls._check_cell_pair_settings(cloud_config)
+        cls._check_foreign_settings(cloud_config)
         s = cloud_config.stochastic
         name = cloud_config.name
         for key, allowed in cls.REQUIRED:

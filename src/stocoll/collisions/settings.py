@@ -47,6 +47,11 @@ class StochasticConfig(Section):
     covariance: Literal["error", "project"] = _field(
         "error", "-", "CSOP with R_pp < 2 R_fp^2 - 1 (outside Eq. 26): stop with an error, or 'project' onto "
         "R_pp = 2 R_fp^2 - 1")
+    residual_correlation: float | Literal["cells"] = _field(
+        0.0, "-", "CSOP on the fluid's state ('csop-acceleration', 'csop-fluid-acceleration'): the correlation "
+        "of the partner's residual v - B s with the real particle's, beyond the fluid's state s: a number in "
+        "(-1, 1) (0: the partner is independent of the particle given s), or 'cells' (on-line, from the pairs "
+        "of the cloud's particles that share a grid cell)")
     start_step: int = _field(0, "steps", "no stochastic collisions before this fluid step (paper: 100)", ge=0)
     start_time: float = _field(0.0, "s", "no stochastic collisions before this time", ge=0, allow_inf_nan=False)
     weight: float = _field(1.0, "-", "real particles represented by each computational particle (parcels): "
@@ -88,7 +93,8 @@ class StochasticConfig(Section):
     def _values(self):
         bounds = {"q_p2": (0.0, math.inf, "online"), "q_fatp2": (0.0, math.inf, "online"),
                   "r_fp": (-1.0, 1.0, "online"), "st_t": (0.0, math.inf, "online"),
-                  "lagrangian_time": (0.0, math.inf, "eulerian"), "zaichik_z": (0.0, math.inf, "flow")}
+                  "lagrangian_time": (0.0, math.inf, "eulerian"), "zaichik_z": (0.0, math.inf, "flow"),
+                  "residual_correlation": (-1.0, 1.0, "cells")}
         for name, (lo, hi, word) in bounds.items():
             val = getattr(self, name)
             if not isinstance(val, str) and not (math.isfinite(val) and lo < val < hi):

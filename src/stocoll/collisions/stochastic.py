@@ -725,7 +725,7 @@ class StochasticCollisions(CollisionModel):
     def check_config(cls, cloud_config) -> None:
         """Refuse, from the settings alone, an ``R_fp`` and ``R_pp`` given as numbers that break Eq. 26 (the
         covariance bound), unless ``covariance = 'project'``."""
-        cls._check_cell_pair_settings(cloud_config)
+        cls._check_foreign_settings(cloud_config)
         s = cloud_config.stochastic
         if isinstance(s.r_fp, str) or s.covariance == "project":
             return
@@ -742,19 +742,29 @@ class StochasticCollisions(CollisionModel):
 
     #: whether the model forms its pairs in cells (``stochastic.subcells``, ``stochastic.lists``)
     pairs_in_cells = False
+    #: whether the model's partner can be correlated with the particle beyond the fluid's state
+    #: (``stochastic.residual_correlation``)
+    correlated_residuals = False
 
     @classmethod
-    def _check_cell_pair_settings(cls, cloud_config) -> None:
-        """Refuse the pair model's settings (``stochastic.subcells`` other than 1, ``stochastic.lists`` other
-        than 'auto') for a model that has no pairs of cells."""
+    def _check_foreign_settings(cls, cloud_config) -> None:
+        """Refuse the settings of other models: the pair model's (``stochastic.subcells`` other than 1,
+        ``stochastic.lists`` other than 'auto') for a model that has no pairs of cells, and
+        ``stochastic.residual_correlation`` other than 0 for a model whose partner is not drawn from the fluid's
+        state."""
         s = cloud_config.stochastic
-        if cls.pairs_in_cells:
-            return
-        for key, default in (("subcells", 1), ("lists", "auto")):
-            if getattr(s, key) != default:
-                raise ValueError(f"cloud {cloud_config.name!r}: stochastic.{key} = {getattr(s, key)!r} with "
-                                 f"collisions = {cloud_config.collisions!r}: only the pair model forms pairs in "
-                                 f"cells; allowed: {default!r}, or collisions = 'pairs'")
+        name, model = cloud_config.name, cloud_config.collisions
+        if not cls.pairs_in_cells:
+            for key, default in (("subcells", 1), ("lists", "auto")):
+                if getattr(s, key) != default:
+                    raise ValueError(f"cloud {name!r}: stochastic.{key} = {getattr(s, key)!r} with collisions = "
+                                     f"{model!r}: only the pair model forms pairs in cells; allowed: {default!r}, "
+                                     f"or collisions = 'pairs'")
+        if not cls.correlated_residuals and s.residual_correlation != 0.0:
+            raise ValueError(f"cloud {name!r}: stochastic.residual_correlation = {s.residual_correlation!r} with "
+                             f"collisions = {model!r}: only CSOP on the fluid's state ('csop-acceleration', "
+                             f"'csop-fluid-acceleration') correlates its partner with the particle beyond the "
+                             f"fluid's state; allowed: 0")
 
     def describe(self) -> str:
         """One-line description: model and frequency algorithm (e.g. ``CSOP-LFA (local n_p)``), ``R_pp`` model,

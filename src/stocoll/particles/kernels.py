@@ -95,6 +95,15 @@ def _local(i, origin, m, n):
 
 
 @njit(**_VEC)
+def _trilinear_row(u, row, k0, k1, wab, wz0, wz1, r0, r1, r2):
+    """The two points of the stencil row at flat offset ``row`` of :func:`trilinear`, weights ``wab wz0`` and
+    ``wab wz1``, added to ``(r0, r1, r2)`` in that order."""
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz0, u, row + k0)
+    r0, r1, r2 = point_add(r0, r1, r2, wab * wz1, u, row + k1)
+    return r0, r1, r2
+
+
+@njit(**_VEC)
 def trilinear(u, x0, x1, x2, inv_dx, frame):
     """Trilinear interpolation of the three components of ``u`` (m0, m1, m2, 4) at a point in [0, L)^3.
 
@@ -121,19 +130,11 @@ def trilinear(u, x0, x1, x2, inv_dx, frame):
     r0 = 0.0
     r1 = 0.0
     r2 = 0.0
-    # written out (a, b, c) = (0, 0, 0), (0, 0, 1), (0, 1, 0), ...: the order of the sum
-    wab = wx0 * wy0
-    r0, r1, r2 = point_add(r0, r1, r2, wab * wz0, u, i0 + j0 + k0)
-    r0, r1, r2 = point_add(r0, r1, r2, wab * tz, u, i0 + j0 + k1)
-    wab = wx0 * ty
-    r0, r1, r2 = point_add(r0, r1, r2, wab * wz0, u, i0 + j1 + k0)
-    r0, r1, r2 = point_add(r0, r1, r2, wab * tz, u, i0 + j1 + k1)
-    wab = tx * wy0
-    r0, r1, r2 = point_add(r0, r1, r2, wab * wz0, u, i1 + j0 + k0)
-    r0, r1, r2 = point_add(r0, r1, r2, wab * tz, u, i1 + j0 + k1)
-    wab = tx * ty
-    r0, r1, r2 = point_add(r0, r1, r2, wab * wz0, u, i1 + j1 + k0)
-    r0, r1, r2 = point_add(r0, r1, r2, wab * tz, u, i1 + j1 + k1)
+    # rows (a, b) = (0, 0), (0, 1), (1, 0), (1, 1), each c = 0 then 1: the order of the sum
+    r0, r1, r2 = _trilinear_row(u, i0 + j0, k0, k1, wx0 * wy0, wz0, tz, r0, r1, r2)
+    r0, r1, r2 = _trilinear_row(u, i0 + j1, k0, k1, wx0 * ty, wz0, tz, r0, r1, r2)
+    r0, r1, r2 = _trilinear_row(u, i1 + j0, k0, k1, tx * wy0, wz0, tz, r0, r1, r2)
+    r0, r1, r2 = _trilinear_row(u, i1 + j1, k0, k1, tx * ty, wz0, tz, r0, r1, r2)
     return r0, r1, r2
 
 
