@@ -12,7 +12,8 @@ Case I particles (d_p = 656 um, rho_p = 25 kg/m^3) at the paper's counts
 - Stochastic models (SOP, CSOP x GFA, LFA; LFA with the local n_p at 625 000
   and the global one at 200 000, as the paper; at 625 000 also the neighbour
   and pair models, the pairs also listed after every push and in subcells, and CSOP conditioned on the
-  fluid's state, csop-acceleration and csop-fluid-acceleration): one fluid step of 10 sub-steps in the fused push +
+  fluid's state, csop-acceleration and csop-fluid-acceleration, the latter also with its residual correlated
+  as a grid cell's neighbours' are): one fluid step of 10 sub-steps in the fused push +
   collision kernel (the pair model: a push and a pair pass per sub-step)
   against the fused collision-free push of the same 10 sub-steps; prints the
   ratios and collisions per second (a pair's collision counts twice: two
@@ -144,10 +145,12 @@ def measure_stochastic(u, count: int, steps: int) -> None:
             sc.initialize(c, NUMBA)
             models[f"{kind}-lfa"] = sc
         # CSOP with the partner conditioned on the fluid velocity seen and its rate of change along the path,
-        # or the fluid's own acceleration
-        for kind, name in (("csop-acceleration", "csop-acceleration-lfa"),
-                           ("csop-fluid-acceleration", "csop-fluid-acc-lfa")):
-            sc = COLLISION_MODELS[kind](lagrangian_time=0.026, seed=3, stream=name)
+        # or the fluid's own acceleration, and the latter with its residual correlated as a cell's neighbours'
+        for kind, name, extra in (("csop-acceleration", "csop-acceleration-lfa", {}),
+                                  ("csop-fluid-acceleration", "csop-fluid-acc-lfa", {}),
+                                  ("csop-fluid-acceleration", "csop-fluid-acc-corr-lfa",
+                                   {"residual_correlation": "cells"})):
+            sc = COLLISION_MODELS[kind](lagrangian_time=0.026, seed=3, stream=name, **extra)
             sc.bind(c, L, 64, DT * substeps, substeps)
             sc.initialize(c, NUMBA)
             models[name] = sc
@@ -197,7 +200,8 @@ def measure_stochastic(u, count: int, steps: int) -> None:
     print(f"  push (collision-free, {substeps} sub-steps)  {tp * 1e3:8.2f} ms   "
           f"{count * substeps / tp / 1e6:6.1f} M particle sub-steps/s")
     targets = {"csop-gfa": 1.2, "csop-lfa": 1.5, "neighbour-lfa": 1.3, "pairs-lfa": 1.3, "pairs-lfa-push": 1.3,
-               "pairs-lfa-sub2": 1.3, "csop-acceleration-lfa": 1.3, "csop-fluid-acc-lfa": 1.3}
+               "pairs-lfa-sub2": 1.3, "csop-acceleration-lfa": 1.3, "csop-fluid-acc-lfa": 1.3,
+               "csop-fluid-acc-corr-lfa": 1.3}
     for name in models:
         t = times[name] / steps
         tgt = f"  (target: {targets[name]})" if name in targets else ""

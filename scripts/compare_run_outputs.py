@@ -1,6 +1,7 @@
 """Whether a rerun wrote the same numbers as another run of the same configuration, to the last bit.
 
     python scripts/compare_run_outputs.py RUN_A RUN_B [--partial]
+    python scripts/compare_run_outputs.py REPORT_A/table.json REPORT_B/table.json
 
 Reads every ``*.nc`` file of ``RUN_A`` (``statistics.nc``, ``particles_*.nc``) and the same file of
 ``RUN_B``, and compares each numeric variable. Prints the number compared, the number identical and, for each
@@ -10,11 +11,17 @@ that differs, its largest difference relative to ``RUN_B``'s largest magnitude. 
 compared (variables along a time dimension: ``time``, ``spectrum_time``), over the samples ``RUN_A`` holds;
 the accumulated ones (PDFs, averages, autocorrelations over their lags) are left out, since they cover
 different times.
+
+Two report tables (``table.json`` of ``stocoll report``): every value of every row (a case and a model),
+compared as the JSON holds it. Prints the number of values compared and identical and, for each column that
+differs, the rows where it does, ``A -> B``. Exit status 1 if any differs.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
 from pathlib import Path
 
@@ -81,12 +88,40 @@ def compare(run_a: Path, run_b: Path, partial: bool) -> tuple[int, int, list[tup
     return compared, identical, differ
 
 
+def compare_tables(table_a: Path, table_b: Path) -> tuple[int, int, dict[str, list[str]]]:
+    """(compared, identical, {column: ["case model: A -> B", ...]}) for two report tables, row by row."""
+    rows_a, rows_b = (json.loads(t.read_text()) for t in (table_a, table_b))
+    key = [(r["case"], r["model"]) for r in rows_a]
+    if key != [(r["case"], r["model"]) for r in rows_b]:
+        raise SystemExit(f"{table_a} and {table_b} hold other rows (cases and models)")
+    compared = identical = 0
+    differ: dict[str, list[str]] = {}
+    for ra, rb in zip(rows_a, rows_b):
+        for column in sorted(set(ra) | set(rb)):
+            a, b = ra.get(column), rb.get(column)
+            compared += 1
+            both_nan = isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b)
+            if a == b or both_nan:
+                identical += 1
+            else:
+                differ.setdefault(column, []).append(f"{ra['case']} {ra['model']}: {a!r} -> {b!r}")
+    return compared, identical, differ
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("run_a", type=Path)
-    ap.add_argument("run_b", type=Path)
+    ap.add_argument("run_a", type=Path, help="a run directory, or a report's table.json")
+    ap.add_argument("run_b", type=Path, help="the same of the other run or report")
     ap.add_argument("--partial", action="store_true", help="RUN_A stopped early: compare the time series it holds")
     args = ap.parse_args()
+    if args.run_a.suffix == ".json":
+        compared, identical, columns = compare_tables(args.run_a, args.run_b)
+        print(f"{compared} values of {args.run_a.name} compared, {identical} identical")
+        for column, rows in columns.items():
+            print(f"  differs: {column!r} in {len(rows)} rows")
+            for row in rows:
+                print(f"    {row}")
+        return 1 if columns or compared == 0 else 0
     compared, identical, differ = compare(args.run_a, args.run_b, args.partial)
     what = "time series over the samples of RUN_A" if args.partial else "variables"
     print(f"{compared} {what} compared, {identical} identical to the last bit")

@@ -44,8 +44,8 @@ exchangeable with the real particle given ``s`` (the same conditional mean and v
 ``rho``), so the argument above holds and the collisions keep the energy and both covariances on average. Its
 relative velocity is the residuals' difference, of variance ``2 (1 - rho) sigma_r^2`` per component. ``rho``
 is a number, or ``'cells'``: the cloud's own, on-line, from the pairs of its particles listed next to each other
-(by id) in one grid cell (:func:`cell_pair_sums`), as running sums of time constant ``estimates_window``
-(:func:`residual_correlation` bounds it to ``RHO_LIMIT``).
+(by id) in one grid cell (``cell_pair_sums``), as running sums of time constant ``estimates_window``
+(``residual_correlation`` bounds it to ``RHO_LIMIT``).
 
 The frequency is the LFA's (Eq. 36, the local or global ``n_p``); the acceptance, impact point and
 update are CSOP's (:mod:`.stochastic`). Each model keeps one per-particle array on its cloud (sorted,
@@ -170,7 +170,7 @@ def cell_pair_sums(r: np.ndarray, starts: np.ndarray, order: np.ndarray) -> np.n
 
 
 def residual_correlation(sums) -> float:
-    """The residual correlation the partner uses from the running :func:`cell_pair_sums` per pair ``(<r_i .
+    """The residual correlation the partner uses from the running ``cell_pair_sums`` per pair ``(<r_i .
     r_j>, <(r_i . r_i + r_j . r_j) / 2>)``: their ratio, bounded to ``[-RHO_LIMIT, RHO_LIMIT]``; 0 while
     there is none (no pairs yet)."""
     cross, own = float(sums[0]), float(sums[1])
@@ -271,7 +271,7 @@ class AccelerationCSOP(StochasticCollisions):
 
     def _blend_residuals(self, cloud, ctx, uf: np.ndarray, rate: np.ndarray) -> None:
         """The residuals ``v - B_u u_f - B_a a`` of the cloud's particles (``B`` of the running moments), and
-        their :func:`cell_pair_sums` over the grid cells (a rank's own, which hold its particles at the start
+        their ``cell_pair_sums`` over the grid cells (a rank's own, which hold its particles at the start
         of a fluid step) blended into the running averages."""
         bu, ba, _ = state_coefficients(self.state_estimates.moments)
         r = cloud.v - bu * uf - ba * rate
@@ -300,7 +300,7 @@ class AccelerationCSOP(StochasticCollisions):
     @property
     def rho(self) -> float:
         """The residual correlation the partner uses: the given one, or the cloud's on-line
-        (:func:`residual_correlation`)."""
+        (``residual_correlation``)."""
         if self.given_rho is not None:
             return self.given_rho
         return residual_correlation(self.residual_estimates.moments)
