@@ -7,8 +7,10 @@ paper's energy (q_f^2 = 0.135 m^2/s^2); particles are the paper's case I
 (d_p = 656 um, rho_p = 25 kg/m^3), 10 sub-steps of dt_f / 10 per call, as
 in one fluid step. Prints, per interpolation and integrator, the rate for
 particles sorted by grid cell (as the simulation keeps them) and unsorted,
-the cost of one re-sort, memory per particle, and with ``--scaling`` the cost
-per particle from 50 000 to 2 000 000 particles. Machine details first.
+the cost of one re-sort, memory per particle, the sorted rate with the field
+stored as float32 (``numerics.field_storage``) beside float64's, and with
+``--scaling`` the cost per particle from 50 000 to 2 000 000 particles.
+Machine details first.
 """
 
 from __future__ import annotations
@@ -56,9 +58,9 @@ def field(n: int, length: float = L) -> np.ndarray:
     return np.ascontiguousarray(u)
 
 
-def rate(cloud, u, scheme: int, integrator: int, substeps=10) -> float:
+def rate(cloud, u, scheme: int, integrator: int, substeps=10, dtype=np.float64) -> float:
     n = u.shape[1]
-    up = K.point_major(u)
+    up = K.point_major(u, dtype=dtype)
     K.interpolate(up, K.whole_frame(n), cloud.x, n / L, scheme, cloud.uf)
     cloud.v[...] = cloud.uf
     x0, v0, f0 = cloud.x.copy(), cloud.v.copy(), cloud.uf.copy()
@@ -98,8 +100,10 @@ def main(argv=None):
     for iname, interp in INTERPOLATIONS.items():
         for gname, integ in INTEGRATORS.items():
             r = rate(cloud, u, interp.code, integ.code)
+            r32 = rate(cloud, u, interp.code, integ.code, dtype=np.float32)
             print(f"  {iname:9s} {gname:11s} sorted {r / 1e6:6.1f} M sub-steps/s ({r / roof:5.1%} of the roofline)"
-                  f"   unsorted {unsorted[(iname, gname)] / 1e6:6.1f} M/s")
+                  f"   unsorted {unsorted[(iname, gname)] / 1e6:6.1f} M/s"
+                  f"   float32 field, sorted {r32 / 1e6:6.1f} M/s ({r32 / r:.3f} x float64's)")
     print(f"  re-sort by cell: {t_sort * 1e3:.1f} ms ({t_sort / (cloud.count * 10) * 1e9:.2f} ns per particle "
           f"sub-step if done every fluid step)")
     if args.scaling:
@@ -111,7 +115,9 @@ def main(argv=None):
             c.sort_by_cell(args.grid, L)
             r1 = rate(c, u, K.TRILINEAR, K.VERLET)
             r3 = rate(c, u, K.TRICUBIC, K.VERLET)
-            print(f"  {count:9d}: {1e9 / r1:6.2f} ns   {1e9 / r3:6.2f} ns")
+            r3s = rate(c, u, K.TRICUBIC, K.VERLET, dtype=np.float32)
+            print(f"  {count:9d}: {1e9 / r1:6.2f} ns   {1e9 / r3:6.2f} ns   (tricubic, float32 field "
+                  f"{1e9 / r3s:6.2f} ns)")
 
 
 if __name__ == "__main__":

@@ -311,7 +311,8 @@ class Simulation:
                                       f"(numerics.decomposition = {n.decomposition!r}): {err}") from None
             self.particles = ParticlePhase(clouds, length=self.box.length, grid_points=n.grid_points,
                                            dt=n.time_step, substeps=n.particle_substeps,
-                                           sort_every=n.particle_sort_every, kernels=self.kernels, domain=domain)
+                                           sort_every=n.particle_sort_every, kernels=self.kernels, domain=domain,
+                                           field_storage=n.field_storage)
         #: particles of each cloud over all ranks (the count never changes: particles only migrate)
         self.cloud_counts = {c.name: int(self.comm.allreduce_sum(c.count)) for c in (self.particles or [])}
         if self.particles is not None:
@@ -391,7 +392,9 @@ class Simulation:
               + f", {cl.mover.describe()}") + f"; {cl.collisions.describe()}"
               for cl in (self.particles or [])],
             f"  numerics   {f.tableau.name} with exact viscous integrating factor, dt = {f.dt:g} s, "
-            f"2/3 dealiasing (|n_i| <= {self.grid.dealias_cutoff}), FFT {self.backend.describe()}",
+            f"2/3 dealiasing (|n_i| <= {self.grid.dealias_cutoff}), FFT {self.backend.describe()}"
+            + (f"; particles read the field in {self.config.numerics.field_storage}"
+               if self.config.numerics.field_storage != "float64" else ""),
             f"  run        {self.total_steps} steps to t = {self.total_steps * f.dt:g} s; "
             f"CFL warn {self.cfl_warn:.3g}, abort {self.cfl_abort:.3g}",
         ]

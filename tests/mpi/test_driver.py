@@ -95,6 +95,37 @@ def test_a_checkpoint_of_n_ranks_resumes_on_m(serial_run, tmp_path, first, then)
     assert_same_output(serial_run, out)
 
 
+def largest_difference(a: Path, b: Path, name: str) -> float:
+    """The largest difference between two runs' ``name`` files, each variable's relative to its largest value."""
+    worst = 0.0
+    with xr.open_dataset(a / name, engine="h5netcdf") as x, xr.open_dataset(b / name, engine="h5netcdf") as y:
+        for v in x.data_vars:
+            p, q = np.asarray(x[v], float), np.asarray(y[v], float)
+            ok = np.isfinite(p) & np.isfinite(q)
+            scale = np.abs(p[ok]).max() if ok.any() else 0.0
+            if scale > 0:
+                worst = max(worst, float(np.abs(p[ok] - q[ok]).max() / scale))
+    return worst
+
+
+@needs_mpi
+def test_a_float32_field_on_ranks_writes_the_files_of_one(serial_run, tmp_path):
+    """``numerics.field_storage = 'float32'``: 2 ranks write the files of one process. Against the float64
+    run the fluid is the same to the last bit (one-way clouds) and every particle file differs, by the
+    field's rounding (2^-24 = 6e-8 relative) grown over 24 steps: below 1e-5 of each variable's largest
+    value (measured: 3e-7)."""
+    single = ("--set", "numerics.field_storage=float32")
+    stocoll_run(tmp_path / "one", 1, *single)
+    stocoll_run(tmp_path / "two", 2, *single)
+    assert_same_output(tmp_path / "one", tmp_path / "two")
+    assert "particles read the field in float32" in (tmp_path / "one" / "log.txt").read_text()
+    assert largest_difference(serial_run, tmp_path / "one", "statistics.nc") == 0.0
+    particle_files = sorted(p.name for p in serial_run.glob("particles_*.nc"))
+    assert len(particle_files) == 3
+    for name in particle_files:
+        assert 0.0 < largest_difference(serial_run, tmp_path / "one", name) < 1e-5, name
+
+
 @needs_mpi
 def test_the_smoke_preset_with_dps_on_ranks(tmp_path):
     """The smoke preset: heavy particles, tracers, a DPS cloud and an SOP-GFA cloud; 2 ranks write the files

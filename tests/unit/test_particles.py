@@ -394,3 +394,41 @@ def test_chunk_passes_are_the_one_particle_sub_step(scheme, integrator):
     for got, want in zip((x, v, uf), expected[:3]):
         np.testing.assert_array_equal(got, want)
     np.testing.assert_array_equal(impulse, expected[3])
+
+
+@pytest.mark.parametrize("scheme", [K.TRILINEAR, K.TRICUBIC])
+def test_a_float32_field_is_read_as_the_float64_field_of_its_values(scheme):
+    """``numerics.field_storage = 'float32'``: ``point_major`` rounds each component to nearest once, and the
+    interpolation and the push read the float32 points widened exactly, so their results are, bit for bit,
+    those of the float64 field holding the rounded values; they differ from the unrounded field's by the
+    rounding alone (below 2^-24 of the field's largest value times the stencil's sum of |weights|)."""
+    n, count, substeps, dt = 12, K.CHUNK + 3, 3, 2e-4
+    rng = np.random.default_rng(5)
+    u = 0.3 * rng.standard_normal((3, n, n, n))
+    single = K.point_major(u, dtype=np.float32)
+    assert single.dtype == np.float32 and single.shape == (n, n, n, 4) and single.flags.c_contiguous
+    np.testing.assert_array_equal(single[..., :3], np.moveaxis(u, 0, -1).astype(np.float32))
+    rounded = K.point_major(single[..., :3].astype(np.float64).transpose(3, 0, 1, 2))
+    frame = K.whole_frame(n)
+    x = rng.random((3, count)) * L
+    v = 0.2 * rng.standard_normal((3, count))
+    inv_tau, re_coef = rng.uniform(50.0, 500.0, count), rng.uniform(0.0, 40.0, count)
+    states = []
+    for field in (single, rounded, K.point_major(u)):
+        xs, vs, uf = x.copy(), v.copy(), np.empty_like(x)
+        K.interpolate(field, frame, xs, n / L, scheme, uf)
+        first = uf.copy()
+        K.advance(xs, vs, uf, field, frame, n / L, L, inv_tau, re_coef, dt, substeps, scheme, K.SCHILLER_NAUMANN,
+                  K.VERLET, K.NO_GRAVITY, K.NO_IMPULSE)
+        states.append((first, xs, vs, uf))
+    for got, want in zip(states[0], states[1]):
+        np.testing.assert_array_equal(got, want)
+    weights = 1.0 if scheme == K.TRILINEAR else (1.25 ** 3)  # max sum |w| of the 1-D cubic stencil: 1.25
+    bound = 2.0 ** -24 * np.abs(u).max() * weights
+    err = np.abs(states[0][0] - states[2][0]).max()
+    assert 0.0 < err <= bound
+
+
+def test_point_major_refuses_other_precisions():
+    with pytest.raises(ValueError, match="dtype = float16; allowed: float64, float32"):
+        K.point_major(np.zeros((3, 4, 4, 4)), dtype=np.float16)

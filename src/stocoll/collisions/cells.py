@@ -13,7 +13,19 @@ from numba import njit, prange
 
 from ..particles.kernels import _local
 
-__all__ = ["cell_keys", "cell_lists", "crowded_runs", "places_of", "resort_by_cell"]
+__all__ = ["cell_keys", "cell_lists", "crowded_runs", "places_of", "rank_cells", "resort_by_cell"]
+
+
+def rank_cells(domain, n: int, subcells: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """``(shape, frame)`` of the lists' cells over this rank's block, ``subcells`` per grid cell and side:
+    ``shape`` (3,) int64 the cells along each axis, ``frame`` (4,) int64 ``(n s, origins s)`` as
+    :func:`cell_lists` reads it. ``domain`` the particles' domain; ``None`` or one rank: the whole grid of
+    ``n`` cells per side."""
+    if domain is not None and domain.ranks > 1:
+        shape, frame = domain.cell_frame(0)
+    else:
+        shape, frame = (n,) * 3, np.array([n, 0, 0, 0], dtype=np.int64)
+    return subcells * np.asarray(shape, dtype=np.int64), subcells * frame
 
 
 @njit(cache=True, inline="always")

@@ -60,6 +60,7 @@ import math
 import numpy as np
 
 from ..particles.domain import MARGIN, GhostLayerError
+from .cells import rank_cells
 from .estimates import ModelStatistics
 from .frequency import collision_probability, gfa_frequency
 from .model import COLLISION_MODELS
@@ -275,12 +276,7 @@ class AccelerationCSOP(StochasticCollisions):
         of a fluid step) blended into the running averages."""
         bu, ba, _ = state_coefficients(self.state_estimates.moments)
         r = cloud.v - bu * uf - ba * rate
-        domain = ctx.domain
-        if domain is not None and domain.ranks > 1:
-            shape, frame = domain.cell_frame(0)
-        else:
-            shape, frame = (self.n,) * 3, np.array([self.n, 0, 0, 0], dtype=np.int64)
-        shape = np.asarray(shape, dtype=np.int64)
+        shape, frame = rank_cells(ctx.domain, self.n)
         starts, order = self._lists
         cells = int(np.prod(shape))
         if starts.size != cells + 1:

@@ -58,7 +58,7 @@ from numba import njit, prange
 
 from ..particles.kernels import CHUNK
 from ..philox import counter, philox4x32, uniform
-from .cells import cell_lists
+from .cells import cell_lists, rank_cells
 from .model import COLLISION_MODELS, CollisionRecords
 from .partner import impact_normal
 from .real import RealPartnerCollisions
@@ -234,13 +234,7 @@ class PairCollisions(RealPartnerCollisions):
         """Lists of the rank's collision cells of the particles ``x``, ``ids`` ((3, m), (m,)), of which
         ``expected`` are in the rank's block (all of them at the start of a fluid step; after a push, those
         still in it and the guests :meth:`_guests` brought)."""
-        s = self.subcells
-        if domain is not None and domain.ranks > 1:
-            shape, frame = domain.cell_frame(0)
-        else:
-            shape, frame = (self.n,) * 3, np.array([self.n, 0, 0, 0], dtype=np.int64)
-        frame = s * frame  # the grid's frame in subcells: n s per side, offsets s times the cells'
-        shape = s * np.array(shape, dtype=np.int64)
+        shape, frame = rank_cells(domain, self.n, self.subcells)
         cells = int(np.prod(shape))
         if self.starts is None or self.starts.size != cells + 1:
             self.starts = np.zeros(cells + 1, dtype=np.int64)

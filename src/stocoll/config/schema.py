@@ -184,6 +184,10 @@ class NumericsConfig(Section):
     cfl_abort: float | None = _field(None, "-", "stop when the CFL number exceeds this (default: 2 x cfl_warn)",
                                      gt=0)
     kernels: str = _field("numba", "-", "kernel backend of the particle side (stocoll.kernels.KERNEL_BACKENDS)")
+    field_storage: Literal["float64", "float32"] = _field(
+        "float64", "-", "precision in which the fluid velocity the particles interpolate is stored once per step: "
+        "'float32' rounds each grid value once (relative 6e-8) and halves the stencil's memory; the "
+        "interpolation's arithmetic and the particles' state stay float64")
     flow_timescales: FlowTimescalesConfig = Field(default_factory=FlowTimescalesConfig)
 
     _names = _registered(("scheme", SCHEMES), ("kernels", KERNEL_BACKENDS))

@@ -54,6 +54,7 @@ class StepContext:
     kernels: Any
     frame: np.ndarray | None = None
     domain: Any = None
+    field_dtype: Any = np.float64
 
     def __post_init__(self):
         if self.frame is None:
@@ -61,9 +62,9 @@ class StepContext:
 
     @cached_property
     def points(self) -> np.ndarray:
-        """``velocity`` point-major, (N, N, N, 4) (the kernel backend's ``point_major``): the field the
-        interpolations read; made once per step, on first use."""
-        return self.kernels.point_major(self.velocity)
+        """``velocity`` point-major, (N, N, N, 4) of ``field_dtype`` (the kernel backend's ``point_major``):
+        the field the interpolations read; made once per step, on first use."""
+        return self.kernels.point_major(self.velocity, dtype=self.field_dtype)
 
     @property
     def grid_points(self) -> int:
@@ -287,12 +288,15 @@ class ParticleCloud:
         """``tau_St`` for ``f_D = 1`` [s] (0 for tracers); of a polydisperse cloud, the largest class's."""
         return 0.0 if self.mover.tracer else stokes_time(self.density, self.diameter, viscosity)
 
-    def initialize(self, velocity: np.ndarray, inv_dx: float, kernels=numba_kernels, frame=None) -> None:
+    def initialize(self, velocity: np.ndarray, inv_dx: float, kernels=numba_kernels, frame=None,
+                   field_dtype=np.float64) -> None:
         """Fluid velocity seen at the positions; velocity the fluid's (``initial_velocity = 'fluid'``, always
         for tracers) or ``'zero'``; the collision model's start (its on-line estimates). ``frame``: the grid
-        points ``velocity`` holds (default: the whole field)."""
+        points ``velocity`` holds (default: the whole field); ``field_dtype`` the precision it is read in
+        (:attr:`StepContext.points`)."""
         frame = numba_kernels.whole_frame(velocity.shape[1]) if frame is None else frame
-        kernels.interpolate(kernels.point_major(velocity), frame, self.x, inv_dx, self.mover.codes[0], self.uf)
+        kernels.interpolate(kernels.point_major(velocity, dtype=field_dtype), frame, self.x, inv_dx,
+                            self.mover.codes[0], self.uf)
         self.v[...] = self.uf if (self.initial_velocity == "fluid" or self.mover.tracer) else 0.0
         self.collisions.initialize(self, kernels)
 

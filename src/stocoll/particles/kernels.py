@@ -52,11 +52,15 @@ def _cell(x, inv_dx, n):
     return i, t
 
 
-def point_major(u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+def point_major(u: np.ndarray, out: np.ndarray | None = None, dtype=np.float64) -> np.ndarray:
     """The grid velocity ``u`` (3, m0, m1, m2) [m/s] as the interpolations read it: (m0, m1, m2,
-    ``POINT_WIDTH``), C order, the three components and a zero (into ``out`` when given, of that shape)."""
+    ``POINT_WIDTH``), C order, the three components and a zero (into ``out`` when given, of that shape;
+    else a new array of ``dtype``, float64 or float32: each component rounded to nearest once, the
+    interpolations' arithmetic float64 either way)."""
     if out is None:
-        out = np.empty(u.shape[1:] + (POINT_WIDTH,))
+        if np.dtype(dtype) not in (np.dtype(np.float64), np.dtype(np.float32)):
+            raise ValueError(f"point_major: dtype = {np.dtype(dtype)}; allowed: float64, float32")
+        out = np.empty(u.shape[1:] + (POINT_WIDTH,), dtype=dtype)
     _point_major(u, out)
     return out
 

@@ -38,6 +38,8 @@ from .domain import WholeDomain
 
 #: names the phase's checkpoint uses beside the clouds' (a cloud may not take them)
 RESERVED_NAMES = frozenset({"seconds", "contact_seconds", "last_sample_step"})
+#: ``numerics.field_storage``: the precision of the field the interpolations read
+FIELD_STORAGES = {"float64": np.float64, "float32": np.float32}
 
 
 def check_cloud_names(names) -> None:
@@ -74,10 +76,12 @@ class ParticlePhase:
     domain : WholeDomain or BlockDomain
         Which particles this rank owns (:mod:`stocoll.particles.domain`); on MPI ranks each cloud keeps
         its share of the particles it was built with, and particles migrate after every step.
+    field_storage : {"float64", "float32"}
+        Precision of the field the interpolations read (``numerics.field_storage``).
     """
 
     def __init__(self, clouds, *, length: float, grid_points: int, dt: float, substeps: int, sort_every: int,
-                 kernels, domain=None):
+                 kernels, domain=None, field_storage: str = "float64"):
         self.clouds: list[ParticleCloud] = list(clouds)
         check_cloud_names(c.name for c in self.clouds)
         for c in self.clouds:
@@ -90,6 +94,9 @@ class ParticlePhase:
         self.substeps = substeps
         self.sort_every = sort_every
         self.kernels = kernels
+        if field_storage not in FIELD_STORAGES:
+            raise ValueError(f"field_storage = {field_storage!r}; allowed: {', '.join(map(repr, FIELD_STORAGES))}")
+        self.field_dtype = FIELD_STORAGES[field_storage]
         self.domain = domain if domain is not None else WholeDomain()
         if self.domain.ranks > 1:
             for c in self.clouds:
@@ -140,7 +147,7 @@ class ParticlePhase:
         """Fluid velocity seen at the initial positions; initial velocities; the collision models' start."""
         u, frame = self.domain.field(velocity)
         for cloud in self.clouds:
-            cloud.initialize(u, self.inv_dx, self.kernels, frame)
+            cloud.initialize(u, self.inv_dx, self.kernels, frame, self.field_dtype)
 
     def set_flow(self, lagrangian_time: float, taylor_time: float) -> None:
         """The fluid's time scales [s] for the collision models that use them."""
@@ -158,7 +165,8 @@ class ParticlePhase:
         """
         u, frame = self.domain.field(velocity)
         ctx = StepContext(u, self.inv_dx, self.length, self.dt / self.substeps, self.substeps, step,
-                          step * self.dt, self.kernels, frame, self.domain if self.domain.ranks > 1 else None)
+                          step * self.dt, self.kernels, frame, self.domain if self.domain.ranks > 1 else None,
+                          self.field_dtype)
         coupled = [c for c in self.clouds if c.two_way]
         if coupled:
             if self._spread is None or self._spread.shape != u.shape:
