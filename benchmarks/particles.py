@@ -7,8 +7,9 @@ paper's energy (q_f^2 = 0.135 m^2/s^2); particles are the paper's case I
 (d_p = 656 um, rho_p = 25 kg/m^3), 10 sub-steps of dt_f / 10 per call, as
 in one fluid step. Prints, per interpolation and integrator, the rate for
 particles sorted by grid cell (as the simulation keeps them) and unsorted,
-the cost of one re-sort, memory per particle, the sorted rate with the field
-stored as float32 (``numerics.field_storage``) beside float64's, and with
+the cost of one re-sort, memory per particle, the speed-up of the sorted push
+with the field stored as float32 (``numerics.field_storage``; the float64
+push's time over the float32 one's, in pairs timed back to back), and with
 ``--scaling`` the cost per particle from 50 000 to 2 000 000 particles.
 Machine details first.
 """
@@ -16,6 +17,7 @@ Machine details first.
 from __future__ import annotations
 
 import argparse
+import time
 
 import numba
 import numpy as np
@@ -75,6 +77,31 @@ def rate(cloud, u, scheme: int, integrator: int, substeps=10, dtype=np.float64) 
     return cloud.count * substeps / t
 
 
+def float32_speedup(cloud, u, scheme: int, integrator: int, substeps=10, pairs=9) -> tuple[float, float, float]:
+    """``(median, lowest, highest)`` of the float64 push's time over the float32 field's, each of ``pairs``
+    pairs timed one right after the other (alternating which goes first), so that the machine's drifts,
+    which move the rates of separate runs by tens of per cent here, cancel in each ratio."""
+    n = u.shape[1]
+    fields = {np.float64: K.point_major(u), np.float32: K.point_major(u, dtype=np.float32)}
+    x0, v0, f0 = cloud.x.copy(), cloud.v.copy(), cloud.uf.copy()
+
+    def timed(up) -> float:
+        cloud.x[...], cloud.v[...], cloud.uf[...] = x0, v0, f0
+        t0 = time.perf_counter()
+        K.advance(cloud.x, cloud.v, cloud.uf, up, K.whole_frame(n), n / L, L, cloud.inv_tau_stokes, cloud.re_coef,
+                  DT, substeps, scheme, K.SCHILLER_NAUMANN, integrator, K.NO_GRAVITY, K.NO_IMPULSE)
+        return time.perf_counter() - t0
+
+    for up in fields.values():
+        timed(up)  # compiled and warm
+    ratios = []
+    for k in range(pairs):
+        order = (np.float64, np.float32) if k % 2 == 0 else (np.float32, np.float64)
+        t = {dt: timed(fields[dt]) for dt in order}
+        ratios.append(t[np.float64] / t[np.float32])
+    return float(np.median(ratios)), float(min(ratios)), float(max(ratios))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--count", type=int, default=625_000)
@@ -100,10 +127,10 @@ def main(argv=None):
     for iname, interp in INTERPOLATIONS.items():
         for gname, integ in INTEGRATORS.items():
             r = rate(cloud, u, interp.code, integ.code)
-            r32 = rate(cloud, u, interp.code, integ.code, dtype=np.float32)
+            med, lo, hi = float32_speedup(cloud, u, interp.code, integ.code)
             print(f"  {iname:9s} {gname:11s} sorted {r / 1e6:6.1f} M sub-steps/s ({r / roof:5.1%} of the roofline)"
                   f"   unsorted {unsorted[(iname, gname)] / 1e6:6.1f} M/s"
-                  f"   float32 field, sorted {r32 / 1e6:6.1f} M/s ({r32 / r:.3f} x float64's)")
+                  f"   float32 field, sorted: x{med:.3f} (x{lo:.2f}-x{hi:.2f} over 9 alternated pairs)")
     print(f"  re-sort by cell: {t_sort * 1e3:.1f} ms ({t_sort / (cloud.count * 10) * 1e9:.2f} ns per particle "
           f"sub-step if done every fluid step)")
     if args.scaling:
@@ -115,9 +142,8 @@ def main(argv=None):
             c.sort_by_cell(args.grid, L)
             r1 = rate(c, u, K.TRILINEAR, K.VERLET)
             r3 = rate(c, u, K.TRICUBIC, K.VERLET)
-            r3s = rate(c, u, K.TRICUBIC, K.VERLET, dtype=np.float32)
-            print(f"  {count:9d}: {1e9 / r1:6.2f} ns   {1e9 / r3:6.2f} ns   (tricubic, float32 field "
-                  f"{1e9 / r3s:6.2f} ns)")
+            med, _, _ = float32_speedup(c, u, K.TRICUBIC, K.VERLET)
+            print(f"  {count:9d}: {1e9 / r1:6.2f} ns   {1e9 / r3:6.2f} ns   (tricubic, float32 field x{med:.3f})")
 
 
 if __name__ == "__main__":

@@ -640,8 +640,7 @@ def _wall_section(run: dict) -> list[str]:
     apart = sorted(k for k in run["walls"] if (sp := split_name(k)) and sp[1] != REFERENCE
                    and owners.get(f"{sp[0]}-{REFERENCE}") not in (None, owners.get(k)))
     if apart:
-        md += [f"`cost / DPS` of {', '.join(f'`{k}`' for k in apart)} is against the DPS cloud of another run of "
-               "the same flow on the same machine: the two were not timed together.", ""]
+        md += _apart_costs(run, apart, owners)
     md += ["| cloud | wall [s] | of which DPS collisions [s] |", "|---|---|---|"]
     md += [f"| {k} | {v:.1f} | {_fmt(run['contacts'].get(k, math.nan))} |" for k, v in run["walls"].items()
            if v is not None]
@@ -649,6 +648,37 @@ def _wall_section(run: dict) -> list[str]:
                  "fluid seen at the moved particles; the DPS push alone is the cloud's wall time less this. A "
                  "stochastic cloud's collisions run inside its push (one fused kernel), so its wall time is push "
                  "and collisions together.", ""]
+
+
+def _apart_costs(run: dict, apart: list[str], owners: dict) -> list[str]:
+    """What the ``cost / DPS`` of clouds timed in another run than their DPS cloud compares: the same machine
+    (by the runs' ``run.json`` processor), or another one, with the tracers' wall time in both runs as a
+    gauge of the machines' difference."""
+    by_dir = {p["dir"]: p for p in run["parts"]}
+
+    def processor(d) -> str:
+        return str(by_dir[d]["machine"].get("processor", "?")) if d in by_dir else "?"
+
+    def tracers(d) -> float:
+        a = by_dir[d]["summary"].get("particles", {}).get("tracers", {}) if d in by_dir else {}
+        return a.get("wall_seconds") or math.nan
+
+    same = [k for k in apart if processor(owners[k]) == processor(owners[f"{split_name(k)[0]}-{REFERENCE}"])]
+    md = []
+    if same:
+        md += [f"`cost / DPS` of {', '.join(f'`{k}`' for k in same)} is against the DPS cloud of another run of "
+               "the same flow on the same processor: the two were not timed together.", ""]
+    groups: dict[tuple, list[str]] = {}
+    for k in apart:
+        if k not in same:
+            groups.setdefault((owners[k], owners[f"{split_name(k)[0]}-{REFERENCE}"]), []).append(k)
+    for (own, ref), names in groups.items():
+        md += [f"`cost / DPS` of {', '.join(f'`{k}`' for k in names)} is against the DPS cloud of a run on another "
+               f"machine (`{processor(own)}`, the DPS cloud's `{processor(ref)}`), so it holds the machines' "
+               f"difference too: the tracers, the same cloud in every run, took {tracers(own):.1f} s in `{own}` "
+               f"and {tracers(ref):.1f} s in `{ref}`. The benchmarks of `docs/performance.md` give the costs "
+               "measured side by side.", ""]
+    return md
 
 
 def _provenance(run: dict) -> list[str]:
