@@ -60,17 +60,23 @@ def field(n: int, length: float = L) -> np.ndarray:
     return np.ascontiguousarray(u)
 
 
-def rate(cloud, u, scheme: int, integrator: int, substeps=10, dtype=np.float64) -> float:
+def push(cloud, up, scheme: int, integrator: int, substeps: int) -> None:
+    """``substeps`` sub-steps of the cloud's particles on the point-major field ``up``, Schiller–Naumann drag."""
+    n = up.shape[0]
+    K.advance(cloud.x, cloud.v, cloud.uf, up, K.whole_frame(n), n / L, L, cloud.inv_tau_stokes, cloud.re_coef, DT,
+              substeps, scheme, K.SCHILLER_NAUMANN, integrator, K.NO_GRAVITY, K.NO_IMPULSE)
+
+
+def rate(cloud, u, scheme: int, integrator: int, substeps=10) -> float:
     n = u.shape[1]
-    up = K.point_major(u, dtype=dtype)
+    up = K.point_major(u)
     K.interpolate(up, K.whole_frame(n), cloud.x, n / L, scheme, cloud.uf)
     cloud.v[...] = cloud.uf
     x0, v0, f0 = cloud.x.copy(), cloud.v.copy(), cloud.uf.copy()
 
     def call():
         cloud.x[...], cloud.v[...], cloud.uf[...] = x0, v0, f0
-        K.advance(cloud.x, cloud.v, cloud.uf, up, K.whole_frame(n), n / L, L, cloud.inv_tau_stokes, cloud.re_coef, DT, substeps,
-                  scheme, K.SCHILLER_NAUMANN, integrator, K.NO_GRAVITY, K.NO_IMPULSE)
+        push(cloud, up, scheme, integrator, substeps)
 
     t_copy = best_time(lambda: (np.copyto(cloud.x, x0), np.copyto(cloud.v, v0), np.copyto(cloud.uf, f0)))
     t = best_time(call) - t_copy
@@ -81,15 +87,13 @@ def float32_speedup(cloud, u, scheme: int, integrator: int, substeps=10, pairs=9
     """``(median, lowest, highest)`` of the float64 push's time over the float32 field's, each of ``pairs``
     pairs timed one right after the other (alternating which goes first), so that the machine's drifts,
     which move the rates of separate runs by tens of per cent here, cancel in each ratio."""
-    n = u.shape[1]
     fields = {np.float64: K.point_major(u), np.float32: K.point_major(u, dtype=np.float32)}
     x0, v0, f0 = cloud.x.copy(), cloud.v.copy(), cloud.uf.copy()
 
     def timed(up) -> float:
         cloud.x[...], cloud.v[...], cloud.uf[...] = x0, v0, f0
         t0 = time.perf_counter()
-        K.advance(cloud.x, cloud.v, cloud.uf, up, K.whole_frame(n), n / L, L, cloud.inv_tau_stokes, cloud.re_coef,
-                  DT, substeps, scheme, K.SCHILLER_NAUMANN, integrator, K.NO_GRAVITY, K.NO_IMPULSE)
+        push(cloud, up, scheme, integrator, substeps)
         return time.perf_counter() - t0
 
     for up in fields.values():
