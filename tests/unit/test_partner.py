@@ -176,7 +176,7 @@ def lfa_collisions_against_own_bound(r_fp, r_pp, rate, counts=None, largest=None
     ``1 - exp(-rate n_p |w|)`` of the partner every particle would draw (Eq. 36): ``n_p`` = 1 (global) or,
     with block ``counts`` (64^3, int32) on a box of side 0.1, ``max(count - 1, 0)`` of the particle's cell
     (weight 1, block volume 1). ``largest`` is the kernel's screen, ``density[4]``."""
-    from stocoll.collisions.stochastic import RECORD_FIELDS, collide_lfa
+    from stocoll.collisions.stochastic import DRAW_ROWS, RECORD_FIELDS, collide_lfa
     from stocoll.particles.kernels import whole_frame
     from stocoll.philox import counter, philox_blocks
 
@@ -203,7 +203,7 @@ def lfa_collisions_against_own_bound(r_fp, r_pp, rate, counts=None, largest=None
     count = np.zeros(chunks, dtype=np.int64)
     after = v.copy()
     collide_lfa(x, after, f, ids, 0.1, coefs, 1, np.zeros(n, dtype=np.int64), np.zeros((1, 1, 6)), np.zeros(1), 1.0,
-                key, step, 0, (ZIG_K, ZIG_W, ZIG_F), records, count, capacity, np.empty((chunks, 2, 256)), 640.0, 64,
+                key, step, 0, (ZIG_K, ZIG_W, ZIG_F), records, count, capacity, np.empty((chunks, DRAW_ROWS, 256)), 640.0, 64,
                 (rate, 1.0, 1.0, 1.0, largest), counts, whole_frame(64))
     changed = np.any(after != v, axis=0)
     return changed, collides, int(count.sum())
