@@ -399,21 +399,37 @@ def _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, densi
 
 
 @njit(cache=True, inline="always")
+def _xi_bound(work, i, kn):
+    """The bound on ``|xi|`` of the partner's normals whose words are ``work[2:5, i]``
+    (:func:`~stocoll.philox.first_uniforms_and_words`): :data:`_XI_FAST_BOUND` where all three come from the
+    ziggurat's fast path (:func:`~stocoll.philox.on_fast_path`), :data:`_XI_BOUND` otherwise."""
+    # the words are below 2^32, so a signed conversion is exact (and cheaper than an unsigned one)
+    fast = (on_fast_path(np.int64(work[2, i]), kn) & on_fast_path(np.int64(work[3, i]), kn)
+            & on_fast_path(np.int64(work[4, i]), kn))
+    return _XI_FAST_BOUND if fast else _XI_BOUND
+
+
+@njit(cache=True, inline="always")
 def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, draw, pid, step, s, coefs, est_side, length, half, k0,
-                   k1, zig, records, o, record, inv_dx, n, density, counts, count_frame, local):
+                   k1, zig, records, o, record, inv_dx, n, density, counts, count_frame, xi_bound):
     """One LFA try of one particle after its push in sub-step ``s``: partner ``a v + b' m + c' xi`` (``m =
     given``, three floats: the fluid velocity seen ``f`` for SOP and CSOP, Eqs. 15, 30; ``zig`` the ziggurat's
     tables), accepted with ``1 - exp(-g0 pi d^2 dt n_p |w|)`` (Eqs. 36, 46), ``n_p`` as
-    :func:`_lfa_threshold` says; ``density`` as :func:`advance_lfa` says.
+    :func:`_lfa_threshold` says (local where ``counts`` is not empty); ``density`` as :func:`advance_lfa`
+    says.
 
     The acceptance ``draw`` (word 3 of the particle's first block, :data:`LFA_WORD`) comes first: a draw
-    at or above the bound of :func:`_lfa_threshold` rejects whatever the normals would be, and neither
+    at or above the bound of :func:`_lfa_threshold` (with ``xi_bound``, :func:`_xi_bound`) rejects
+    whatever the normals would be, and neither
     they nor the rest of the block are drawn: the same collisions, to the last bit, as drawing the
     partner for every particle. Returns the new velocity and whether it collided."""
     m0, m1, m2 = given
     kn, wn, fn = zig
+    # local from the counts, not an argument: CPython passes more than 30 arguments as one tuple, which
+    # Numba's inlining refuses
+    local = counts.shape[1] > 0
     e, per_speed, threshold = _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, density, inv_dx, n,
-                                             counts, count_frame, local, _XI_BOUND)
+                                             counts, count_frame, local, xi_bound)
     if draw >= threshold:
         return v0, v1, v2, False
     c0, c1, c2, c3 = counter(pid, step, s, 0)
@@ -465,29 +481,28 @@ def _lfa_chunk(x, v, uf, ids, rate, rated, bu, ba, lo, hi, work, step, s, coefs,
     The second pass is a screen. It takes the largest ``n_p`` of the counts (``density[4]``) for every
     particle, so it reads no counts, and a bound of the partner's normals from their words: three times
     smaller where all three come from the ziggurat's fast path (:func:`~stocoll.philox.on_fast_path`), as
-    92 % do. :func:`_lfa_collision` then tries each
-    particle below the screen against its own ``n_p`` and the partner it draws. Products of positive
-    numbers round monotonically, so the screen is never below a particle's probability of collision: the
-    same particles collide as when every particle draws its partner."""
+    92 % do. :func:`_lfa_collision` then tries each particle below the screen against its own ``n_p``
+    with the same bound of its normals, and the few below that against the partner it draws. Products of
+    positive numbers round monotonically, so neither bound is below a particle's probability of
+    collision: the same particles collide as when every particle draws its partner."""
     first_uniforms_and_words(ids, step, s, k0, k1, lo, hi, work, 0)
     screen = (density[0], density[4], density[2], density[3], density[4])
     kn = zig[0]
     for p in range(lo, hi):
         f0, f1, f2 = uf[0, p], uf[1, p], uf[2, p]
-        fast = (on_fast_path(np.uint64(work[2, p - lo]), kn) and on_fast_path(np.uint64(work[3, p - lo]), kn)
-                and on_fast_path(np.uint64(work[4, p - lo]), kn))
+        xi_bound = _xi_bound(work, p - lo, kn)
         work[1, p - lo] = _lfa_threshold(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
                                          _given(f0, f1, f2, rate, bu, ba, p, rated), coefs, est_side, length,
-                                         screen, inv_dx, n, counts, count_frame, False,
-                                         _XI_FAST_BOUND if fast else _XI_BOUND)[2]
+                                         screen, inv_dx, n, counts, count_frame, False, xi_bound)[2]
     for p in range(lo, hi):
         if work[0, p - lo] >= work[1, p - lo]:
             continue
         f0, f1, f2 = uf[0, p], uf[1, p], uf[2, p]
+        xi_bound = _xi_bound(work, p - lo, kn)
         v0, v1, v2, hit = _lfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], f0, f1, f2,
                                          _given(f0, f1, f2, rate, bu, ba, p, rated), work[0, p - lo], ids[p],
                                          step, s, coefs, est_side, length, half, k0, k1, zig, records, base + m,
-                                         m < capacity, inv_dx, n, density, counts, count_frame, local)
+                                         m < capacity, inv_dx, n, density, counts, count_frame, xi_bound)
         m = _kept(v, p, v0, v1, v2, hit, m)
     return m
 
