@@ -128,8 +128,8 @@ FAST_NORMAL_BOUND = float(np.max(ZIG_K.astype(np.float64) * ZIG_W))
 
 @njit(**_INL)
 def on_fast_path(word, kn):
-    """Whether :func:`normal` returns ``word``'s normal from its fast path, so that ``|z| <=``
-    :data:`FAST_NORMAL_BOUND` (the same test as there, without a branch)."""
+    """Whether :func:`normal` returns ``word``'s normal from its fast path, so that ``|z| <=
+    FAST_NORMAL_BOUND`` (the same test as there, without a branch)."""
     hz = np.int64(np.int32(np.uint32(word)))
     return abs(hz) < kn[hz & 127]
 
