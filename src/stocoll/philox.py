@@ -28,8 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["philox4x32", "philox_blocks", "uniform", "first_uniforms", "first_uniforms_and_words", "normal",
-           "normals", "on_fast_path"]
+__all__ = ["philox4x32", "philox_blocks", "uniform", "first_uniforms", "normal", "normals"]
 
 _INL = dict(cache=True, inline="always")
 
@@ -118,34 +117,6 @@ _ZIG_R = 3.442619855899
 #: the largest ``|z|`` :func:`normal` can return: the tail's ``R - ln(u) / R`` at the smallest uniform,
 #: ``u = 2^-33`` (every other case returns less than ``R``); about 10.09
 NORMAL_BOUND = _ZIG_R - math.log(0.5 * 2.3283064365386963e-10) / _ZIG_R
-
-
-#: the largest ``|z|`` :func:`normal` returns on its fast path (a word with ``|hz| < kn[iz]``, returned as
-#: ``hz wn[iz]``): the largest product ``kn[iz] wn[iz]`` in float64, which rounds monotonically (about 3.44,
-#: the ziggurat's ``R``)
-FAST_NORMAL_BOUND = float(np.max(ZIG_K.astype(np.float64) * ZIG_W))
-
-
-@njit(**_INL)
-def on_fast_path(word, kn):
-    """Whether :func:`normal` returns ``word``'s normal from its fast path, so that ``|z| <=
-    FAST_NORMAL_BOUND`` (the same test as there, without a branch)."""
-    hz = np.int64(np.int32(np.uint32(word)))
-    return abs(hz) < kn[hz & 127]
-
-
-@njit(**_INL)
-def first_uniforms_and_words(ids, step, substep, k0, k1, lo, hi, out, row):
-    """:func:`first_uniforms` of word 3 into ``out[row]``, and words 0, 1, 2 of the same block into ``out[row + 1]``,
-    ``out[row + 2]``, ``out[row + 3]`` (as float64, exactly). One loop without branches or table reads, so the
-    compiler runs it across particles in the vector unit as :func:`first_uniforms`."""
-    for p in range(lo, hi):
-        c0, c1, c2, c3 = counter(ids[p], step, substep, 0)
-        r = philox4x32(c0, c1, c2, c3, k0, k1)
-        out[row, p - lo] = uniform(r[3])
-        out[row + 1, p - lo] = float(r[0])
-        out[row + 2, p - lo] = float(r[1])
-        out[row + 3, p - lo] = float(r[2])
 
 
 @njit(cache=True)

@@ -41,38 +41,3 @@ def test_streams_differ_by_key_and_step_and_are_uncorrelated():
     assert np.array_equal(a, normals(200_000, 5, 7, 3))  # a pure function of key and counter
     for other in (b, c):
         assert abs(np.corrcoef(a, other)[0, 1]) < 4 / np.sqrt(a.size)
-
-
-def test_the_fast_path_bound_holds_for_every_word_on_it_and_the_others_reach_beyond():
-    """``on_fast_path`` is the ziggurat's own fast-path test: over the 128 layers' extreme words (``hz = +-(kn -
-    1)``, the largest on the fast path, and ``+-kn``, the smallest off it) and a million random words, every
-    fast word's normal is within ``FAST_NORMAL_BOUND`` (about the ziggurat's R = 3.44), and the words off
-    it give normals beyond it as the tail should (``|z| > 3.5`` among them); 2.8 % of the words are off it."""
-    from numba import njit
-
-    from stocoll.philox import FAST_NORMAL_BOUND, NORMAL_BOUND, ZIG_F, ZIG_K, ZIG_W, normal, on_fast_path
-
-    @njit(cache=False)
-    def classify(words, kn, wn, fn):
-        z = np.empty(words.size)
-        fast = np.empty(words.size, dtype=np.bool_)
-        for i in range(words.size):
-            fast[i] = on_fast_path(words[i], kn)
-            z[i] = normal(words[i], kn, wn, fn, np.uint64(1), np.uint64(2), np.uint64(3), np.uint64(i), np.uint64(5),
-                          np.uint64(6))
-        return z, fast
-
-    layer = np.arange(128)
-    hz = np.concatenate([s * (ZIG_K + d) for s in (1, -1) for d in (-1, 0)])
-    iz = np.concatenate([layer] * 4)
-    extreme = (hz - (hz & 127)) | iz  # the same magnitude class, low 7 bits set to the layer
-    extreme = extreme[(np.abs(extreme) < 2**31) & (ZIG_K[iz] > 0)]
-    rand = np.random.default_rng(3).integers(0, 2**32, 1_000_000, dtype=np.uint64)
-    words = np.concatenate([extreme.astype(np.int64).astype(np.uint32).astype(np.uint64), rand])
-    z, fast = classify(words, ZIG_K, ZIG_W, ZIG_F)
-    assert 3.44 < FAST_NORMAL_BOUND < 3.4427 < NORMAL_BOUND
-    assert np.all(np.abs(z[fast]) <= FAST_NORMAL_BOUND)
-    # the share of words on the fast path: the layers' mean kn / 2^31 (97.2 %), within 4 standard errors
-    share = np.mean(ZIG_K / 2.0**31)
-    assert abs(fast[-rand.size:].mean() - share) < 4 * np.sqrt(share * (1 - share) / rand.size)
-    assert np.max(np.abs(z[~fast])) > 3.5

@@ -50,8 +50,7 @@ from ..parallel import SerialComm
 from ..particles.kernels import CHUNK, _local, drag_factor, push_chunk, whole_frame
 from ..particles.moments import class_moments, cloud_moments
 from ..particles.motion import volume_fraction
-from ..philox import (FAST_NORMAL_BOUND, NORMAL_BOUND, ZIG_F, ZIG_K, ZIG_W, counter, first_uniforms,
-                      first_uniforms_and_words, normal, on_fast_path, philox4x32, uniform)
+from ..philox import NORMAL_BOUND, ZIG_F, ZIG_K, ZIG_W, counter, first_uniforms, normal, philox4x32, uniform
 from .correlation import RPP_MODELS
 from .estimates import CellStatistics, ModelStatistics
 from .frequency import (
@@ -79,15 +78,10 @@ PAIR_COLUMNS = 6
 _TWO_PI = 2.0 * math.pi
 #: the largest ``|xi|`` of three normals of :func:`stocoll.philox.normal`
 _XI_BOUND = math.sqrt(3.0) * NORMAL_BOUND
-#: the largest ``|xi|`` of three normals all from the ziggurat's fast path (a relative 1e-12 above it, for
-#: the round-off of the product)
-_XI_FAST_BOUND = math.sqrt(3.0) * FAST_NORMAL_BOUND * (1.0 + 1e-12)
 #: the word of a particle's first Philox block of a sub-step that is its acceptance draw: the LFA's (its
 #: other three are the partner's normals) and the GFA's (the next two are the impact point)
-LFA_WORD = 3  # stocoll.philox.first_uniforms_and_words gives word 3 and the normals' words 0, 1, 2
+LFA_WORD = 3
 GFA_WORD = 0
-#: rows of a chunk's work array ``draws``: the acceptance draws, the LFA's bounds, the words of its normals
-DRAW_ROWS = 5
 
 #: the LFA kernel's ``rate`` and ``state_coefs`` of a model whose partner is conditioned on ``u_f``
 NO_RATE = np.zeros((3, 0))
@@ -367,16 +361,15 @@ def _partners_near(c, ci, pairs, weight, inv_block_volume, counts, i, j, k, loca
 
 @njit(cache=True, inline="always")
 def _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, density, inv_dx, n, counts, count_frame,
-                   local, xi_bound):
+                   local):
     """The LFA's bound for one particle after its push: its estimate cell ``e``, its probability of collision
     per unit ``|w|``, ``per_speed = g0 pi d^2 dt n_p`` [s/m], and ``per_speed`` times
-    ``|(1 - a) v - b' m| + |c'| xi_bound``, a bound on its probability of collision
-    ``1 - exp(-g0 pi d^2 dt n_p |w|)`` for any partner's normals with ``|xi| <= xi_bound``
-    (``1 - exp(-x) <= x``): ``sqrt(3) z_max`` (:data:`~stocoll.philox.NORMAL_BOUND`) for any, less where
-    they are known to come from the ziggurat's fast path (:data:`~stocoll.philox.FAST_NORMAL_BOUND`).
+    ``|(1 - a) v - b' m| + |c'| sqrt(3) z_max``
+    (:data:`~stocoll.philox.NORMAL_BOUND`), a bound on its probability of collision
+    ``1 - exp(-g0 pi d^2 dt n_p |w|)`` whatever its partner's normals (``1 - exp(-x) <= x``).
     ``n_p`` local (``counts`` of the 3x3x3 block of grid cells around the particle's, ``n`` cells per side,
     held as ``count_frame`` says) or global; ``density`` and ``given`` as :func:`_lfa_collision` says."""
-    lfa_rate, number_density, weight, inv_block_volume = density[0], density[1], density[2], density[3]
+    lfa_rate, number_density, weight, inv_block_volume = density
     m0, m1, m2 = given
     e = _estimate_cell(x0, x1, x2, est_side, length)
     npl = number_density
@@ -392,44 +385,28 @@ def _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, densi
     d1 = (1.0 - a) * v1 - b * m1
     d2 = (1.0 - a) * v2 - b * m2
     # the last term covers the round-off of w = v - (a v + b' m + c' xi) against d - c' xi
-    bound = (math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) + abs(c) * xi_bound
+    bound = (math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) + abs(c) * _XI_BOUND
              + 1e-9 * (abs(v0) + abs(v1) + abs(v2) + abs(b) * (abs(m0) + abs(m1) + abs(m2))))
     per_speed = lfa_rate * npl
     return e, per_speed, per_speed * bound
 
 
 @njit(cache=True, inline="always")
-def _xi_bound(work, i, kn):
-    """The bound on ``|xi|`` of the partner's normals whose words are ``work[2:5, i]``
-    (:func:`~stocoll.philox.first_uniforms_and_words`): :data:`_XI_FAST_BOUND` where all three come from the
-    ziggurat's fast path (:func:`~stocoll.philox.on_fast_path`), :data:`_XI_BOUND` otherwise."""
-    # the words are below 2^32, so a signed conversion is exact (and cheaper than an unsigned one)
-    fast = (on_fast_path(np.int64(work[2, i]), kn) & on_fast_path(np.int64(work[3, i]), kn)
-            & on_fast_path(np.int64(work[4, i]), kn))
-    return _XI_FAST_BOUND if fast else _XI_BOUND
-
-
-@njit(cache=True, inline="always")
 def _lfa_collision(x0, x1, x2, v0, v1, v2, f0, f1, f2, given, draw, pid, step, s, coefs, est_side, length, half, k0,
-                   k1, zig, records, o, record, inv_dx, n, density, counts, count_frame, xi_bound):
+                   k1, zig, records, o, record, inv_dx, n, density, counts, count_frame, local):
     """One LFA try of one particle after its push in sub-step ``s``: partner ``a v + b' m + c' xi`` (``m =
     given``, three floats: the fluid velocity seen ``f`` for SOP and CSOP, Eqs. 15, 30; ``zig`` the ziggurat's
     tables), accepted with ``1 - exp(-g0 pi d^2 dt n_p |w|)`` (Eqs. 36, 46), ``n_p`` as
-    :func:`_lfa_threshold` says (local where ``counts`` is not empty); ``density`` as :func:`advance_lfa`
-    says.
+    :func:`_lfa_threshold` says; ``density`` as :func:`advance_lfa` says.
 
     The acceptance ``draw`` (word 3 of the particle's first block, :data:`LFA_WORD`) comes first: a draw
-    at or above the bound of :func:`_lfa_threshold` (with ``xi_bound``, :func:`_xi_bound`) rejects
-    whatever the normals would be, and neither
+    at or above the bound of :func:`_lfa_threshold` rejects whatever the normals would be, and neither
     they nor the rest of the block are drawn: the same collisions, to the last bit, as drawing the
     partner for every particle. Returns the new velocity and whether it collided."""
     m0, m1, m2 = given
     kn, wn, fn = zig
-    # local from the counts, not an argument: CPython passes more than 30 arguments as one tuple, which
-    # Numba's inlining refuses
-    local = counts.shape[1] > 0
     e, per_speed, threshold = _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, density, inv_dx, n,
-                                             counts, count_frame, local, xi_bound)
+                                        counts, count_frame, local)
     if draw >= threshold:
         return v0, v1, v2, False
     c0, c1, c2, c3 = counter(pid, step, s, 0)
@@ -471,38 +448,25 @@ def _kept(v, p, v0, v1, v2, hit, m):
 def _lfa_chunk(x, v, uf, ids, rate, rated, bu, ba, lo, hi, work, step, s, coefs, est_side, length, half, k0, k1,
                zig, records, base, m, capacity, inv_dx, n, density, counts, count_frame, local):
     """The LFA tries of the particles ``[lo, hi)`` of one chunk, pushed in sub-step ``s`` (``v`` updated in
-    place), in three passes: their acceptance draws and the words of their partner's normals
-    (:func:`~stocoll.philox.first_uniforms_and_words`, into ``work[0]`` and ``work[2:5]``), their bounds
-    (:func:`_lfa_threshold`, into ``work[1]``), both loops without the rare
+    place), in three passes: their acceptance draws (:func:`~stocoll.philox.first_uniforms`, into
+    ``work[0]``), their bounds (:func:`_lfa_threshold`, into ``work[1]``), both loops without the rare
     collision's code, so they run tight; then :func:`_lfa_collision` for the few whose draw is below
     their bound, in particle order. ``m`` collisions of the chunk so far, recorded from ``base``;
-    returns their number after.
-
-    The second pass is a screen. It takes the largest ``n_p`` of the counts (``density[4]``) for every
-    particle, so it reads no counts, and a bound of the partner's normals from their words: three times
-    smaller where all three come from the ziggurat's fast path (:func:`~stocoll.philox.on_fast_path`), as
-    92 % do. :func:`_lfa_collision` then tries each particle below the screen against its own ``n_p``
-    with the same bound of its normals, and the few below that against the partner it draws. Products of
-    positive numbers round monotonically, so neither bound is below a particle's probability of
-    collision: the same particles collide as when every particle draws its partner."""
-    first_uniforms_and_words(ids, step, s, k0, k1, lo, hi, work, 0)
-    screen = (density[0], density[4], density[2], density[3], density[4])
-    kn = zig[0]
+    returns their number after."""
+    first_uniforms(ids, step, s, LFA_WORD, k0, k1, lo, hi, work, 0)
     for p in range(lo, hi):
         f0, f1, f2 = uf[0, p], uf[1, p], uf[2, p]
-        xi_bound = _xi_bound(work, p - lo, kn)
         work[1, p - lo] = _lfa_threshold(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
                                          _given(f0, f1, f2, rate, bu, ba, p, rated), coefs, est_side, length,
-                                         screen, inv_dx, n, counts, count_frame, False, xi_bound)[2]
+                                         density, inv_dx, n, counts, count_frame, local)[2]
     for p in range(lo, hi):
         if work[0, p - lo] >= work[1, p - lo]:
             continue
         f0, f1, f2 = uf[0, p], uf[1, p], uf[2, p]
-        xi_bound = _xi_bound(work, p - lo, kn)
         v0, v1, v2, hit = _lfa_collision(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p], f0, f1, f2,
                                          _given(f0, f1, f2, rate, bu, ba, p, rated), work[0, p - lo], ids[p],
                                          step, s, coefs, est_side, length, half, k0, k1, zig, records, base + m,
-                                         m < capacity, inv_dx, n, density, counts, count_frame, xi_bound)
+                                         m < capacity, inv_dx, n, density, counts, count_frame, local)
         m = _kept(v, p, v0, v1, v2, hit, m)
     return m
 
@@ -566,10 +530,9 @@ def advance_gfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
     loops do not write through arrays unpacked from a tuple): ``records`` (``RECORD_FIELDS``,
     nchunks * capacity) the first ``capacity`` collisions of each chunk, ``record_count`` (nchunks,) the
     collisions per chunk, and ``sums`` (nchunks, K, 4) the chunk sums of ``v.v, u_f.u_f, v.u_f, 1/tau_p``
-    per size class at the end; ``draws`` (nchunks, :data:`DRAW_ROWS`, CHUNK) a work array for each chunk's
-    acceptance draws (drawn for the whole chunk before its particles are pushed,
-    :func:`~stocoll.philox.first_uniforms`) and, for the LFA, their bounds and the words of the partners'
-    normals (:func:`_lfa_chunk`).
+    per size class at the end; ``draws`` (nchunks, 2, CHUNK) a work array for each chunk's acceptance draws
+    (drawn for the whole chunk before its particles are pushed, :func:`~stocoll.philox.first_uniforms`)
+    and, for the LFA, their bounds (:func:`_lfa_chunk`).
     """
     interpolation, law, integrator = motion
     g0, g1, g2 = gravity[0], gravity[1], gravity[2]
@@ -604,9 +567,7 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
 
     Arguments as :func:`advance_gfa` (``coefs[:, 3]`` unused); the partner is generated for every
     particle and accepted with ``1 - exp(-g0 pi d^2 dt n_p |w|)`` (Eqs. 36, 46).
-    ``density = (g0 pi d^2 dt [m^3], global n_p [1/m^3], weight, 1 / (27 dx^3) [1/m^3], largest n_p
-    [1/m^3])`` (the largest: of the counts for the local ``n_p``, the global one otherwise; the screen of
-    :func:`_lfa_chunk`); if ``counts``
+    ``density = (g0 pi d^2 dt [m^3], global n_p [1/m^3], weight, 1 / (27 dx^3) [1/m^3])``; if ``counts``
     (K, m0, m1, m2) is not empty, the local ``n_p = weight (counts[class, cell] - 1) / (27 dx^3)``
     (``weight`` real particles per computational one; ``counts[k]`` the block counts of size class ``k``
     over the cells ``count_frame`` says, whole or a rank's block with its ghost cells,
@@ -891,7 +852,7 @@ class StochasticCollisions(CollisionModel):
         self.records = np.empty((RECORD_FIELDS, self.nchunks * self.capacity))
         self.record_count = np.zeros(self.nchunks, dtype=np.int64)
         self.sums = np.zeros((self.nchunks, self.classes, 4))
-        self.draws = np.empty((self.nchunks, DRAW_ROWS, CHUNK))
+        self.draws = np.empty((self.nchunks, 2, CHUNK))
 
     # -- inputs -------------------------------------------------------------------------------------
     def initialize(self, cloud, kernels) -> None:
