@@ -171,17 +171,16 @@ def test_the_collision_budget_of_uniformly_chosen_partners(model):
     assert out["collision_source_qfp"] == pytest.approx(dc.mean() * out["collision_frequency"], rel=1e-12)
 
 
-@pytest.mark.parametrize("r_fp,r_pp,rate", [(0.82, 0.7, 0.6), (0.6, 2 * 0.6**2 - 1, 0.6), (0.3, 0.4, 4.0)])
-def test_lfa_collides_exactly_the_particles_whose_draw_is_below_the_probability_of_their_partner(r_fp, r_pp, rate):
-    """The LFA kernel draws the partner only where the acceptance draw is below the bound on its probability;
-    the particles that collide are exactly those whose draw is below ``1 - exp(-g0 pi d^2 dt n_p |w|)`` of the
-    partner every particle would draw (Eq. 36), also with ``c' = 0`` (R_pp on the bound of Eq. 26), where the
-    bound is ``|w|`` itself up to round-off."""
+def lfa_collisions_against_own_bound(r_fp, r_pp, rate, counts=None, largest=None, n=100_000):
+    """The particles the LFA's collision-only kernel changes, and those whose acceptance draw is below
+    ``1 - exp(-rate n_p |w|)`` of the partner every particle would draw (Eq. 36): ``n_p`` = 1 (global) or,
+    with block ``counts`` (64^3, int32) on a box of side 0.1, ``max(count - 1, 0)`` of the particle's cell
+    (weight 1, block volume 1). ``largest`` is the kernel's screen, ``density[4]``."""
     from stocoll.collisions.stochastic import RECORD_FIELDS, collide_lfa
     from stocoll.particles.kernels import whole_frame
     from stocoll.philox import counter, philox_blocks
 
-    n, step, key = 100_000, 7, (np.uint64(11), np.uint64(23))
+    step, key = 7, (np.uint64(11), np.uint64(23))
     v, f = joint_real_and_fluid(r_fp, n, seed=4)
     ids = np.arange(n, dtype=np.int64) * 3 + 5
     a, b, c, _ = partner_coefficients("csop", r_fp, r_pp, SP2, SF2)
@@ -191,17 +190,50 @@ def test_lfa_collides_exactly_the_particles_whose_draw_is_below_the_probability_
     words = philox_blocks(np.array([counter(i, step, 0, 0) for i in ids], dtype=np.uint64), np.array(key))
     draw = (words[:, 3].astype(float) + 0.5) * 2.3283064365386963e-10
     wabs = np.sqrt(np.sum((v - partner) ** 2, axis=0))
-    collides = (draw < -np.expm1(-rate * wabs)) & (wabs > 0)
     x = np.random.default_rng(1).random((3, n)) * 0.1
+    if counts is None:
+        n_p, counts, largest = np.ones(n), np.zeros((1, 0, 0, 0), dtype=np.int32), 1.0
+    else:
+        cell = np.minimum((x * 640.0).astype(np.int64), 63)
+        n_p = np.maximum(counts[0][cell[0], cell[1], cell[2]] - 1.0, 0.0)
+    collides = (draw < -np.expm1(-(rate * n_p) * wabs)) & (wabs > 0)
     capacity = 256
     chunks = (n + 255) // 256
     records = np.empty((RECORD_FIELDS, chunks * capacity))
     count = np.zeros(chunks, dtype=np.int64)
     after = v.copy()
     collide_lfa(x, after, f, ids, 0.1, coefs, 1, np.zeros(n, dtype=np.int64), np.zeros((1, 1, 6)), np.zeros(1), 1.0,
-                key, step, 0, (ZIG_K, ZIG_W, ZIG_F), records, count, capacity, np.empty((chunks, 2, 256)), 640.0, 64, (rate, 1.0, 1.0, 1.0),
-                np.zeros((1, 0, 0, 0), dtype=np.int32), whole_frame(64))
+                key, step, 0, (ZIG_K, ZIG_W, ZIG_F), records, count, capacity, np.empty((chunks, 2, 256)), 640.0, 64,
+                (rate, 1.0, 1.0, 1.0, largest), counts, whole_frame(64))
     changed = np.any(after != v, axis=0)
-    assert collides.sum() > 0.05 * n
-    assert int(count.sum()) == int(collides.sum())
+    return changed, collides, int(count.sum())
+
+
+@pytest.mark.parametrize("r_fp,r_pp,rate", [(0.82, 0.7, 0.6), (0.6, 2 * 0.6**2 - 1, 0.6), (0.3, 0.4, 4.0)])
+def test_lfa_collides_exactly_the_particles_whose_draw_is_below_the_probability_of_their_partner(r_fp, r_pp, rate):
+    """The LFA kernel draws the partner only where the acceptance draw is below the bound on its probability;
+    the particles that collide are exactly those whose draw is below ``1 - exp(-g0 pi d^2 dt n_p |w|)`` of the
+    partner every particle would draw (Eq. 36), also with ``c' = 0`` (R_pp on the bound of Eq. 26), where the
+    bound is ``|w|`` itself up to round-off."""
+    changed, collides, recorded = lfa_collisions_against_own_bound(r_fp, r_pp, rate)
+    assert collides.sum() > 0.05 * len(collides)
+    assert recorded == int(collides.sum())
     assert np.array_equal(changed, collides)
+
+
+@pytest.mark.parametrize("spare", [1.0, 3.0])
+def test_the_lfa_screen_with_the_fullest_block_keeps_each_particle_to_its_own_local_n_p(spare):
+    """With local block counts the kernel screens every particle with the fullest block's ``n_p``
+    (``density[4]``) and tries the survivors against their own: the particles that collide are exactly those
+    whose draw is below the probability with their own cell's ``n_p``, with the screen at the largest ``n_p``
+    or above it. A screen well below it loses collisions (the bound it multiplies is about ten times a
+    typical ``|w|``, so only a screen far below the fullest block's ``n_p`` cuts)."""
+    counts = np.random.default_rng(8).poisson(2.0, (1, 64, 64, 64)).astype(np.int32)
+    counts[0, 10:20, :, :] *= 4  # a dense slab: its particles' n_p is several times the others'
+    largest = max(float(counts[0].max()) - 1.0, 0.0)
+    changed, collides, recorded = lfa_collisions_against_own_bound(0.6, 0.4, 0.15, counts, spare * largest)
+    assert collides.sum() > 0.02 * len(collides)
+    assert recorded == int(collides.sum())
+    assert np.array_equal(changed, collides)
+    low, _, _ = lfa_collisions_against_own_bound(0.6, 0.4, 0.15, counts, 0.02 * largest)
+    assert low.sum() < collides.sum()  # the test sees a screen that cuts

@@ -80,14 +80,19 @@ class LocalFrequency:
         return measured
 
     def kernel_arguments(self, model) -> tuple:
-        """The kernel's own arguments: ``(g0 pi d^2 dt, global n_p, weight, 1 / (27 dx^3))``, the block counts
-        (empty unless the local ``n_p`` is used), their frame (``block_counts``), and the model's
+        """The kernel's own arguments: ``(g0 pi d^2 dt, global n_p, weight, 1 / (27 dx^3), largest n_p)``, the
+        block counts (empty unless the local ``n_p`` is used), their frame (``block_counts``), and the model's
         ``rate_arguments()`` (what its partner is conditioned on besides ``u_f``)."""
         return (*self._density_arguments(model), *model.rate_arguments())
 
     def _density_arguments(self, model) -> tuple:
-        return ((model.g0 * math.pi * model.diameter**2 * model.dtp, model.number_density,
-                 float(model.settings.weight), model.inv_block_volume), model.counts, model.count_frame)
+        weight = float(model.settings.weight)
+        largest = model.number_density
+        if model.counts.shape[1] > 0:
+            # the kernel's local n_p of the fullest block, by the same operations (stochastic._lfa_threshold)
+            largest = weight * max(float(model.counts[0].max()) - 1.0, 0.0) * model.inv_block_volume
+        return ((model.g0 * math.pi * model.diameter**2 * model.dtp, model.number_density, weight,
+                 model.inv_block_volume, largest), model.counts, model.count_frame)
 
     def collision_arguments(self, model) -> tuple:
         """The collision-only kernel's own arguments: the grid's ``N / L`` and ``N``, the number density's

@@ -369,7 +369,7 @@ def _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, densi
     ``1 - exp(-g0 pi d^2 dt n_p |w|)`` whatever its partner's normals (``1 - exp(-x) <= x``).
     ``n_p`` local (``counts`` of the 3x3x3 block of grid cells around the particle's, ``n`` cells per side,
     held as ``count_frame`` says) or global; ``density`` and ``given`` as :func:`_lfa_collision` says."""
-    lfa_rate, number_density, weight, inv_block_volume = density
+    lfa_rate, number_density, weight, inv_block_volume = density[0], density[1], density[2], density[3]
     m0, m1, m2 = given
     e = _estimate_cell(x0, x1, x2, est_side, length)
     npl = number_density
@@ -452,13 +452,19 @@ def _lfa_chunk(x, v, uf, ids, rate, rated, bu, ba, lo, hi, work, step, s, coefs,
     ``work[0]``), their bounds (:func:`_lfa_threshold`, into ``work[1]``), both loops without the rare
     collision's code, so they run tight; then :func:`_lfa_collision` for the few whose draw is below
     their bound, in particle order. ``m`` collisions of the chunk so far, recorded from ``base``;
-    returns their number after."""
+    returns their number after.
+
+    The second pass takes the largest ``n_p`` of the counts (``density[4]``) for every particle, so it
+    reads no counts; :func:`_lfa_collision` then tries each particle against its own ``n_p``. Products of
+    positive numbers round monotonically, so the screen is never below a particle's own bound: the same
+    particles reach their own bound, and collide, as with the own bound in the second pass."""
     first_uniforms(ids, step, s, LFA_WORD, k0, k1, lo, hi, work, 0)
+    screen = (density[0], density[4], density[2], density[3], density[4])
     for p in range(lo, hi):
         f0, f1, f2 = uf[0, p], uf[1, p], uf[2, p]
         work[1, p - lo] = _lfa_threshold(x[0, p], x[1, p], x[2, p], v[0, p], v[1, p], v[2, p],
                                          _given(f0, f1, f2, rate, bu, ba, p, rated), coefs, est_side, length,
-                                         density, inv_dx, n, counts, count_frame, local)[2]
+                                         screen, inv_dx, n, counts, count_frame, False)[2]
     for p in range(lo, hi):
         if work[0, p - lo] >= work[1, p - lo]:
             continue
@@ -567,7 +573,9 @@ def advance_lfa(x, v, uf, inv_tau_stokes, re_coef, ids, u, frame, inv_dx, length
 
     Arguments as :func:`advance_gfa` (``coefs[:, 3]`` unused); the partner is generated for every
     particle and accepted with ``1 - exp(-g0 pi d^2 dt n_p |w|)`` (Eqs. 36, 46).
-    ``density = (g0 pi d^2 dt [m^3], global n_p [1/m^3], weight, 1 / (27 dx^3) [1/m^3])``; if ``counts``
+    ``density = (g0 pi d^2 dt [m^3], global n_p [1/m^3], weight, 1 / (27 dx^3) [1/m^3], largest n_p
+    [1/m^3])`` (the largest: of the counts for the local ``n_p``, the global one otherwise; the screen of
+    :func:`_lfa_chunk`); if ``counts``
     (K, m0, m1, m2) is not empty, the local ``n_p = weight (counts[class, cell] - 1) / (27 dx^3)``
     (``weight`` real particles per computational one; ``counts[k]`` the block counts of size class ``k``
     over the cells ``count_frame`` says, whole or a rank's block with its ghost cells,
