@@ -70,7 +70,8 @@ def phases(c, u, ws):
            "v1": np.empty((3, cap)), "v2": np.empty((3, cap)), "k": np.empty((3, cap))}
     t["event gather"] = time.perf_counter() - s
     s = time.perf_counter()
-    ncoll = dps._resolve(x0, c.x, c.v, ws.u, ev_t, ev_p, ev_q, L, ws.radius, DT, ws.mass, 1.0, nc, ws.start,
+    reach = dps.research_cells(L, nc, D, smax)
+    ncoll = dps._resolve(x0, c.x, c.v, ws.u, ev_t, ev_p, ev_q, L, ws.radius, DT, ws.mass, 1.0, nc, reach, ws.start,
                          ws.order, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"],
                          rec["v2"], rec["k"])
     t["resolution"] = time.perf_counter() - s

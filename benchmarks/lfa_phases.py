@@ -1,6 +1,6 @@
 """Where CSOP-LFA's fluid step spends its time beyond the collision-free push.
 
-    python benchmarks/lfa_phases.py [--count 625000] [--steps 10]
+    python benchmarks/lfa_phases.py [--count 625000] [--steps 10] [--positions CHECKPOINT CLOUD]
 
 Case I particles (d_p = 656 um, rho_p = 25 kg/m^3; 625 000 is the paper's
 volume fraction 0.044) in the 64^3 field of ``benchmarks/particles.py``, one
@@ -19,6 +19,11 @@ The differences take the LFA's cost apart: the fused kernel and its moments
 (``off - push``), the acceptance draw (a Philox block per particle and
 sub-step), its bound and the collisions (``global - off``), and the local
 count (``local - global``, of which ``block counts`` once per step).
+
+``--positions CHECKPOINT CLOUD``: the particles' positions and velocities
+from a run's ``checkpoint.npz`` (the cloud named ``CLOUD``, its count), so
+the local ``n_p`` is that of the run's preferential concentration rather
+than of uniform positions; the fluid seen is still the benchmark field's.
 """
 
 from __future__ import annotations
@@ -32,15 +37,33 @@ from stocoll.particles import kernels as K
 
 from limits import report as limits_report  # noqa: E402  (same directory)
 from limits import triad_bandwidth  # noqa: E402
-from particles import DT, D, L, case_cloud, field  # noqa: E402  (same directory)
+from particles import DT, MU, RHO_F, RHO_P, D, L, case_cloud, field  # noqa: E402  (same directory)
 
 SUBSTEPS = 10
+
+
+def checkpoint_cloud(u: np.ndarray, checkpoint: str, name: str):
+    """The benchmark's case-I cloud with the positions and velocities of the cloud ``name`` of a run's
+    ``checkpoint.npz``, sorted by grid cell, the fluid seen interpolated from ``u``."""
+    from stocoll.particles import FreeMotion, Mover, ParticleCloud
+
+    with np.load(checkpoint) as z:
+        x, v = np.ascontiguousarray(z[f"particles/{name}/x"]), np.ascontiguousarray(z[f"particles/{name}/v"])
+    n = u.shape[1]
+    c = ParticleCloud(x=x, v=v, uf=np.zeros_like(x), ids=np.arange(x.shape[1], dtype=np.int64), diameter=D,
+                      density=RHO_P, name=name, mover=Mover(), collisions=FreeMotion())
+    c.set_fluid(RHO_F, MU)
+    c.sort_by_cell(n, L)
+    K.interpolate(K.point_major(u), K.whole_frame(n), c.x, n / L, K.TRICUBIC, c.uf)
+    return c
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--count", type=int, default=625_000, help="particles (625 000: the paper's case I)")
     ap.add_argument("--steps", type=int, default=10, help="fluid steps timed per variant")
+    ap.add_argument("--positions", nargs=2, metavar=("CHECKPOINT", "CLOUD"),
+                    help="positions and velocities of the cloud CLOUD of a run's checkpoint.npz")
     args = ap.parse_args(argv)
     import numba
 
@@ -52,7 +75,11 @@ def main(argv=None):
     print(f"machine: {_cpu_name()}, numba {numba.__version__}, {numba.get_num_threads()} threads")
     print(limits_report(triad_bandwidth()))
     u = field(64)
-    c = case_cloud(u, args.count, D)
+    if args.positions:
+        c = checkpoint_cloud(u, *args.positions)
+        args.count = c.count
+    else:
+        c = case_cloud(u, args.count, D)
     start = (c.x.copy(), c.v.copy(), c.uf.copy())
     models = {}
     for name, extra in (("csop-lfa off", dict(number_density="local", start_step=10**9)),
@@ -83,6 +110,9 @@ def main(argv=None):
     def counts(step):
         models["csop-lfa local"]._count_blocks(c, NUMBA)
 
+    counts(0)
+    blocks = models["csop-lfa local"].counts[0]
+    print(f"the fullest 3x3x3 block holds {blocks.max() / blocks.mean():.2f} times the mean")
     work = {"push": push, **{name: model(sc) for name, sc in models.items()}, "block counts": counts}
     for run in work.values():
         reset()

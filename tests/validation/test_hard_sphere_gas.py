@@ -125,6 +125,68 @@ def test_chain_of_collisions_in_one_substep():
     assert np.all(np.diff(x1[0]) >= D * (1 - 1e-9))
 
 
+def test_search_after_a_collision_reaches_beyond_the_neighbouring_cells():
+    """A collision can speed a particle up beyond the sub-step's fastest (here by sqrt(2)), so the partners it
+    meets after may start beyond the neighbouring cells of the scan: A hits B so that B leaves along x with all
+    of the pair's energy, and meets C, which starts two cells further on; at rest, lattice fillers make the box's
+    cells small enough for that."""
+    from stocoll.collisions import dps
+    from stocoll.collisions.dps import worst_overlap
+
+    speed, dt = 1.0, 0.25 * D  # every particle's path is a quarter diameter: cells of at least 1.5 d
+    lattice = (np.indices((20, 20, 20)).reshape(3, -1) + 0.5) * 0.05
+    fillers = lattice[:, np.max(np.abs(lattice - 0.5), axis=0) > 0.1]
+    nc = dps.cells_per_side(L, D, speed * dt, fillers.shape[1] + 3)
+    side = L / nc
+    k = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    b = np.array([(nc // 2 + 1) * side - 0.01 * D, 0.5, 0.5])  # at the far face of its cell along x
+    a = b - 1.001 * D * k
+    c = b + np.array([1.56 * D, 0.0, 0.0])  # two cells beyond B's along x
+    assert int(c[0] / side) == int(b[0] / side) + 2 and dps.research_cells(L, nc, D, speed * dt) == 2
+    x0 = np.concatenate([np.stack([a, b, c], axis=1), fillers], axis=1)
+    v = np.zeros_like(x0)
+    v[:, 0] = speed * k
+    v[:, 1] = speed * np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0)
+    v[:, 2] = [-speed, 0.0, 0.0]
+    x1 = (x0 + v * dt) % L
+    r = collide_substep(x0, x1, v, D, L, dt)
+    assert r["candidates"] == 1 and r["collisions"] == 2  # A with B found by the scan, B with C after
+    # B left A at sqrt(2) times the speed, nearly head-on into C: C leaves with B's speed, B with C's
+    assert np.sum(v[:, 2] ** 2) == pytest.approx(2.0 * speed**2, rel=1e-4)
+    assert v[0, 1] == pytest.approx(-speed, rel=1e-4)
+    assert worst_overlap(x1, D, L) == 0.0
+
+
+def test_outcome_does_not_depend_on_the_cells_size(monkeypatch):
+    """The scan's cells hold the pairs whose straight paths touch, the search after a collision reaches further
+    (several cells): a dense gas over sub-steps with chains of collisions ends the same, to the last bit, as with
+    cells three times as wide, where both fit in the neighbouring cells."""
+    from stocoll.collisions import dps
+
+    x, v = gas(0.2, 5)
+    dt = 0.15 * D / 4.0  # the fastest particle crosses about a sixth of a diameter: chains within sub-steps
+    runs = []
+    real = dps.cells_per_side
+    for widen in (1, 3):
+        monkeypatch.setattr(dps, "cells_per_side", lambda *a, **k: max(3, real(*a, **k) // widen))
+        xa, va = x.copy(), v.copy()
+        collisions, reaches = 0, set()
+        for _ in range(4):
+            x1 = (xa + va * dt) % L
+            smax = float(np.sqrt(np.max(np.sum((va * dt) ** 2, axis=0))))
+            nc = dps.cells_per_side(L, D, smax, xa.shape[1])
+            reaches.add(dps.research_cells(L, nc, D, smax))
+            r = collide_substep(xa, x1, va, D, L, dt)
+            collisions += r["collisions"]
+            assert r["collisions"] > r["candidates"]  # collisions found by the searches after a collision
+            xa = x1
+        runs.append((xa, va, collisions, reaches))
+    (x_small, v_small, c_small, reach_small), (x_wide, v_wide, c_wide, reach_wide) = runs
+    assert reach_small == {2} and reach_wide == {1}
+    assert c_small == c_wide > 1000
+    assert np.array_equal(x_small, x_wide) and np.array_equal(v_small, v_wide)
+
+
 def test_collision_statistics_of_a_maxwellian_gas():
     """Molecular chaos: impact points uniform on the cross-section ((b/d)^2 uniform); partners drawn with
     weight |v1 - v2| from independent Maxwellians, which gives R_pp = -1/7 exactly (V = (v1+v2)/2 and

@@ -12,19 +12,23 @@ partners of a particle that collided are checked again along its new path,
 so chains of collisions inside one sub-step are handled.
 
 1. A cell list on ``x0`` with cells of side at least ``d + 2 s``, ``s``
-   the largest displacement in the sub-step (times a margin for paths changed
-   by collisions), so every pair that can touch lies in neighbouring cells;
-   the particles are counting-sorted by cell into contiguous copies of their
-   positions and path velocities, so the scan streams through memory (three
-   neighbouring cells along the last index are one range).
+   the largest displacement in the sub-step, so every pair whose straight
+   paths touch lies in neighbouring cells; the particles are counting-sorted
+   by cell into contiguous copies of their positions and path velocities, so
+   the scan streams through memory (three neighbouring cells along the last
+   index are one range).
 2. Candidate contacts of all pairs, each pair once, in one parallel pass into
    per-particle slots (a second, exact pass only if a particle has more than
-   ``EVENTS_PER_PARTICLE``); the result does not depend on the thread count.
+   ``EVENTS_PER_PARTICLE``); each event is named by its pair's lower index
+   first, so neither the thread count nor the cells' size changes the result.
 3. Events in time order from a heap; an event is stale when one of its
    particles collided after it was found. A collision moves both particles to
    the contact point, applies the hard-sphere update to their velocities
    ``v``, shifts their path velocity by the same jump, and searches their
-   neighbourhoods again for contacts later in the sub-step.
+   neighbourhoods again for contacts later in the sub-step: every particle
+   whose start lies within ``d + 2 m s`` along each axis (``m`` =
+   ``DISPLACEMENT_MARGIN``, for paths changed by collisions), the cells of
+   :func:`research_cells` around its own.
 
 On return ``x1`` and ``v`` of the particles that collided are updated, and the
 collision records (time, pair, pre-collision velocities, normal) are in the
@@ -58,14 +62,23 @@ class InelasticCollapse(RuntimeError):
 
 
 def cells_per_side(length: float, diameter: float, max_displacement: float, count: int | None = None) -> int:
-    """Cells per side for a sub-step: side >= d + 2 * margin * max displacement, at least 3 cells, and, given
-    the particle ``count``, at most ``2 count^(1/3)`` per side (a sparse cloud gains nothing from mostly
-    empty cells: measured 5.6 -> 3.1 ms per search for 40 000 case-I particles; neutral when dense)."""
-    side = diameter + 2.0 * DISPLACEMENT_MARGIN * max_displacement
+    """Cells per side for a sub-step's contact scan: side >= ``d + 2 s`` (``s`` the largest displacement [m]),
+    so the straight paths of two particles in cells that are not neighbours never touch; at least 3 cells,
+    and, given the particle ``count``, at most ``2 count^(1/3)`` per side (a sparse cloud gains nothing from
+    mostly empty cells: measured 5.6 -> 3.1 ms per search for 40 000 case-I particles; neutral when dense)."""
+    side = diameter + 2.0 * max_displacement
     nc = int(length // side)
     if count is not None:
         nc = min(nc, int(round(2.0 * count ** (1.0 / 3.0))))
     return max(3, nc)
+
+
+def research_cells(length: float, nc: int, diameter: float, max_displacement: float) -> int:
+    """Cells on each side of a particle's own that the search after a collision visits: enough to hold every
+    particle whose start lies within ``d + 2 m s`` of its start along each axis (``m`` =
+    ``DISPLACEMENT_MARGIN``: paths changed by collisions may be up to ``m`` times the longest before them)."""
+    reach = diameter + 2.0 * DISPLACEMENT_MARGIN * max_displacement
+    return max(1, math.ceil(reach * nc / length))
 
 
 @njit(cache=True, nogil=True)
@@ -92,19 +105,18 @@ def sort_cells(x0, u, radius, length, nc, cell, start, order, sx, su, sr):
     start[:] = 0
     for p in range(n):
         start[cell[p] + 1] += 1
+    # start[c + 1] becomes the first slot of cell c (the counts of the cells before it), and the particles go
+    # into their cells in particle order (stable), start[c + 1] counting up to the first slot of cell c + 1:
+    # no copy of the nc^3 offsets, and no pass to shift them
+    total = 0
     for c in range(nc * nc * nc):
-        start[c + 1] += start[c]
-    # the particles into their cells from each cell's end, in reverse particle order (stable), with the ends
-    # kept in start[c + 1]: no copy of the nc^3 offsets. The ends arrive at the cells' starts, one place to the
-    # right: shifted back after
-    for p in range(n - 1, -1, -1):
+        here = start[c + 1]
+        start[c + 1] = total
+        total += here
+    for p in range(n):
         c = cell[p]
-        start[c + 1] -= 1
         order[start[c + 1]] = p
-    m = nc * nc * nc
-    for c in range(m):
-        start[c] = start[c + 1]
-    start[m] = n
+        start[c + 1] += 1
     for b in prange(n):
         p = order[b]
         for a in range(3):
@@ -234,20 +246,29 @@ def _pair_time_paths(p, q, t_from, x0, u, xs, us, ts, version, length, radius, d
 
 
 @njit(cache=True, nogil=True)
-def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, radius, dt, mass, restitution, nc, start, order,
+def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, radius, dt, mass, restitution, nc, reach, start, order,
              xs, us, ts, version, rec_t, rec_p, rec_q, rec_v1, rec_v2, rec_k):
     """Time-ordered resolution; returns the number of collisions (records beyond capacity are dropped).
+
+    ``reach``: the cells on each side of a collided particle's own that hold every particle it can meet
+    later in the sub-step (:func:`research_cells`).
 
     ``radius``, ``mass`` (n,): each particle's radius [m] and mass (any unit: only ratios matter).
 
     ``xs``, ``us``, ``ts``, ``version`` are work arrays of length n with ``version`` all 0 on entry;
     only the particles that collide touch them, and they are reset before returning.
     """
-    heap = [(ev_t[e], ev_p[e], ev_q[e], np.int64(0), np.int64(0)) for e in range(ev_t.size)]
+    # each pair by its lower index first, as the searches after a collision push it: which of the two found the
+    # other depends on the cells' size, and with it the order of ties and the signs of each collision's normal
+    heap = [(ev_t[e], min(ev_p[e], ev_q[e]), max(ev_p[e], ev_q[e]), np.int64(0), np.int64(0))
+            for e in range(ev_t.size)]
     if len(heap) == 0:
         return 0
     heapq.heapify(heap)
     side = length / nc
+    # the cells around a collided particle's own, or each axis whole where those would wrap onto each other
+    whole = 2 * reach + 1 >= nc
+    width = nc if whole else 2 * reach + 1
     cap = rec_t.size
     ncoll = 0
     touched = []
@@ -305,13 +326,23 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, radius, dt, mass, restituti
             c0 = min(int(x0[0, m] / side), nc - 1)
             c1 = min(int(x0[1, m] / side), nc - 1)
             c2 = min(int(x0[2, m] / side), nc - 1)
-            for a in range(-1, 2):
-                ia = _local(c0 + a, 0, nc, nc)
-                for b in range(-1, 2):
-                    jb = _local(c1 + b, 0, nc, nc)
-                    for c in range(-1, 2):
-                        cc = (ia * nc + jb) * nc + _local(c2 + c, 0, nc, nc)
-                        for slot in range(start[cc], start[cc + 1]):
+            # the row of cells along the last index as at most two runs of slots that do not wrap
+            if whole:
+                runs = ((0, nc - 1), (0, -1))
+            elif c2 - reach < 0:
+                runs = ((c2 - reach + nc, nc - 1), (0, c2 + reach))
+            elif c2 + reach >= nc:
+                runs = ((c2 - reach, nc - 1), (0, c2 + reach - nc))
+            else:
+                runs = ((c2 - reach, c2 + reach), (0, -1))
+            for a in range(width):
+                ia = a if whole else _local(c0 - reach + a, 0, nc, nc)
+                for b in range(width):
+                    rowbase = (ia * nc + (b if whole else _local(c1 - reach + b, 0, nc, nc))) * nc
+                    for run in runs:
+                        if run[1] < run[0]:
+                            continue
+                        for slot in range(start[rowbase + run[0]], start[rowbase + run[1] + 1]):
                             o = order[slot]
                             if o != m:
                                 t2 = _pair_time_paths(m, o, t, x0, u, xs, us, ts, version, length, radius, dt)
@@ -411,9 +442,10 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
     cap = max_records if max_records is not None else max(16, 4 * total)
     rec = {"t": np.empty(cap), "p": np.empty(cap, dtype=np.int64), "q": np.empty(cap, dtype=np.int64),
            "v1": np.empty((3, cap)), "v2": np.empty((3, cap)), "k": np.empty((3, cap))}
-    ncoll = _resolve(x0, x1, v, ws.u, ev_t, ev_p, ev_q, length, ws.radius, dt, ws.mass, restitution, nc, ws.start,
-                     ws.order, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"], rec["v2"],
-                     rec["k"])
+    reach = research_cells(length, nc, largest, smax)
+    ncoll = _resolve(x0, x1, v, ws.u, ev_t, ev_p, ev_q, length, ws.radius, dt, ws.mass, restitution, nc, reach,
+                     ws.start, ws.order, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"],
+                     rec["v2"], rec["k"])
     if ncoll < 0:
         raise InelasticCollapse(
             f"the hard-sphere collisions of a sub-step did not end (more than {COLLAPSE_FACTOR} per particle): an "

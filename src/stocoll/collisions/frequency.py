@@ -51,6 +51,14 @@ def radial_distribution(model: str, alpha: float) -> float:
     return G0_MODELS.resolve(model)(alpha)
 
 
+@njit(cache=True, inline="always")
+def block_number_density(weight, count, own, inv_block_volume):
+    """The LFA's local ``n_p`` [1/m^3] (Eq. 36) from a 3x3x3 block's ``count`` of parcels of ``weight`` real
+    particles each, ``inv_block_volume = 1 / (27 dx^3)`` [1/m^3], without ``own`` (1 for a particle's own
+    parcel, 0 for another class's block): its ``W - 1`` siblings stand where it does, so are not partners."""
+    return weight * max(count - own, 0.0) * inv_block_volume
+
+
 @FREQUENCY_ALGORITHMS.register("lfa")
 class LocalFrequency:
     """LFA (Eq. 36): a partner for every particle and sub-step, accepted with ``1 - exp(-f_c dt)``,
@@ -90,7 +98,7 @@ class LocalFrequency:
         largest = model.number_density
         if model.counts.shape[1] > 0:
             # the kernel's local n_p of the fullest block, by the same operations (stochastic._lfa_threshold)
-            largest = weight * max(float(model.counts[0].max()) - 1.0, 0.0) * model.inv_block_volume
+            largest = block_number_density(weight, float(model.counts[0].max()), 1.0, model.inv_block_volume)
         return ((model.g0 * math.pi * model.diameter**2 * model.dtp, model.number_density, weight,
                  model.inv_block_volume, largest), model.counts, model.count_frame)
 

@@ -55,6 +55,7 @@ from .correlation import RPP_MODELS
 from .estimates import CellStatistics, ModelStatistics
 from .frequency import (
     FREQUENCY_ALGORITHMS,
+    block_number_density,
     collision_probability,
     contact_values,
     gfa_frequency,
@@ -355,8 +356,7 @@ def _partners_near(c, ci, pairs, weight, inv_block_volume, counts, i, j, k, loca
     block count of class ``c`` without the particle itself) or global (``pairs[ci, c, 5]``)."""
     if not local:
         return pairs[ci, c, 5]
-    own = 1.0 if c == ci else 0.0
-    return weight * max(counts[c, i, j, k] - own, 0.0) * inv_block_volume
+    return block_number_density(weight, counts[c, i, j, k], 1.0 if c == ci else 0.0, inv_block_volume)
 
 
 @njit(cache=True, inline="always")
@@ -375,9 +375,7 @@ def _lfa_threshold(x0, x1, x2, v0, v1, v2, given, coefs, est_side, length, densi
     npl = number_density
     if local:
         i, j, k = _count_cell(x0, x1, x2, inv_dx, n, counts, count_frame)
-        # the particle's own parcel is not among its partners: with weight W it
-        # would add W - 1 co-located siblings, (W - 1) / (27 dx^3) too many
-        npl = weight * max(counts[0, i, j, k] - 1.0, 0.0) * inv_block_volume
+        npl = block_number_density(weight, counts[0, i, j, k], 1.0, inv_block_volume)
     a = coefs[e, 0]
     b = coefs[e, 1]
     c = coefs[e, 2]
