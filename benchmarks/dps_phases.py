@@ -46,8 +46,7 @@ def phases(c, u, ws):
     ws.radius[:] = 0.5 * D
     ws.mass[:] = 1.0
     nc = dps.cells_per_side(L, D, smax, n)
-    if ws.start.size != nc**3 + 1:
-        ws.start = np.empty(nc**3 + 1, dtype=np.int64)
+    ws.cells(nc)
     t["path velocities"] = time.perf_counter() - s
     s = time.perf_counter()
     dps.sort_cells(x0, ws.u, ws.radius, L, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su, ws.sr)
@@ -72,8 +71,8 @@ def phases(c, u, ws):
     s = time.perf_counter()
     reach = dps.research_cells(L, nc, D, smax)
     ncoll = dps._resolve(x0, c.x, c.v, ws.u, ev_t, ev_p, ev_q, L, ws.radius, DT, ws.mass, 1.0, nc, reach, ws.start,
-                         ws.order, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"],
-                         rec["v2"], rec["k"])
+                         ws.order, ws.sx, ws.su, ws.sr, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"],
+                         rec["v1"], rec["v2"], rec["k"])
     t["resolution"] = time.perf_counter() - s
     s = time.perf_counter()
     out = {key: (a[..., :ncoll] if a.ndim > 1 else a[:ncoll]) for key, a in rec.items()}

@@ -261,7 +261,7 @@ def test_contact_search_finds_every_pair_once_against_brute_force(n, length, spe
     ws = dps.Workspace().ensure(n)
     smax = dps.path_velocity(x0, x1, dt, length, ws.u)
     nc = dps.cells_per_side(length, d, smax)
-    ws.start = np.empty(nc**3 + 1, dtype=np.int64)
+    ws.cells(nc)
     ws.radius[:] = 0.5 * np.asarray(diameters)
     dps.sort_cells(x0, ws.u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su, ws.sr)
     counts = np.zeros(n, dtype=np.int64)

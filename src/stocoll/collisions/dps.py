@@ -233,25 +233,32 @@ def _path(m, x0, u, xs, us, ts, version):
 
 
 @njit(cache=True, inline="always")
-def _pair_time_paths(p, q, t_from, x0, u, xs, us, ts, version, length, radius, dt):
-    """First contact of p and q in [t_from, dt] along their current paths, or -1."""
-    ap, up, tp = _path(p, x0, u, xs, us, ts, version)
-    aq, uq, tq = _path(q, x0, u, xs, us, ts, version)
+def _slot_path(o, slot, sx, su, xs, us, ts, version):
+    """The current path of particle ``o`` in sorted slot ``slot``: its initial one from the sorted copies of
+    :func:`sort_cells` (contiguous, where the scan after a collision reads them) until it collides."""
+    if version[o] == 0:
+        return (sx[0, slot], sx[1, slot], sx[2, slot]), (su[0, slot], su[1, slot], su[2, slot]), 0.0
+    return (xs[0, o], xs[1, o], xs[2, o]), (us[0, o], us[1, o], us[2, o]), ts[o]
+
+
+@njit(cache=True, inline="always")
+def _pair_time(ap, up, tp, aq, uq, tq, t_from, length, distance, dt):
+    """First contact in ``[t_from, dt]`` of two spheres on the paths ``a + u (t - t0)``, or -1."""
     r0 = _min_image(aq[0] + uq[0] * (t_from - tq) - ap[0] - up[0] * (t_from - tp), length)
     r1 = _min_image(aq[1] + uq[1] * (t_from - tq) - ap[1] - up[1] * (t_from - tp), length)
     r2 = _min_image(aq[2] + uq[2] * (t_from - tq) - ap[2] - up[2] * (t_from - tp), length)
-    t = contact_time((r0, r1, r2), (uq[0] - up[0], uq[1] - up[1], uq[2] - up[2]), radius[p] + radius[q],
-                     dt - t_from)
+    t = contact_time((r0, r1, r2), (uq[0] - up[0], uq[1] - up[1], uq[2] - up[2]), distance, dt - t_from)
     return t + t_from if t >= 0.0 else -1.0
 
 
 @njit(cache=True, nogil=True)
 def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, radius, dt, mass, restitution, nc, reach, start, order,
-             xs, us, ts, version, rec_t, rec_p, rec_q, rec_v1, rec_v2, rec_k):
+             sx, su, sr, xs, us, ts, version, rec_t, rec_p, rec_q, rec_v1, rec_v2, rec_k):
     """Time-ordered resolution; returns the number of collisions (records beyond capacity are dropped).
 
     ``reach``: the cells on each side of a collided particle's own that hold every particle it can meet
-    later in the sub-step (:func:`research_cells`).
+    later in the sub-step (:func:`research_cells`); ``start``, ``order``, ``sx``, ``su``, ``sr`` the cell
+    sort's (:func:`sort_cells`).
 
     ``radius``, ``mass`` (n,): each particle's radius [m] and mass (any unit: only ratios matter).
 
@@ -323,6 +330,7 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, radius, dt, mass, restituti
         version[q] += 1
         # new contacts of p and q later in the sub-step, against everyone nearby
         for m in (p, q):
+            am, um, tm = (xs[0, m], xs[1, m], xs[2, m]), (us[0, m], us[1, m], us[2, m]), ts[m]
             c0 = min(int(x0[0, m] / side), nc - 1)
             c1 = min(int(x0[1, m] / side), nc - 1)
             c2 = min(int(x0[2, m] / side), nc - 1)
@@ -343,9 +351,10 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, radius, dt, mass, restituti
                         if run[1] < run[0]:
                             continue
                         for slot in range(start[rowbase + run[0]], start[rowbase + run[1] + 1]):
-                            o = order[slot]
+                            o = int(order[slot])  # 64 bits, as the heap holds it
                             if o != m:
-                                t2 = _pair_time_paths(m, o, t, x0, u, xs, us, ts, version, length, radius, dt)
+                                ao, uo, to = _slot_path(o, slot, sx, su, xs, us, ts, version)
+                                t2 = _pair_time(am, um, tm, ao, uo, to, t, length, radius[m] + sr[slot], dt)
                                 if t2 >= 0.0:
                                     lo, hi = (m, o) if m < o else (o, m)
                                     heapq.heappush(heap, (t2, lo, hi, version[lo], version[hi]))
@@ -365,16 +374,20 @@ class Workspace:
         self.n = -1
 
     def ensure(self, n: int) -> "Workspace":
+        """The arrays for ``n`` particles (reallocated when ``n`` changes)."""
         if n != self.n:
             self.n = n
+            # the sort's slots and cells in 32 bits where they fit: half the bytes of its random accesses
+            # (measured 18.9 -> 11.0 ms for 625 000 particles in 150^3 cells)
+            index = np.int32 if n < 2**31 else np.int64
             self.x0 = np.empty((3, n))  # positions at the start of the sub-step, for the caller
             self.u = np.empty((3, n))
             self.xs = np.empty((3, n))
             self.us = np.empty((3, n))
             self.ts = np.empty(n)
             self.version = np.zeros(n, dtype=np.int64)
-            self.cell = np.empty(n, dtype=np.int64)
-            self.order = np.empty(n, dtype=np.int64)
+            self.cell = np.empty(n, dtype=index)
+            self.order = np.empty(n, dtype=index)
             self.sx = np.empty((3, n))
             self.su = np.empty((3, n))
             self.sr = np.empty(n)
@@ -383,7 +396,15 @@ class Workspace:
             self.counts = np.empty(n, dtype=np.int64)
             self.ev_t = np.empty(n * EVENTS_PER_PARTICLE)
             self.ev_q = np.empty(n * EVENTS_PER_PARTICLE, dtype=np.int64)
-            self.start = np.empty(0, dtype=np.int64)
+            self.start = np.empty(0, dtype=index)
+        return self
+
+    def cells(self, nc: int) -> "Workspace":
+        """The cell offsets ``start`` for ``nc^3`` cells (and cell numbers of 64 bits beyond 2^31 cells)."""
+        if self.start.size != nc**3 + 1:
+            self.start = np.empty(nc**3 + 1, dtype=self.order.dtype)
+            if nc**3 >= 2**31:
+                self.cell = np.empty(self.n, dtype=np.int64)
         return self
 
 
@@ -416,8 +437,7 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
     else:
         ws.mass[:] = mass
     nc = cells_per_side(length, largest, smax, n)
-    if ws.start.size != nc**3 + 1:
-        ws.start = np.empty(nc**3 + 1, dtype=np.int64)
+    ws.cells(nc)
     sort_cells(x0, ws.u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su, ws.sr)
     no_offsets = ws.counts  # unused when fill_all is False
     _scan_sorted(ws.sx, ws.su, ws.sr, ws.order, ws.start, length, dt, nc, ws.counts, ws.ev_t, ws.ev_q, False,
@@ -444,7 +464,7 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
            "v1": np.empty((3, cap)), "v2": np.empty((3, cap)), "k": np.empty((3, cap))}
     reach = research_cells(length, nc, largest, smax)
     ncoll = _resolve(x0, x1, v, ws.u, ev_t, ev_p, ev_q, length, ws.radius, dt, ws.mass, restitution, nc, reach,
-                     ws.start, ws.order, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"],
+                     ws.start, ws.order, ws.sx, ws.su, ws.sr, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"],
                      rec["v2"], rec["k"])
     if ncoll < 0:
         raise InelasticCollapse(
