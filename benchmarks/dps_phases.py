@@ -49,11 +49,10 @@ def phases(c, u, ws):
     ws.cells(nc)
     t["path velocities"] = time.perf_counter() - s
     s = time.perf_counter()
-    dps.sort_cells(x0, ws.u, ws.radius, L, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su, ws.sr)
+    dps.sort_cells(x0, ws.u, ws.radius, L, nc, ws.cell, ws.start, ws.order, ws.sp)
     t["cell sort"] = time.perf_counter() - s
     s = time.perf_counter()
-    dps._scan_sorted(ws.sx, ws.su, ws.sr, ws.order, ws.start, L, DT, nc, ws.counts, ws.ev_t, ws.ev_q, False,
-                     ws.counts)
+    dps._scan_sorted(ws.sp, ws.order, ws.start, L, DT, nc, ws.counts, ws.ev_t, ws.ev_q, False, ws.counts)
     t["half-shell scan"] = time.perf_counter() - s
     s = time.perf_counter()
     counts = ws.counts
@@ -71,7 +70,7 @@ def phases(c, u, ws):
     s = time.perf_counter()
     reach = dps.research_cells(L, nc, D, smax)
     ncoll = dps._resolve(x0, c.x, c.v, ws.u, ev_t, ev_p, ev_q, L, ws.radius, DT, ws.mass, 1.0, nc, reach, ws.start,
-                         ws.order, ws.sx, ws.su, ws.sr, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"],
+                         ws.order, ws.sp, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"],
                          rec["v1"], rec["v2"], rec["k"])
     t["resolution"] = time.perf_counter() - s
     s = time.perf_counter()

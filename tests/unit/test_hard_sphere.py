@@ -158,7 +158,7 @@ def test_the_cell_sort_is_the_stable_sort_by_cell_on_any_thread_count():
     ws = dps.Workspace().ensure(n)
     ws.radius[:] = rng.random(n)
     nc = 23  # slabs of unequal sizes, not a power of two
-    ws.start = np.empty(nc**3 + 1, dtype=np.int64)
+    ws.cells(nc)
     side = length / nc
     idx = np.minimum((x0 / side).astype(np.int64), nc - 1)
     cell = (idx[0] * nc + idx[1]) * nc + idx[2]
@@ -168,9 +168,10 @@ def test_the_cell_sort_is_the_stable_sort_by_cell_on_any_thread_count():
     try:
         for t in sorted({1, threads}):
             numba.set_num_threads(t)
-            dps.sort_cells(x0, u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su, ws.sr)
+            dps.sort_cells(x0, u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sp)
             assert np.array_equal(ws.order, expected) and np.array_equal(ws.start, starts)
-            assert np.array_equal(ws.sx, x0[:, expected]) and np.array_equal(ws.su, u[:, expected])
-            assert np.array_equal(ws.sr, ws.radius[expected])
+            assert np.array_equal(ws.sp[:, :3].T, x0[:, expected]) and np.array_equal(ws.sp[:, 3:6].T, u[:, expected])
+            assert np.array_equal(ws.sp[:, 6], ws.radius[expected])
+            assert ws.sp.ctypes.data % 64 == 0 and ws.sp.strides == (64, 8)  # one particle a cache line
     finally:
         numba.set_num_threads(threads)

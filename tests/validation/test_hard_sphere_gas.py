@@ -263,11 +263,11 @@ def test_contact_search_finds_every_pair_once_against_brute_force(n, length, spe
     nc = dps.cells_per_side(length, d, smax)
     ws.cells(nc)
     ws.radius[:] = 0.5 * np.asarray(diameters)
-    dps.sort_cells(x0, ws.u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su, ws.sr)
+    dps.sort_cells(x0, ws.u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sp)
     counts = np.zeros(n, dtype=np.int64)
     big = 64
     ev_t, ev_q = np.empty(n * big), np.empty(n * big, dtype=np.int64)
-    dps._scan_sorted(ws.sx, ws.su, ws.sr, ws.order, ws.start, length, dt, nc, counts, ev_t, ev_q, True,
+    dps._scan_sorted(ws.sp, ws.order, ws.start, length, dt, nc, counts, ev_t, ev_q, True,
                      np.arange(n, dtype=np.int64) * big)
     found = {}
     for p in range(n):

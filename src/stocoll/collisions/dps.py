@@ -93,10 +93,11 @@ def build_cells(x, length, nc, head, nxt):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def sort_cells(x0, u, radius, length, nc, cell, start, order, sx, su, sr):
+def sort_cells(x0, u, radius, length, nc, cell, start, order, sp):
     """Cell-sorted copies of the particles: ``order[b]`` the particle in sorted slot ``b``, the particles of
     cell ``c`` in slots ``start[c] .. start[c+1]`` (stable counting sort: deterministic), and their
-    positions ``sx`` and path velocities ``su`` (3, n) and radii ``sr`` (n,) in that order, so a scan reads
+    positions, path velocities and radii in that order, one particle's in one row of ``sp`` (n, 8): ``x``
+    in 0..2, ``u`` in 3..5, the radius in 6 (one cache line of 64 bytes, so a scan reads
     neighbours from contiguous memory (three cells along the last index are one range)."""
     side = length / nc
     n = x0.shape[1]
@@ -120,23 +121,23 @@ def sort_cells(x0, u, radius, length, nc, cell, start, order, sx, su, sr):
     for b in prange(n):
         p = order[b]
         for a in range(3):
-            sx[a, b] = x0[a, p]
-            su[a, b] = u[a, p]
-        sr[b] = radius[p]
+            sp[b, a] = x0[a, p]
+            sp[b, 3 + a] = u[a, p]
+        sp[b, 6] = radius[p]
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _scan_sorted(sx, su, sr, order, start, length, dt, nc, counts, ev_t, ev_q, fill_all, offsets):
+def _scan_sorted(sp, order, start, length, dt, nc, counts, ev_t, ev_q, fill_all, offsets):
     """Contacts of every pair within the sub-step, each pair tested once (half-shell stencil), on the
-    cell-sorted particles of :func:`sort_cells` (contact at the sum of their radii ``sr``); ``EVENTS_PER_PARTICLE``
+    cell-sorted particles ``sp`` of :func:`sort_cells` (contact at the sum of their radii); ``EVENTS_PER_PARTICLE``
     slots per particle (by particle index), or with ``fill_all`` the exact ``offsets``."""
     side = length / nc
-    n = sx.shape[1]
+    n = sp.shape[0]
     for a in prange(n):
         p = order[a]
-        x = (sx[0, a], sx[1, a], sx[2, a])
-        w = (su[0, a], su[1, a], su[2, a])
-        ra = sr[a]
+        x = (sp[a, 0], sp[a, 1], sp[a, 2])
+        w = (sp[a, 3], sp[a, 4], sp[a, 5])
+        ra = sp[a, 6]
         i = min(int(x[0] / side), nc - 1)
         j = min(int(x[1] / side), nc - 1)
         k = min(int(x[2] / side), nc - 1)
@@ -166,13 +167,13 @@ def _scan_sorted(sx, su, sr, order, start, length, dt, nc, counts, ev_t, ev_q, f
                 lo = a + 1 if (row == 0 and run[0] == k) else start[rowbase + run[0]]
                 hi = start[rowbase + run[1] + 1]
                 for b in range(lo, hi):
-                    r0 = _min_image(sx[0, b] - x[0], length)
-                    r1 = _min_image(sx[1, b] - x[1], length)
-                    r2 = _min_image(sx[2, b] - x[2], length)
-                    w0 = su[0, b] - w[0]
-                    w1 = su[1, b] - w[1]
-                    w2 = su[2, b] - w[2]
-                    dist = ra + sr[b]
+                    r0 = _min_image(sp[b, 0] - x[0], length)
+                    r1 = _min_image(sp[b, 1] - x[1], length)
+                    r2 = _min_image(sp[b, 2] - x[2], length)
+                    w0 = sp[b, 3] - w[0]
+                    w1 = sp[b, 4] - w[1]
+                    w2 = sp[b, 5] - w[2]
+                    dist = ra + sp[b, 6]
                     if not may_touch((r0, r1, r2), (w0, w1, w2), dist, dt):
                         continue
                     t = contact_time((r0, r1, r2), (w0, w1, w2), dist, dt)
@@ -233,11 +234,11 @@ def _path(m, x0, u, xs, us, ts, version):
 
 
 @njit(cache=True, inline="always")
-def _slot_path(o, slot, sx, su, xs, us, ts, version):
+def _slot_path(o, slot, sp, xs, us, ts, version):
     """The current path of particle ``o`` in sorted slot ``slot``: its initial one from the sorted copies of
     :func:`sort_cells` (contiguous, where the scan after a collision reads them) until it collides."""
     if version[o] == 0:
-        return (sx[0, slot], sx[1, slot], sx[2, slot]), (su[0, slot], su[1, slot], su[2, slot]), 0.0
+        return (sp[slot, 0], sp[slot, 1], sp[slot, 2]), (sp[slot, 3], sp[slot, 4], sp[slot, 5]), 0.0
     return (xs[0, o], xs[1, o], xs[2, o]), (us[0, o], us[1, o], us[2, o]), ts[o]
 
 
@@ -253,11 +254,11 @@ def _pair_time(ap, up, tp, aq, uq, tq, t_from, length, distance, dt):
 
 @njit(cache=True, nogil=True)
 def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, radius, dt, mass, restitution, nc, reach, start, order,
-             sx, su, sr, xs, us, ts, version, rec_t, rec_p, rec_q, rec_v1, rec_v2, rec_k):
+             sp, xs, us, ts, version, rec_t, rec_p, rec_q, rec_v1, rec_v2, rec_k):
     """Time-ordered resolution; returns the number of collisions (records beyond capacity are dropped).
 
     ``reach``: the cells on each side of a collided particle's own that hold every particle it can meet
-    later in the sub-step (:func:`research_cells`); ``start``, ``order``, ``sx``, ``su``, ``sr`` the cell
+    later in the sub-step (:func:`research_cells`); ``start``, ``order``, ``sp`` the cell
     sort's (:func:`sort_cells`).
 
     ``radius``, ``mass`` (n,): each particle's radius [m] and mass (any unit: only ratios matter).
@@ -353,8 +354,8 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, radius, dt, mass, restituti
                         for slot in range(start[rowbase + run[0]], start[rowbase + run[1] + 1]):
                             o = int(order[slot])  # 64 bits, as the heap holds it
                             if o != m:
-                                ao, uo, to = _slot_path(o, slot, sx, su, xs, us, ts, version)
-                                t2 = _pair_time(am, um, tm, ao, uo, to, t, length, radius[m] + sr[slot], dt)
+                                ao, uo, to = _slot_path(o, slot, sp, xs, us, ts, version)
+                                t2 = _pair_time(am, um, tm, ao, uo, to, t, length, radius[m] + sp[slot, 6], dt)
                                 if t2 >= 0.0:
                                     lo, hi = (m, o) if m < o else (o, m)
                                     heapq.heappush(heap, (t2, lo, hi, version[lo], version[hi]))
@@ -365,6 +366,13 @@ def _resolve(x0, x1, v, u, ev_t, ev_p, ev_q, length, radius, dt, mass, restituti
             x1[a, m] = y if y < length else 0.0
         version[m] = 0
     return ncoll
+
+
+def _cache_aligned_rows(n: int, width: int) -> np.ndarray:
+    """An empty (n, width) float64 array whose rows start on 64-byte boundaries (``width`` a multiple of 8)."""
+    buf = np.empty(n * width + 8)
+    skip = (-buf.ctypes.data % 64) // 8
+    return buf[skip:skip + n * width].reshape(n, width)
 
 
 class Workspace:
@@ -388,9 +396,7 @@ class Workspace:
             self.version = np.zeros(n, dtype=np.int64)
             self.cell = np.empty(n, dtype=index)
             self.order = np.empty(n, dtype=index)
-            self.sx = np.empty((3, n))
-            self.su = np.empty((3, n))
-            self.sr = np.empty(n)
+            self.sp = _cache_aligned_rows(n, 8)
             self.radius = np.empty(n)
             self.mass = np.empty(n)
             self.counts = np.empty(n, dtype=np.int64)
@@ -438,9 +444,9 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
         ws.mass[:] = mass
     nc = cells_per_side(length, largest, smax, n)
     ws.cells(nc)
-    sort_cells(x0, ws.u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sx, ws.su, ws.sr)
+    sort_cells(x0, ws.u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sp)
     no_offsets = ws.counts  # unused when fill_all is False
-    _scan_sorted(ws.sx, ws.su, ws.sr, ws.order, ws.start, length, dt, nc, ws.counts, ws.ev_t, ws.ev_q, False,
+    _scan_sorted(ws.sp, ws.order, ws.start, length, dt, nc, ws.counts, ws.ev_t, ws.ev_q, False,
                  no_offsets)
     counts = ws.counts
     total = int(counts.sum())
@@ -449,7 +455,7 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
         offsets[1:] = np.cumsum(counts)[:-1]
         ev_t = np.empty(total)
         ev_q = np.empty(total, dtype=np.int64)
-        _scan_sorted(ws.sx, ws.su, ws.sr, ws.order, ws.start, length, dt, nc, counts.copy(), ev_t, ev_q, True,
+        _scan_sorted(ws.sp, ws.order, ws.start, length, dt, nc, counts.copy(), ev_t, ev_q, True,
                      offsets)
         ev_p = np.repeat(np.arange(n, dtype=np.int64), counts)
     else:
@@ -464,7 +470,7 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
            "v1": np.empty((3, cap)), "v2": np.empty((3, cap)), "k": np.empty((3, cap))}
     reach = research_cells(length, nc, largest, smax)
     ncoll = _resolve(x0, x1, v, ws.u, ev_t, ev_p, ev_q, length, ws.radius, dt, ws.mass, restitution, nc, reach,
-                     ws.start, ws.order, ws.sx, ws.su, ws.sr, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"],
+                     ws.start, ws.order, ws.sp, ws.xs, ws.us, ws.ts, ws.version, rec["t"], rec["p"], rec["q"], rec["v1"],
                      rec["v2"], rec["k"])
     if ncoll < 0:
         raise InelasticCollapse(
