@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import time
 
+import numba
 import numpy as np
 
 from stocoll.collisions import dps
@@ -49,7 +50,7 @@ def phases(c, u, ws):
     ws.cells(nc)
     t["path velocities"] = time.perf_counter() - s
     s = time.perf_counter()
-    dps.sort_cells(x0, ws.u, ws.radius, L, nc, ws.cell, ws.start, ws.order, ws.sp)
+    dps.sort_cells(x0, ws.u, ws.radius, L, nc, ws.cell, ws.start, ws.order, ws.sp, numba.get_num_threads())
     t["cell sort"] = time.perf_counter() - s
     s = time.perf_counter()
     dps._scan_sorted(ws.sp, ws.order, ws.start, L, DT, nc, ws.counts, ws.ev_t, ws.ev_q, False, ws.counts)

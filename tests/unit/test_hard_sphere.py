@@ -143,9 +143,10 @@ def test_dps_substep_with_unequal_spheres_gives_the_head_on_solution():
         dps_substep(x0, x0, v, diameter=np.ones(3) * 0.01, box_length=1.0, dt=dt)
 
 
-def test_the_cell_sort_is_the_stable_sort_by_cell_on_any_thread_count():
+def test_the_cell_sort_is_the_stable_sort_by_cell_on_any_thread_or_chunk_count():
     """``sort_cells`` gives what a stable sort by cell gives: particles by cell, by index within a cell, the
-    cells' first slots, and the copies in that order; on 1 and 2 threads."""
+    cells' first slots, and the copies in that order; on 1 and 2 threads, its cells in 1, 2, 7 and more chunks
+    than there are cells."""
     import numba
 
     from stocoll.collisions import dps
@@ -166,9 +167,11 @@ def test_the_cell_sort_is_the_stable_sort_by_cell_on_any_thread_count():
     starts = np.searchsorted(cell[expected], np.arange(nc**3 + 1))
     threads = numba.get_num_threads()
     try:
-        for t in sorted({1, threads}):
+        for t, chunks in [(1, 1), (threads, 1), (threads, 2), (threads, 7), (threads, nc**3 + 5)]:
             numba.set_num_threads(t)
-            dps.sort_cells(x0, u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sp)
+            ws.start[:] = -1
+            ws.order[:] = -1
+            dps.sort_cells(x0, u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sp, chunks)
             assert np.array_equal(ws.order, expected) and np.array_equal(ws.start, starts)
             assert np.array_equal(ws.sp[:, :3].T, x0[:, expected]) and np.array_equal(ws.sp[:, 3:6].T, u[:, expected])
             assert np.array_equal(ws.sp[:, 6], ws.radius[expected])

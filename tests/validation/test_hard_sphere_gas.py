@@ -263,7 +263,7 @@ def test_contact_search_finds_every_pair_once_against_brute_force(n, length, spe
     nc = dps.cells_per_side(length, d, smax)
     ws.cells(nc)
     ws.radius[:] = 0.5 * np.asarray(diameters)
-    dps.sort_cells(x0, ws.u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sp)
+    dps.sort_cells(x0, ws.u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sp, 2)
     counts = np.zeros(n, dtype=np.int64)
     big = 64
     ev_t, ev_q = np.empty(n * big), np.empty(n * big, dtype=np.int64)

@@ -14,9 +14,10 @@ so chains of collisions inside one sub-step are handled.
 1. A cell list on ``x0`` with cells of side at least ``d + 2 s``, ``s``
    the largest displacement in the sub-step, so every pair whose straight
    paths touch lies in neighbouring cells; the particles are counting-sorted
-   by cell into contiguous copies of their positions and path velocities, so
-   the scan streams through memory (three neighbouring cells along the last
-   index are one range).
+   by cell (each thread a range of cells) into contiguous copies of their
+   positions, path velocities and radii, one row a particle, so the scan
+   streams through memory (three neighbouring cells along the last index are
+   one range).
 2. Candidate contacts of all pairs, each pair once, in one parallel pass into
    per-particle slots (a second, exact pass only if a particle has more than
    ``EVENTS_PER_PARTICLE``); each event is named by its pair's lower index
@@ -40,6 +41,7 @@ from __future__ import annotations
 import heapq
 import math
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -93,31 +95,52 @@ def build_cells(x, length, nc, head, nxt):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def sort_cells(x0, u, radius, length, nc, cell, start, order, sp):
+def sort_cells(x0, u, radius, length, nc, cell, start, order, sp, chunks):
     """Cell-sorted copies of the particles: ``order[b]`` the particle in sorted slot ``b``, the particles of
     cell ``c`` in slots ``start[c] .. start[c+1]`` (stable counting sort: deterministic), and their
     positions, path velocities and radii in that order, one particle's in one row of ``sp`` (n, 8): ``x``
-    in 0..2, ``u`` in 3..5, the radius in 6 (one cache line of 64 bytes, so a scan reads
-    neighbours from contiguous memory (three cells along the last index are one range)."""
+    in 0..2, ``u`` in 3..5, the radius in 6 (one cache line of 64 bytes), so a scan reads neighbours from
+    contiguous memory (three cells along the last index are one range).
+
+    ``chunks`` ranges of cells are counted and filled in parallel, each by a pass over all the particles
+    that takes its own in particle order: the stable sort has one result, whatever ``chunks``."""
     side = length / nc
     n = x0.shape[1]
+    ncells = nc * nc * nc
     for p in prange(n):
         cell[p] = _cell_of(x0[0, p], x0[1, p], x0[2, p], side, nc)
-    start[:] = 0
-    for p in range(n):
-        start[cell[p] + 1] += 1
-    # start[c + 1] becomes the first slot of cell c (the counts of the cells before it), and the particles go
-    # into their cells in particle order (stable), start[c + 1] counting up to the first slot of cell c + 1:
-    # no copy of the nc^3 offsets, and no pass to shift them
-    total = 0
-    for c in range(nc * nc * nc):
-        here = start[c + 1]
-        start[c + 1] = total
-        total += here
-    for p in range(n):
-        c = cell[p]
-        order[start[c + 1]] = p
-        start[c + 1] += 1
+    held = np.zeros(chunks, dtype=np.int64)
+    for t in prange(chunks):
+        lo = ncells * t // chunks
+        hi = ncells * (t + 1) // chunks
+        for c in range(lo, hi):
+            start[c + 1] = 0
+        m = 0
+        for p in range(n):
+            c = cell[p]
+            if lo <= c < hi:
+                start[c + 1] += 1
+                m += 1
+        held[t] = m
+    start[0] = 0
+    for t in prange(chunks):
+        lo = ncells * t // chunks
+        hi = ncells * (t + 1) // chunks
+        total = 0
+        for r in range(t):
+            total += held[r]
+        # start[c + 1] becomes the first slot of cell c (the counts of the cells before it), and the
+        # particles go into their cells in particle order (stable), start[c + 1] counting up to the first
+        # slot of cell c + 1: no copy of the nc^3 offsets, and no pass to shift them
+        for c in range(lo, hi):
+            here = start[c + 1]
+            start[c + 1] = total
+            total += here
+        for p in range(n):
+            c = cell[p]
+            if lo <= c < hi:
+                order[start[c + 1]] = p
+                start[c + 1] += 1
     for b in prange(n):
         p = order[b]
         for a in range(3):
@@ -444,7 +467,7 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
         ws.mass[:] = mass
     nc = cells_per_side(length, largest, smax, n)
     ws.cells(nc)
-    sort_cells(x0, ws.u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sp)
+    sort_cells(x0, ws.u, ws.radius, length, nc, ws.cell, ws.start, ws.order, ws.sp, numba.get_num_threads())
     no_offsets = ws.counts  # unused when fill_all is False
     _scan_sorted(ws.sp, ws.order, ws.start, length, dt, nc, ws.counts, ws.ev_t, ws.ev_q, False,
                  no_offsets)
