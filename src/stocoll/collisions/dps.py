@@ -237,15 +237,15 @@ EVENTS_PER_PARTICLE = 8
 def path_velocity(x0, x1, dt, length, u):
     """``u = minimum-image(x1 - x0) / dt`` (3, n); returns the largest displacement [m]."""
     n = x0.shape[1]
-    big = np.zeros(n)
+    big = 0.0
     for p in prange(n):
         s2 = 0.0
         for a in range(3):
             d = _min_image(x1[a, p] - x0[a, p], length)
             u[a, p] = d / dt
             s2 += d * d
-        big[p] = s2
-    return math.sqrt(np.max(big)) if n else 0.0
+        big = max(big, s2)  # a parallel max reduction: no (n,) scratch, one pass
+    return math.sqrt(big)
 
 
 @njit(cache=True, inline="always")
