@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from stocoll.statistics.errors import block_standard_error
+
 SERIES = (("q_p2", "q_p^2"), ("qfp_ratio", "q_fp/(2 q_f@p^2)"), ("r_fp", "R_fp"), ("collision_frequency", "f_c"))
 RUNNING = (("r_fp_coll", "R_fp^coll"), ("r_pp", "R_pp coll"), ("mean_relative_velocity", "mean \\|w\\|"),
            ("mean_collision_angle", "mean angle"))
@@ -55,14 +57,6 @@ def write_config(source: Path, out: Path, clouds: list[str]) -> None:
                           "float32").lstrip("; ")
     out.write_text(tomli_w.dumps(cfg))
 
-
-def block_error(x: np.ndarray, blocks: int) -> float:
-    """Standard error of the mean of a correlated series from ``blocks`` block means."""
-    n = x.size // blocks
-    if n < 2:
-        return math.nan
-    means = x[x.size - n * blocks:].reshape(blocks, n).mean(axis=1)
-    return float(means.std(ddof=1) / math.sqrt(blocks))
 
 
 def running_block_error(time, value, count, start: float, blocks: int) -> float:
@@ -94,7 +88,7 @@ def statistics(run: Path, cloud: str, blocks: int) -> dict[str, tuple[float, flo
     out = {}
     for key, _ in SERIES:
         x = np.asarray(ds[key], float)[late]
-        out[key] = (float(x.mean()), block_error(x, blocks))
+        out[key] = (float(x.mean()), block_standard_error(x, blocks))
     count = np.asarray(ds["collisions_total"], float)
     for key, _ in RUNNING:
         x = np.asarray(ds[key], float)

@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from stocoll.statistics.errors import block_standard_error
+
 TABLE3 = {"caseI": (0.82, 0.77), "caseII": (0.74, 0.69), "caseIII": (0.61, 0.56), "caseIV": (0.46, 0.42)}
 
 
@@ -41,15 +43,6 @@ def run(count: int, stop_time: float, run_dir: Path) -> None:
     Simulation(validate(data), run_dir=run_dir).run()
 
 
-def block_error(x: np.ndarray, blocks: int = 8) -> float:
-    """Standard error of the mean of a correlated series from ``blocks`` block means."""
-    n = x.size // blocks
-    if n < 1:
-        return float("nan")
-    means = x[: n * blocks].reshape(blocks, n).mean(axis=1)
-    return float(means.std(ddof=1) / np.sqrt(blocks))
-
-
 def tables(run_dir: Path, out: Path) -> list[dict]:
     from stocoll.config import load_config
 
@@ -62,7 +55,7 @@ def tables(run_dir: Path, out: Path) -> list[dict]:
         ds = xr.load_dataset(run_dir / f"particles_{cc.name}.nc")
         s = ds.where(ds.time >= start, drop=True)
         m = {k: float(s[k].mean()) for k in s.data_vars if s[k].dims == ("time",)}
-        e = {k: block_error(s[k].values) for k in ("r_fp", "qfp_ratio", "q_p2", "qp2_theory")}
+        e = {k: block_standard_error(s[k].values) for k in ("r_fp", "qfp_ratio", "q_p2", "qp2_theory")}
         final = {k: float(ds[k].values[-1]) for k in ("tau_fatp_t", "st_t", "eta_r", "qfp_ratio_theory")}
         rfp, rfpc = TABLE3[cc.name]
         rows.append({
