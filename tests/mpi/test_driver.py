@@ -149,8 +149,8 @@ def test_two_way_coupling_with_gravity_on_ranks_writes_the_files_of_one(tmp_path
 
 @needs_mpi
 def test_polydisperse_clouds_on_ranks_write_the_files_of_one(tmp_path):
-    """Size classes on ranks (``polydisperse_case.toml``): a two-way DPS cloud of two diameters and masses whose
-    ghosts carry their class, CSOP-LFA with each class's local n_p over the ranks' ghost cells, SOP-GFA with
+    """Size classes on ranks (``polydisperse_case.toml``): a two-way inelastic DPS cloud (``e_c = 0.9``) of two diameters
+    and masses whose ghosts carry their class, CSOP-LFA with each class's local n_p over the ranks' ghost cells, SOP-GFA with
     per-class estimates reduced over the ranks; 2 ranks write the files of one (per-class statistics and the
     collisions per pair of classes included)."""
     case = HERE / "polydisperse_case.toml"

@@ -56,6 +56,23 @@ def test_conservation_and_restitution(m1, m2, e):
         assert ke0 - ke1 == pytest.approx(loss, abs=1e-12 * ke0)  # exact for e = 1: no change
 
 
+def test_the_pair_resolves_alike_to_the_last_bit_in_either_order():
+    """Swapping the pair's roles (``k`` reversed) swaps the outcome exactly, for any masses and restitution:
+    ranks that number a pair across their boundary in opposite orders give its particles the same velocities."""
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        v1, v2 = rng.standard_normal(3), rng.standard_normal(3)
+        k = rng.standard_normal(3)
+        k /= np.linalg.norm(k)
+        if (v1 - v2) @ k <= 0:
+            k = -k
+        m1, m2 = np.exp(rng.normal(0.0, 2.0, 2))  # the masses of log-normal diameters
+        e = rng.uniform(0.1, 1.0)
+        a, b = _collide(v1, v2, k, m1, m2, e)
+        b2, a2 = _collide(v2, v1, -k, m2, m1, e)
+        assert np.array_equal(a, a2) and np.array_equal(b, b2)
+
+
 def test_receding_pair_is_left_alone():
     v1, v2 = np.array([-1.0, 0, 0]), np.array([1.0, 0, 0])
     a, b = _collide(v1, v2, np.array([1.0, 0, 0]), 1.0, 1.0, 1.0)
@@ -178,3 +195,21 @@ def test_the_cell_sort_is_the_stable_sort_by_cell_on_any_thread_or_chunk_count()
             assert ws.sp.ctypes.data % 64 == 0 and ws.sp.strides == (64, 8)  # one particle a cache line
     finally:
         numba.set_num_threads(threads)
+
+
+def test_the_contact_search_refuses_non_finite_positions_and_accepts_no_particles():
+    """A NaN position stops the sub-step with a message (the largest displacement cannot size the cells); a
+    rank's empty block, with one diameter or one per particle, collides nothing."""
+    from stocoll.collisions.dps import collide_substep
+
+    rng = np.random.default_rng(8)
+    x0 = rng.random((3, 100))
+    x1 = x0.copy()
+    x1[1, 17] = np.nan
+    with pytest.raises(FloatingPointError, match="displacement in a sub-step is not finite"):
+        collide_substep(x0, x1, np.zeros((3, 100)), 0.01, 1.0, 0.1)
+    empty = np.empty((3, 0))
+    for diameter in (0.01, np.empty(0)):
+        rec = collide_substep(empty, empty.copy(), empty.copy(), diameter, 1.0, 0.1,
+                              mass=None if np.ndim(diameter) == 0 else np.empty(0))
+        assert rec["collisions"] == 0

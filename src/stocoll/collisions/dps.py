@@ -48,7 +48,8 @@ from numba import njit, prange
 from ..particles.kernels import _local
 from .hard_sphere import collide_pair, contact_time, may_touch
 
-#: cells are sized for displacements up to this multiple of the largest one before collisions
+#: the search after a collision (:func:`research_cells`) and the ranks' collision halo reach displacements up
+#: to this multiple of the largest one before collisions
 DISPLACEMENT_MARGIN = 2.0
 #: more collisions than this many per particle in one sub-step means an inelastic collapse
 COLLAPSE_FACTOR = 64
@@ -69,6 +70,8 @@ def cells_per_side(length: float, diameter: float, max_displacement: float, coun
     and, given the particle ``count``, at most ``2 count^(1/3)`` per side (a sparse cloud gains nothing from
     mostly empty cells: measured 5.6 -> 3.1 ms per search for 40 000 case-I particles; neutral when dense)."""
     side = diameter + 2.0 * max_displacement
+    if side <= 0.0:
+        return 3  # no particles (a rank's empty block): any cells serve
     nc = int(length // side)
     if count is not None:
         nc = min(nc, int(round(2.0 * count ** (1.0 / 3.0))))
@@ -235,17 +238,20 @@ EVENTS_PER_PARTICLE = 8
 
 @njit(cache=True, nogil=True, parallel=True)
 def path_velocity(x0, x1, dt, length, u):
-    """``u = minimum-image(x1 - x0) / dt`` (3, n); returns the largest displacement [m]."""
+    """``u = minimum-image(x1 - x0) / dt`` (3, n); returns the largest displacement [m], NaN where any is not
+    finite."""
     n = x0.shape[1]
     big = 0.0
+    bad = 0
     for p in prange(n):
         s2 = 0.0
         for a in range(3):
             d = _min_image(x1[a, p] - x0[a, p], length)
             u[a, p] = d / dt
             s2 += d * d
-        big = max(big, s2)  # a parallel max reduction: no (n,) scratch, one pass
-    return math.sqrt(big)
+        big = max(big, s2)  # a parallel max reduction: no (n,) scratch, one pass; max() drops a NaN, so
+        bad += 0 if s2 < math.inf else 1  # non-finite displacements are counted apart
+    return math.sqrt(big) if bad == 0 else math.nan
 
 
 @njit(cache=True, inline="always")
@@ -455,6 +461,9 @@ def collide_substep(x0, x1, v, diameter, length, dt, restitution=1.0, max_record
     n = x0.shape[1]
     ws = (workspace or _default_workspace).ensure(n)
     smax = path_velocity(x0, x1, dt, length, ws.u)
+    if not math.isfinite(smax):
+        raise FloatingPointError("deterministic collisions: a particle's displacement in a sub-step is not finite "
+                                 "(NaN or inf positions): the particles' state diverged before the contact search")
     if np.ndim(diameter) == 0:
         ws.radius[:] = 0.5 * diameter
         largest = float(diameter)

@@ -31,7 +31,9 @@ def collide_pair(v1, v2, k, m1, m2, restitution):
     wk = (v1[0] - v2[0]) * k[0] + (v1[1] - v2[1]) * k[1] + (v1[2] - v2[2]) * k[2]
     if wk <= 0.0:
         return v1, v2
-    j = (1.0 + restitution) * m1 * m2 / (m1 + m2) * wk
+    # m1 * m2 first: the impulse is then the same to the last bit with the pair's roles swapped (ranks that
+    # number a pair in the other order resolve it alike)
+    j = (1.0 + restitution) * (m1 * m2) / (m1 + m2) * wk
     a = j / m1
     b = j / m2
     return ((v1[0] - a * k[0], v1[1] - a * k[1], v1[2] - a * k[2]),
