@@ -166,7 +166,7 @@ def listed(x, ids, n_cells):
     starts = np.zeros(n_cells**3 + 1, dtype=np.int64)
     order = np.empty(x.shape[1], dtype=np.int64)
     cell_lists(x, ids, float(n_cells), np.array([n_cells, 0, 0, 0], dtype=np.int64),
-               np.array([n_cells] * 3, dtype=np.int64), starts, order)
+               np.array([n_cells] * 3, dtype=np.int64), starts, order, 2)
     return starts, order
 
 

@@ -13,7 +13,7 @@ from numba import njit, prange
 
 from ..particles.kernels import _local
 
-__all__ = ["cell_keys", "cell_lists", "crowded_runs", "places_of", "rank_cells", "resort_by_cell"]
+__all__ = ["cell_keys", "cell_lists", "counting_sort", "crowded_runs", "places_of", "rank_cells", "resort_by_cell"]
 
 
 def rank_cells(domain, n: int, subcells: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -35,37 +35,76 @@ def _cell_index(x, inv_dx, n):
     return min(int(x * inv_dx), n - 1)
 
 
-@njit(cache=True, nogil=True)
-def cell_lists(x, ids, inv_dx, frame, shape, starts, order):
+@njit(cache=True, nogil=True, parallel=True, inline="always")
+def counting_sort(cell, cells, start, order, chunks):
+    """The stable sort of particles by cell: ``order[start[c]:start[c + 1]]`` the particles ``p`` with
+    ``cell[p] == c`` (``0 <= c < cells``; others, e.g. -1, are left out), in particle order; ``start``
+    (cells + 1,). Returns nothing; ``start[cells]`` is the number sorted.
+
+    ``chunks`` ranges of cells are counted and filled in parallel, each by a pass over all the particles
+    that takes its own in particle order: the stable sort has one result, whatever ``chunks``."""
+    chunks = max(1, min(chunks, cells))
+    n = cell.shape[0]
+    held = np.zeros(chunks, dtype=np.int64)
+    for t in prange(chunks):
+        lo = cells * t // chunks
+        hi = cells * (t + 1) // chunks
+        for c in range(lo, hi):
+            start[c + 1] = 0
+        mine = 0
+        for p in range(n):
+            c = cell[p]
+            if lo <= c < hi:
+                start[c + 1] += 1
+                mine += 1
+        held[t] = mine
+    start[0] = 0
+    for t in prange(chunks):
+        lo = cells * t // chunks
+        hi = cells * (t + 1) // chunks
+        total = 0
+        for r in range(t):
+            total += held[r]
+        # start[c + 1] becomes the first slot of cell c (the counts of the cells before it), and the
+        # particles go into their cells in particle order (stable), start[c + 1] counting up to the first
+        # slot of cell c + 1: no copy of the offsets, and no pass to shift them
+        for c in range(lo, hi):
+            here = start[c + 1]
+            start[c + 1] = total
+            total += here
+        for p in range(n):
+            c = cell[p]
+            if lo <= c < hi:
+                order[start[c + 1]] = p
+                start[c + 1] += 1
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def cell_lists(x, ids, inv_dx, frame, shape, starts, order, chunks):
     """The particles ``x, ids`` ((3, m), (m,)) listed per grid cell of the cells ``frame`` holds (``shape``
     (3,)), by id within a cell: ``starts`` (cells + 1,) the first entry of each cell (C order) and ``order``
-    (m,) the particles' indices. Returns the number listed (particles outside the frame are not)."""
+    (m,) the particles' indices. Returns the number listed (particles outside the frame are not).
+
+    A counting sort in parallel: each of ``chunks`` ranges of cells (one a thread) is counted and filled
+    in a pass over all the particles that takes its own; then each cell's few entries are put in id order.
+    The lists are the one order by (cell, id), whatever ``chunks`` or the particles' order in memory."""
     n = frame[0]
     m0, m1, m2 = shape[0], shape[1], shape[2]
     cells = m0 * m1 * m2
-    starts[:] = 0
-    cell = np.empty(x.shape[1], dtype=np.int64)
-    for p in range(x.shape[1]):
+    npart = x.shape[1]
+    cell = np.empty(npart, dtype=np.int64)
+    for p in prange(npart):
         i = _local(_cell_index(x[0, p], inv_dx, n), frame[1], m0, n)
         j = _local(_cell_index(x[1, p], inv_dx, n), frame[2], m1, n)
         k = _local(_cell_index(x[2, p], inv_dx, n), frame[3], m2, n)
-        c = (i * m1 + j) * m2 + k if (0 <= i < m0 and 0 <= j < m1 and 0 <= k < m2) else -1
-        cell[p] = c
-        if c >= 0:
-            starts[c + 1] += 1
-    for c in range(cells):
-        starts[c + 1] += starts[c]
-    fill = starts[:cells].copy()
-    for p in range(x.shape[1]):
-        c = cell[p]
-        if c >= 0:
-            order[fill[c]] = p
-            fill[c] += 1
-    for c in range(cells):  # by id within the cell (a few entries: insertion sort)
-        for a in range(starts[c] + 1, starts[c + 1]):
+        cell[p] = (i * m1 + j) * m2 + k if (0 <= i < m0 and 0 <= j < m1 and 0 <= k < m2) else -1
+    counting_sort(cell, cells, starts, order, chunks)
+    for c in prange(cells):  # by id within the cell (a few entries: insertion sort)
+        first = starts[c]
+        for a in range(first + 1, starts[c + 1]):
             q = order[a]
             b = a - 1
-            while b >= starts[c] and ids[order[b]] > ids[q]:
+            while b >= first and ids[order[b]] > ids[q]:
                 order[b + 1] = order[b]
                 b -= 1
             order[b + 1] = q

@@ -46,6 +46,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..particles.kernels import _local
+from .cells import counting_sort
 from .hard_sphere import collide_pair, contact_time, may_touch
 
 #: the search after a collision (:func:`research_cells`) and the ranks' collision halo reach displacements up
@@ -112,38 +113,7 @@ def sort_cells(x0, u, radius, length, nc, cell, start, order, sp, chunks):
     ncells = nc * nc * nc
     for p in prange(n):
         cell[p] = _cell_of(x0[0, p], x0[1, p], x0[2, p], side, nc)
-    held = np.zeros(chunks, dtype=np.int64)
-    for t in prange(chunks):
-        lo = ncells * t // chunks
-        hi = ncells * (t + 1) // chunks
-        for c in range(lo, hi):
-            start[c + 1] = 0
-        m = 0
-        for p in range(n):
-            c = cell[p]
-            if lo <= c < hi:
-                start[c + 1] += 1
-                m += 1
-        held[t] = m
-    start[0] = 0
-    for t in prange(chunks):
-        lo = ncells * t // chunks
-        hi = ncells * (t + 1) // chunks
-        total = 0
-        for r in range(t):
-            total += held[r]
-        # start[c + 1] becomes the first slot of cell c (the counts of the cells before it), and the
-        # particles go into their cells in particle order (stable), start[c + 1] counting up to the first
-        # slot of cell c + 1: no copy of the nc^3 offsets, and no pass to shift them
-        for c in range(lo, hi):
-            here = start[c + 1]
-            start[c + 1] = total
-            total += here
-        for p in range(n):
-            c = cell[p]
-            if lo <= c < hi:
-                order[start[c + 1]] = p
-                start[c + 1] += 1
+    counting_sort(cell, ncells, start, order, chunks)
     for b in prange(n):
         p = order[b]
         for a in range(3):

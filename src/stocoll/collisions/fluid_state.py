@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ..particles.domain import MARGIN, GhostLayerError
@@ -284,7 +285,8 @@ class AccelerationCSOP(StochasticCollisions):
         if order.size < cloud.count:
             order = np.empty(int(1.2 * cloud.count) + 16, dtype=np.int64)
         self._lists = (starts, order)
-        listed = ctx.kernels.pair_lists(cloud.x, cloud.ids, self.n / self.length, frame, shape, starts, order)
+        listed = ctx.kernels.pair_lists(cloud.x, cloud.ids, self.n / self.length, frame, shape, starts, order,
+                                        numba.get_num_threads())
         if listed != cloud.count:
             raise RuntimeError(f"cloud {self.stream!r}: {cloud.count - listed} particles outside this rank's block "
                                "at the start of a fluid step; stochastic.residual_correlation = 'cells' needs each "

@@ -37,6 +37,7 @@ from __future__ import annotations
 import logging
 import math
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -54,13 +55,13 @@ log = logging.getLogger("stocoll")
 
 
 @njit(cache=True, nogil=True)
-def neighbour_lists(x, v, ids, inv_dx, frame, shape, starts, order, entry_v, entry_id):
+def neighbour_lists(x, v, ids, inv_dx, frame, shape, starts, order, entry_v, entry_id, chunks):
     """The particles ``x, v, ids`` ((3, m), (3, m), (m,)) listed per grid cell of the cells ``frame`` holds
     (``shape`` (3,), as :func:`stocoll.collisions.frequency.block_counts`), by id within a cell
     (:func:`~stocoll.collisions.cells.cell_lists`: ``starts`` (cells + 1,), ``order`` (m,)), with their
-    velocities and ids copied in list order into ``entry_v`` (3, m) and ``entry_id`` (m,). Returns the
-    number listed."""
-    listed = cell_lists(x, ids, inv_dx, frame, shape, starts, order)
+    velocities and ids copied in list order into ``entry_v`` (3, m) and ``entry_id`` (m,); ``chunks`` the
+    lists' ranges of cells made in parallel. Returns the number listed."""
+    listed = cell_lists(x, ids, inv_dx, frame, shape, starts, order, chunks)
     for e in range(listed):
         p = order[e]
         entry_v[0, e] = v[0, p]
@@ -230,7 +231,8 @@ class NeighbourCollisions(RealPartnerCollisions):
             self.entry_id = np.empty(self.entry_v.shape[1], dtype=np.int64)
             self._order = np.empty(self.entry_v.shape[1], dtype=np.int64)
         kernels.neighbour_lists(np.ascontiguousarray(x), np.ascontiguousarray(v), np.ascontiguousarray(ids), self.n / self.length,
-                        self.count_frame, shape, self.starts, self._order, self.entry_v, self.entry_id)
+                        self.count_frame, shape, self.starts, self._order, self.entry_v, self.entry_id,
+                        numba.get_num_threads())
 
     def advance(self, cloud, ctx):
         """One fluid step: the block counts and neighbour lists, then the pushes each followed by a try."""

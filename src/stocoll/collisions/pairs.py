@@ -53,6 +53,7 @@ from __future__ import annotations
 import logging
 import math
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -240,7 +241,8 @@ class PairCollisions(RealPartnerCollisions):
             self.starts = np.zeros(cells + 1, dtype=np.int64)
         m = x.shape[1]
         self._size_lists(m, cells)
-        listed = kernels.pair_lists(x, ids, self.cells_per_side / self.length, frame, shape, self.starts, self.order)
+        listed = kernels.pair_lists(x, ids, self.cells_per_side / self.length, frame, shape, self.starts, self.order,
+                                     numba.get_num_threads())
         if listed != expected:
             raise RuntimeError(f"cloud {self.stream!r}: {expected - listed} particles outside this rank's block "
                                "where its cells were listed; the pair model needs each rank to hold the particles "
