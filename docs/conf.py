@@ -48,6 +48,8 @@ root_doc = "index"
 exclude_patterns = ["_build", "_templates", "Thumbs.db", ".DS_Store", "auto_examples/*.ipynb", "auto_examples/*.py",
                     "auto_examples/*.zip", "auto_examples/*.json", "auto_examples/*.md5",
                     "validation/reproduce-full/report.html", "validation/reproduce-table3/report.html",
+                    # the reruns' files are data beside the report (comparisons, logs), not pages
+                    "validation/reproduce-full/reruns/**",
                     "**/sg_execution_times.rst"]
 
 # MyST: $...$ and $$...$$ maths, heading anchors for links within and between pages
