@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from stocoll.report import versus_dps_rows
 
@@ -26,7 +27,7 @@ def _row(name: str, cells) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("table", help="a report's table.json")
-    rows = json.loads(open(ap.parse_args().table).read())
+    rows = json.loads(Path(ap.parse_args().table).read_text())
     at = {(r["case"], r["model"]): r for r in rows}
     vs = {(r["case"], r["model"]): r for r in versus_dps_rows(rows)}
     dps = [at[(c, "dps")] for c in CASES]

@@ -22,13 +22,9 @@ def lists(x, ids, chunks):
 
 def fresh(x, ids):
     """Order, crowded runs and cells of the lists made from scratch over the whole grid."""
-    starts = np.zeros(N_CELLS**3 + 1, dtype=np.int64)
-    order = np.empty(ids.size, dtype=np.int64)
-    frame = np.array([N_CELLS, 0, 0, 0], dtype=np.int64)
-    shape = np.array([N_CELLS] * 3, dtype=np.int64)
-    assert cell_lists(x, ids, N_CELLS / L, frame, shape, starts, order, 2) == ids.size
+    starts, order = lists(x, ids, 2)
     runs = np.zeros((3, ids.size), dtype=np.int64)
-    n = crowded_cells(starts, frame, shape, *runs)
+    n = crowded_cells(starts, FRAME, SHAPE, *runs)
     return order, runs[:, :n]
 
 

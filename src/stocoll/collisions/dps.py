@@ -106,8 +106,8 @@ def sort_cells(x0, u, radius, length, nc, cell, start, order, sp, chunks):
     in 0..2, ``u`` in 3..5, the radius in 6 (one cache line of 64 bytes), so a scan reads neighbours from
     contiguous memory (three cells along the last index are one range).
 
-    ``chunks`` ranges of cells are counted and filled in parallel, each by a pass over all the particles
-    that takes its own in particle order: the stable sort has one result, whatever ``chunks``."""
+    The sort is :func:`~stocoll.collisions.cells.counting_sort` over ``chunks`` ranges of cells in parallel:
+    one result, whatever ``chunks``."""
     side = length / nc
     n = x0.shape[1]
     ncells = nc * nc * nc
