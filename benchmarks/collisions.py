@@ -11,7 +11,8 @@ Case I particles (d_p = 656 um, rho_p = 25 kg/m^3) at the paper's counts
   the fused collision-free push and to the push called per sub-step.
 - Stochastic models (SOP, CSOP x GFA, LFA; LFA with the local n_p at 625 000
   and the global one at 200 000, as the paper; at 625 000 also the neighbour
-  and pair models, the pairs also listed after every push and in subcells, and CSOP conditioned on the
+  and pair models, the pairs also listed after every push and in subcells, the nearest pairs colliding
+  after every second or fifth push, and CSOP conditioned on the
   fluid's state, csop-acceleration and csop-fluid-acceleration, the latter also with its residual correlated
   as a grid cell's neighbours' are): one fluid step of 10 sub-steps in the fused push +
   collision kernel (the pair model: a push and a pair pass per sub-step)
@@ -156,10 +157,15 @@ def measure_stochastic(u, count: int, steps: int) -> None:
             models[name] = sc
         # the pairs of the grid cells listed after every push, of the 2^3 subcells of each grid cell, and of
         # the grid cells listed after every push with each particle paired in turn with its nearest, or the
-        # closest two first
+        # closest two first, and the nearest in turn colliding after every second or fifth push only (the
+        # collision time step of 2 or 5 sub-steps, the linear acceptance)
         for name, extra in (("pairs-lfa-push", dict(lists="push")), ("pairs-lfa-sub2", dict(subcells=2)),
                             ("pairs-lfa-nearest", dict(lists="push", pairing="nearest")),
-                            ("pairs-lfa-closest", dict(lists="push", pairing="closest"))):
+                            ("pairs-lfa-closest", dict(lists="push", pairing="closest")),
+                            ("pairs-lfa-nearest-every2", dict(lists="push", pairing="nearest", collide_every=2,
+                                                              acceptance="linear")),
+                            ("pairs-lfa-nearest-every5", dict(lists="push", pairing="nearest", collide_every=5,
+                                                              acceptance="linear"))):
             sc = COLLISION_MODELS["pairs"](lagrangian_time=0.026, seed=3, stream=name, **extra)
             sc.bind(c, L, 64, DT * substeps, substeps)
             sc.initialize(c, NUMBA)
@@ -205,6 +211,7 @@ def measure_stochastic(u, count: int, steps: int) -> None:
           f"{count * substeps / tp / 1e6:6.1f} M particle sub-steps/s")
     targets = {"csop-gfa": 1.2, "csop-lfa": 1.5, "neighbour-lfa": 1.3, "pairs-lfa": 1.3, "pairs-lfa-push": 1.3,
                "pairs-lfa-sub2": 1.3, "pairs-lfa-nearest": 1.3, "pairs-lfa-closest": 1.3,
+               "pairs-lfa-nearest-every2": 1.3, "pairs-lfa-nearest-every5": 1.3,
                "csop-acceleration-lfa": 1.3, "csop-fluid-acc-lfa": 1.3, "csop-fluid-acc-corr-lfa": 1.3}
     for name in models:
         t = times[name] / steps

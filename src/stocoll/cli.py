@@ -214,7 +214,7 @@ def plot(run_dir):
 @click.option("--models", default="paper", show_default=True,
               help="Comma-separated collision models of each case: 'paper' (dps, sop-lfa, sop-gfa, csop-lfa, "
                    "csop-gfa), 'all' (those and the variants neighbour-lfa, pairs-lfa, pairs-lfa-cs, pairs-lfa-cs-sub2, "
-                   "pairs-lfa-cs-push, pairs-lfa-cs-nearest, pairs-lfa-cs-closest, csop-acceleration-lfa, csop-fluid-acc-lfa and csop-fluid-acc-corr-lfa), or a list of them.")
+                   "pairs-lfa-cs-push, pairs-lfa-cs-nearest, pairs-lfa-cs-closest, pairs-lfa-cs-nearest-dt5, csop-acceleration-lfa, csop-fluid-acc-lfa and csop-fluid-acc-corr-lfa), or a list of them.")
 @click.option("--flow", type=click.Choice(["paper", "calibrated", "table3"]), default="paper", show_default=True,
               help="paper: the hit preset's forcing; calibrated: hit-calibrated's, whose unstated forcing settings "
                    "give the longest Lagrangian time of the fluid seen within the paper's band; table3: "

@@ -49,6 +49,7 @@ LABEL = {"dps": "LES-DPS", "sop-lfa": "SOP-LFA", "sop-gfa": "SOP-GFA", "csop-lfa
          "pairs-lfa-cs-sub2": "pairs-LFA, CS g0, subcells 2", "pairs-lfa-cs-push": "pairs-LFA, CS g0, lists per push",
          "pairs-lfa-cs-nearest": "pairs-LFA, CS g0, nearest in turn",
          "pairs-lfa-cs-closest": "pairs-LFA, CS g0, closest first",
+         "pairs-lfa-cs-nearest-dt5": "pairs-LFA, CS g0, nearest in turn, every 5th push",
          "csop-acceleration-lfa": "CSOP-LFA on u_f and a_f", "csop-fluid-acc-lfa": "CSOP-LFA on u_f and Du/Dt",
          "csop-fluid-acc-corr-lfa": "CSOP-LFA on u_f and Du/Dt, correlated residual"}
 #: model -> (colour, line style, marker); LFA and GFA of one model in two shades, so markers tell them apart
@@ -59,6 +60,7 @@ STYLE = {"dps": ("k", "-", "o"), "sop-lfa": ("tab:blue", "--", "s"), "sop-gfa": 
          "pairs-lfa-cs-sub2": ("tab:olive", "-.", "h"), "pairs-lfa-cs-push": ("tab:brown", "-.", "p"),
          "pairs-lfa-cs-nearest": ("tab:green", ":", "8"),
          "pairs-lfa-cs-closest": ("tab:red", ":", "H"),
+         "pairs-lfa-cs-nearest-dt5": ("tab:purple", ":", "1"),
          "csop-acceleration-lfa": ("tab:gray", "--", "<"), "csop-fluid-acc-lfa": ("tab:cyan", "-.", ">"),
          "csop-fluid-acc-corr-lfa": ("tab:blue", "-.", "d")}
 CASE_MARK = {"caseI": "o", "caseII": "s", "caseIII": "^", "caseIV": "D"}

@@ -31,17 +31,20 @@ MODELS = ("dps", "sop-lfa", "sop-gfa", "csop-lfa", "csop-gfa")  # the paper's
 # for the excluded volume, the Carnahan-Starling g0 at the cloud's volume fraction (pairs-lfa-cs), and those
 # in the 2^3 subcells of each grid cell, nearer partners (pairs-lfa-cs-sub2), or in grid cells listed after
 # every push (pairs-lfa-cs-push), and those with each particle paired in turn with the nearest of its cell
-# (pairs-lfa-cs-nearest) or the closest two of the cell first (pairs-lfa-cs-closest); and CSOP with its
+# (pairs-lfa-cs-nearest) or the closest two of the cell first (pairs-lfa-cs-closest), and the nearest in turn
+# colliding after every fifth push only, over a collision time step of five sub-steps with DSMC's linear
+# acceptance (pairs-lfa-cs-nearest-dt5); and CSOP with its
 # fictitious partner conditioned on the fluid velocity seen and its rate of change along the path, or the
 # fluid's own acceleration there (collisions.fluid_state: csop-acceleration-lfa, csop-fluid-acc-lfa), the
 # latter's partner correlated with the particle beyond the fluid's state as the cloud's neighbours of a grid
 # cell are (csop-fluid-acc-corr-lfa)
 VARIANTS = ("neighbour-lfa", "pairs-lfa", "pairs-lfa-cs", "pairs-lfa-cs-sub2", "pairs-lfa-cs-push",
-            "pairs-lfa-cs-nearest", "pairs-lfa-cs-closest", "csop-acceleration-lfa", "csop-fluid-acc-lfa",
+            "pairs-lfa-cs-nearest", "pairs-lfa-cs-closest", "pairs-lfa-cs-nearest-dt5", "csop-acceleration-lfa",
+            "csop-fluid-acc-lfa",
             "csop-fluid-acc-corr-lfa")
 #: the variants whose partners are particles of the cloud (the others' are fictitious)
 REAL_PARTNER_VARIANTS = ("neighbour-lfa", "pairs-lfa", "pairs-lfa-cs", "pairs-lfa-cs-sub2", "pairs-lfa-cs-push",
-                         "pairs-lfa-cs-nearest", "pairs-lfa-cs-closest")
+                         "pairs-lfa-cs-nearest", "pairs-lfa-cs-closest", "pairs-lfa-cs-nearest-dt5")
 ALL_MODELS = MODELS + VARIANTS
 # model -> (collision model, frequency algorithm, further stochastic settings), for every model but DPS
 MODEL_SETTINGS = {**{m: (*m.split("-"), {}) for m in ALL_MODELS if m.count("-") == 1 and m != "dps"},
@@ -52,6 +55,9 @@ MODEL_SETTINGS = {**{m: (*m.split("-"), {}) for m in ALL_MODELS if m.count("-") 
                                                             "pairing": "nearest"}),
                   "pairs-lfa-cs-closest": ("pairs", "lfa", {"g0": "carnahan_starling", "lists": "push",
                                                             "pairing": "closest"}),
+                  "pairs-lfa-cs-nearest-dt5": ("pairs", "lfa", {"g0": "carnahan_starling", "lists": "push",
+                                                                   "pairing": "nearest", "collide_every": 5,
+                                                                   "acceptance": "linear"}),
                   "csop-acceleration-lfa": ("csop-acceleration", "lfa", {}),
                   "csop-fluid-acc-lfa": ("csop-fluid-acceleration", "lfa", {}),
                   "csop-fluid-acc-corr-lfa": ("csop-fluid-acceleration", "lfa", {"residual_correlation": "cells"})}
@@ -96,7 +102,8 @@ def build_config(scale: str | Scale = "reduced", cases=tuple(CASES), models=MODE
     ``'pairs-lfa-cs-sub2'`` (those pairs in the ``2^3`` subcells of a grid cell) and ``'pairs-lfa-cs-push'``
     (those of the grid cells with lists made after every push) and ``'pairs-lfa-cs-nearest'`` (those with
     each particle paired in turn with the nearest of its grid cell) and ``'pairs-lfa-cs-closest'`` (the closest
-    two of each grid cell first), which take their
+    two of each grid cell first) and ``'pairs-lfa-cs-nearest-dt5'`` (the nearest in turn colliding after
+    every fifth push, over five sub-steps, with the acceptance ``min(1, x)``), which take their
     partners from the real particles and so the local ``n_p`` in every
     case, and ``'csop-acceleration-lfa'``, CSOP's partner conditioned on the fluid velocity seen and its rate
     of change along the path, and ``'csop-fluid-acc-lfa'``, on the fluid velocity seen and the fluid's

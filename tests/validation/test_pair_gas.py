@@ -34,7 +34,8 @@ def config(**stochastic):
                                                **stochastic))
 
 
-def run(**stochastic):
+def gas_cloud(**stochastic):
+    """The gas of the pair model with the ``stochastic`` settings, bound and ready to advance."""
     sc = COLLISION_MODELS["pairs"].from_config(config(**stochastic))
     cloud = make_cloud(N, L, D, 1000.0, 1, name="gas", mover=Mover("stokes", "trilinear", "verlet"), collisions=sc)
     rng = np.random.default_rng(1)
@@ -42,13 +43,23 @@ def run(**stochastic):
     cloud.inv_tau_stokes[:] = 0.0
     cloud.re_coef[:] = 0.0
     cloud.v[...] = rng.standard_normal((3, N))
-    st = CollisionStatistics(participants=2)
     sc.bind(cloud, L, GRID, DT, SUBSTEPS)
     sc.initialize(cloud, NUMBA)
+    return cloud
+
+
+def gas_step(cloud, step):
+    """One fluid step of the gas (no fluid): its collision records."""
     u = np.zeros((3, GRID, GRID, GRID))
+    return cloud.advance(StepContext(u, GRID / L, L, DT / SUBSTEPS, SUBSTEPS, step, step * DT, NUMBA))
+
+
+def run(**stochastic):
+    cloud = gas_cloud(**stochastic)
+    st = CollisionStatistics(participants=2)
     p0, e0 = cloud.v.sum(axis=1), float(np.sum(cloud.v**2))
     for step in range(STEPS):
-        for r in cloud.advance(StepContext(u, GRID / L, L, DT / SUBSTEPS, SUBSTEPS, step, step * DT, NUMBA)):
+        for r in gas_step(cloud, step):
             st.add_records(r.v1, r.v2, r.k, r.f1, r.f2, r.count, r.time, factors=r.factors)
     return cloud, st, p0, e0
 
@@ -58,21 +69,23 @@ def gas():
     return run()
 
 
-def expected_rate(g0: float = 1.0, subcells: int = 1) -> float:
+def expected_rate(g0: float = 1.0, subcells: int = 1, every: int = 1, acceptance: str = "poisson") -> float:
     """The algorithm's exact rate per particle [1/s]: Poisson counts of the others in a collision cell (of side
-    ``dx / subcells``), the chance to be in a pair, the Maxwell average of the acceptance with ``kappa``
-    scaled by ``g0``."""
-    dtp = DT / SUBSTEPS
+    ``dx / subcells``), the chance to be in a pair, the Maxwell average of the acceptance (``1 - exp(-x)``, or
+    ``min(1, x)`` with ``acceptance = 'linear'``) with ``kappa`` scaled by ``g0``, over the collision time step
+    of ``every`` pushes."""
+    dtc = every * DT / SUBSTEPS
     vc = (L / (GRID * subcells)) ** 3
     lam = (N - 1) * vc / L**3
     chi = stats.chi(3, scale=math.sqrt(2))
-    kappa = g0 * math.pi * D**2 * dtp / vc
+    kappa = g0 * math.pi * D**2 * dtc / vc
+    accept = (lambda x: -np.expm1(-x)) if acceptance == "poisson" else (lambda x: np.minimum(x, 1.0))
     p = 0.0
     for others in range(1, int(lam + 15 * math.sqrt(lam))):
         nc = others + 1
         q = 2 * (nc // 2) / nc
-        p += stats.poisson.pmf(others, lam) * q * chi.expect(lambda w: -np.expm1(-kappa * others / q * w))
-    return p / dtp
+        p += stats.poisson.pmf(others, lam) * q * chi.expect(lambda w: accept(kappa * others / q * w))
+    return p / dtc
 
 
 def test_the_frequency_is_the_cell_kinetic_rate(gas):
@@ -120,6 +133,59 @@ def test_subcells_keep_the_kinetic_rate(subcells, lists, pairing):
     assert f == pytest.approx(kinetic, rel=tol + 8 * kinetic * DT / SUBSTEPS)
 
 
+KINETIC = math.pi * D**2 * (N - 1) / L**3 * math.sqrt(8 / math.pi) * math.sqrt(2)  # pi d^2 n <|w|> [1/s]
+
+
+@pytest.mark.parametrize("every", [5, 10])
+def test_a_longer_collision_step_with_linear_acceptance_keeps_the_kinetic_rate(every):
+    """With ``collide_every = k`` the pairs collide after every ``k``-th push over ``dt_c = k dt_p``; with
+    ``acceptance = 'linear'`` (``P = min(1, x)``, here ``x <= 1`` but for a vanishing tail) the mean
+    collisions of a pass are ``f dt_c``: the rate is the algorithm's expectation and the kinetic rate
+    ``pi d^2 n <|w|>`` itself within 4 standard errors, with no allowance for the step."""
+    _, st, _, _ = run(lists="push", pairing="nearest", collide_every=every, acceptance="linear")
+    f = 2 * st.total / (N * STEPS * DT)
+    tol = 4 / math.sqrt(2 * st.total)
+    assert st.total > 50_000
+    assert f == pytest.approx(expected_rate(every=every, acceptance="linear"), rel=tol)
+    assert f == pytest.approx(KINETIC, rel=tol)
+
+
+def test_a_longer_collision_step_with_poisson_acceptance_falls_short_as_predicted():
+    """With ``P = 1 - exp(-x)`` (Eq. 46) and the pairs once per fluid step (``collide_every = 10``) the rate is
+    the algorithm's expectation within 4 standard errors, and below the kinetic rate by more than 4 of them:
+    the shortfall, ``<x^2> / (2 <x>)`` to first order, that the linear acceptance does not have."""
+    _, st, _, _ = run(lists="push", collide_every=10)
+    f = 2 * st.total / (N * STEPS * DT)
+    tol = 4 / math.sqrt(2 * st.total)
+    expected = expected_rate(every=10)
+    assert f == pytest.approx(expected, rel=tol)
+    assert expected < KINETIC * (1 - 2 * tol)
+    assert f < KINETIC * (1 - tol)
+
+
+def test_the_pairs_collide_after_every_kth_push_only():
+    """A fluid step of ten pushes with ``collide_every = 5`` collides its pairs twice (two sets of records), and
+    with ``collide_every = 1`` ten times."""
+    for every, passes in ((5, 2), (1, 10)):
+        records = gas_step(gas_cloud(lists="push", collide_every=every), 0)
+        assert len(records) == passes
+        assert all(r.count > 0 for r in records)
+
+
+def test_a_collision_step_that_does_not_divide_the_fluid_step_is_refused():
+    from stocoll.config.schema import SimulationConfig
+
+    cloud = dict(name="gas", count=1000, diameter=D, density=1000.0, collisions="pairs",
+                 stochastic=dict(collide_every=3))
+    with pytest.raises(ValueError, match=r"stochastic\.collide_every = 3 does not divide "
+                                         r"numerics\.particle_substeps = 10.*allowed: 1, 2, 5, 10"):
+        SimulationConfig(particles=[cloud])
+    sc = COLLISION_MODELS["pairs"].from_config(config(collide_every=4))
+    cloud = make_cloud(N, L, D, 1000.0, 1, name="gas", mover=Mover("stokes", "trilinear", "verlet"), collisions=sc)
+    with pytest.raises(ValueError, match=r"collide_every = 4 does not divide the 10 particle sub-steps"):
+        sc.bind(cloud, L, GRID, DT, SUBSTEPS)
+
+
 @pytest.mark.parametrize("subcells", [1, 2, 3])
 def test_the_partners_are_of_one_collision_cell(subcells):
     """Every pair is of one cell of side ``dx / subcells``, and every crowded cell gives ``floor(N_c / 2)``
@@ -133,7 +199,7 @@ def test_the_partners_are_of_one_collision_cell(subcells):
     sc._lists(cloud.x, cloud.ids, NUMBA, None, N)
     sc._ensure_pair_capacity(1.0)
     NUMBA.collide_pairs(cloud.x, cloud.v, cloud.uf, cloud.ids, sc.order, *sc.runs, sc.nruns, 1e12, 1.0, sc.key, 0,
-                        0, 0, L, sc.work, sc.pair_records, sc.pair_count, sc.pair_capacity)
+                        0, 0, 0, L, sc.work, sc.pair_records, sc.pair_count, sc.pair_capacity)
     rec = sc._pair_records(0.0)
     cells = np.floor(np.concatenate([rec.v1, rec.v2], axis=1) * GRID * subcells / L).astype(int)
     ravel = np.ravel_multi_index(tuple(cells), (GRID * subcells,) * 3)
@@ -162,7 +228,7 @@ def test_nearest_pairing_pairs_each_in_turn_with_its_nearest():
         sc._lists(cloud.x, cloud.ids, NUMBA, None, N)
         sc._ensure_pair_capacity(1.0)
         NUMBA.collide_pairs(cloud.x, cloud.v, cloud.uf, cloud.ids, sc.order, *sc.runs, sc.nruns, 1e12, 1.0, sc.key,
-                            0, 0, sc.pairing, L, sc.work, sc.pair_records, sc.pair_count, sc.pair_capacity)
+                            0, 0, sc.pairing, 0, L, sc.work, sc.pair_records, sc.pair_count, sc.pair_capacity)
         rec = sc._pair_records(0.0)
         return cloud.x, rec.v1, rec.v2
 
@@ -226,7 +292,9 @@ def test_settings_the_pair_model_cannot_take_are_refused(setting, message):
 
 @pytest.mark.parametrize("collisions", ["sop", "csop", "neighbour"])
 @pytest.mark.parametrize("setting,shown", [(dict(subcells=2), "subcells = 2"), (dict(lists="push"), "lists = 'push'"),
-                                           (dict(pairing="nearest"), "pairing = 'nearest'")])
+                                           (dict(pairing="nearest"), "pairing = 'nearest'"),
+                                           (dict(collide_every=5), "collide_every = 5"),
+                                           (dict(acceptance="linear"), "acceptance = 'linear'")])
 def test_the_pair_settings_are_refused_by_the_models_without_cell_pairs(collisions, setting, shown):
     with pytest.raises(ValueError, match=rf"stochastic\.{shown} with collisions = '{collisions}'"):
         ParticleCloudConfig(name="gas", count=N, diameter=D, density=1000.0, collisions=collisions,

@@ -30,6 +30,17 @@ as two real particles do. The collision cells are the grid cells, or with
    e_c)/2 (w.k) k`` (Eq. 11): momentum is kept in every collision, and the energy
    too when ``e_c = 1``.
 
+With ``collide_every = k`` the pairs are formed and collide after every ``k``-th push only, over the
+collision time step ``dt_c = k dt_p`` (``dt_p`` the push's sub-step; ``kappa`` above has ``dt_c``): DSMC's
+collision step, longer than the motion's where the collisions allow it (the paper's bound ``dt_c <=
+tau_c / 10``, Sect. 3.4, is checked with ``dt_c``). Lists after every push are then made before each
+pass, from the present positions. A pair of expected collisions ``x = g0 pi d^2 n_c |w| dt_c / q`` collides
+with probability ``1 - exp(-x)`` (``acceptance = 'poisson'``, Eq. 46: the chance of one collision or more),
+so a particle's mean collisions in a pass fall short of the kinetic ``f_c dt_c`` by the fraction
+``<x^2> / (2 <x>)`` to first order (``k`` times the shortfall at one push per pass), or with probability
+``min(1, x)`` (``'linear'``, DSMC's), whose mean is ``f_c dt_c`` exactly while ``x <= 1``: at most one
+collision per particle and pass either way.
+
 Lists made at the start of the fluid step serve its sub-steps, and a
 particle moves up to a tenth of a cell before its last pair. Such lists
 favour the pairs that are leaving their cell; a collision turns half of them
@@ -85,6 +96,8 @@ PAIR_RECORD_FIELDS = 15
 
 #: ``stochastic.pairing`` -> the code :func:`collide_pairs` takes
 PAIRINGS = {"random": 0, "nearest": 1, "closest": 2}
+#: ``stochastic.acceptance`` -> the code :func:`collide_pairs` takes
+ACCEPTANCES = {"poisson": 0, "linear": 1}
 
 
 def lists_after_every_push(settings) -> bool:
@@ -182,7 +195,7 @@ def _closest_first(x, work, lo, size, length):
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def collide_pairs(x, v, uf, ids, order, run_lo, run_hi, run_cell, nruns, kappa, restitution, key, step, substep,
-                  pairing, length, work, records, record_count, capacity):
+                  pairing, acceptance, length, work, records, record_count, capacity):
     """The pair collisions of one sub-step (see the module docstring), ``v`` updated in place.
 
     ``pairing`` (:data:`PAIRINGS`) 1: the shuffled particles of a cell are paired each with the nearest (periodic distance in a
@@ -194,7 +207,9 @@ def collide_pairs(x, v, uf, ids, order, run_lo, run_hi, run_cell, nruns, kappa, 
     ``order`` the particles listed by cell and by id within a cell; ``run_lo[e]:run_hi[e]`` its entries of
     crowded cell ``e < nruns`` (two or more particles), ``run_cell[e]`` that cell's index on the whole grid
     of collision cells (:func:`crowded_cells`, :func:`~stocoll.collisions.cells.crowded_runs`);
-    ``kappa`` = ``g0 pi d^2 dt / h^3`` [m] (``h`` the collision cell's side); ``restitution`` ``e_c``; Philox
+    ``kappa`` = ``g0 pi d^2 dt_c / h^3`` [m] (``h`` the collision cell's side, ``dt_c`` the collision time
+    step); ``acceptance`` (:data:`ACCEPTANCES`) 0: a pair of expected collisions ``x`` collides with
+    probability ``1 - exp(-x)``, 1: ``min(1, x)``; ``restitution`` ``e_c``; Philox
     ``key`` (2,), fluid ``step`` and ``substep``; ``work`` (m,) int64 scratch for the shuffled cells.
     Outputs: ``records`` (``PAIR_RECORD_FIELDS``, chunks * capacity) the first ``capacity`` collisions of
     each chunk of ``CELL_CHUNK`` crowded cells, ``record_count`` (chunks,) the collisions per chunk (0 past
@@ -221,7 +236,7 @@ def collide_pairs(x, v, uf, ids, order, run_lo, run_hi, run_cell, nruns, kappa, 
                 work[lo + a] = work[lo + b]
                 work[lo + b] = t
             pairs = size // 2
-            rate = kappa * (size - 1) * size / (2.0 * pairs)  # kappa (N_c - 1) / q
+            rate = kappa * (size - 1) * size / (2.0 * pairs)  # kappa (N_c - 1) / q: x = rate |w|
             if pairing == 1:
                 _nearest_in_turn(x, work, lo, size, length)
             elif pairing == 2:
@@ -236,7 +251,8 @@ def collide_pairs(x, v, uf, ids, order, run_lo, run_hi, run_cell, nruns, kappa, 
                 first = min(ids[p], ids[q])
                 d0, d1, d2, d3 = counter(first, step, substep, 0)
                 r = philox4x32(d0, d1, d2, d3, k0, k1)
-                if wabs > 0.0 and uniform(r[0]) < -math.expm1(-rate * wabs):
+                chance = -math.expm1(-rate * wabs) if acceptance == 0 else min(rate * wabs, 1.0)
+                if wabs > 0.0 and uniform(r[0]) < chance:
                     inv = 1.0 / wabs
                     kx, ky, kz = impact_normal(w0 * inv, w1 * inv, w2 * inv, uniform(r[1]), _TWO_PI * uniform(r[2]))
                     if m < capacity:
@@ -296,16 +312,25 @@ class PairCollisions(RealPartnerCollisions):
         push = lists_after_every_push(s)
         kind = {"random": "random pairs", "nearest": "nearest neighbours in turn",
                 "closest": "the closest two first"}[s.pairing]
+        every = "" if s.collide_every == 1 else f", colliding after every {s.collide_every} pushes"
+        accept = "" if s.acceptance == "poisson" else ", P = min(1, x)"
         return (f"pairs-LFA ({kind} of {where}, both updated; lists {'after every push' if push else 'per step'}"
-                f"), g0 {s.g0}, e_c = {self.restitution:g}")
+                f"{every}{accept}), g0 {s.g0}, e_c = {self.restitution:g}")
 
     def bind(self, cloud, length, grid_points, dt, substeps, comm=None) -> None:
         super().bind(cloud, length, grid_points, dt, substeps, comm)
         self.subcells = self.settings.subcells
         self.every_push = lists_after_every_push(self.settings)
         self.pairing = PAIRINGS[self.settings.pairing]
+        self.acceptance = ACCEPTANCES[self.settings.acceptance]
+        self.every = self.settings.collide_every
+        if substeps % self.every:
+            raise ValueError(f"cloud {self.stream!r}: stochastic.collide_every = {self.every} does not divide the "
+                             f"{substeps} particle sub-steps of a fluid step; allowed: a divisor of {substeps}")
+        self.collision_step = self.every * self.dtp
         self.cells_per_side = grid_points * self.subcells
-        self.kappa = self.g0 * math.pi * self.diameter**2 * self.dtp / (length / self.cells_per_side) ** 3
+        self.kappa = (self.g0 * math.pi * self.diameter**2 * self.collision_step
+                      / (length / self.cells_per_side) ** 3)
         self.starts = self.order = self.work = self.pair_count = self.pair_records = None
         self.runs = np.zeros((3, 0), dtype=np.int64)  # crowded cells: first and past-last entry, cell
         self.nruns = 0
@@ -393,15 +418,17 @@ class PairCollisions(RealPartnerCollisions):
         inp = self._inputs_or_nothing(active)
         out = []
         every_push = self.every_push  # lists of the present positions (see the module docstring)
-        if active:
-            probability = 1.5 * max(self._last_probability, -math.expm1(-inp["f_gfa"] * self.dtp))
+        if active:  # a particle's chance to collide in a pass
+            probability = 1.5 * max(self._last_probability * self.every,
+                                    -math.expm1(-inp["f_gfa"] * self.collision_step))
         if active and not every_push:
             self._lists(cloud.x, cloud.ids, ctx.kernels, ctx.domain, cloud.count)
         here = 0
-        for s in range(self.substeps):
-            cloud.mover.advance(cloud, ctx, substeps=1)
-            if not active:
-                continue
+        if not active:
+            cloud.mover.advance(cloud, ctx)
+        # the pairs after every collide_every-th push (at sub-step s); the pushes between them in one call
+        for s in range(self.every - 1, self.substeps if active else 0, self.every):
+            cloud.mover.advance(cloud, ctx, substeps=self.every)
             x, v, uf, ids, back = cloud.x, cloud.v, cloud.uf, cloud.ids, None
             if every_push and ctx.domain is not None and ctx.domain.ranks > 1:
                 x, v, uf, ids, back = self._guests(cloud, ctx.domain)
@@ -410,7 +437,8 @@ class PairCollisions(RealPartnerCollisions):
                 self._resorted(cloud, ctx.kernels)
             self._ensure_pair_capacity(probability)
             ctx.kernels.collide_pairs(x, v, uf, ids, self.order, *self.runs, self.nruns, self.kappa,
-                                      self.restitution, self.key, step, s, self.pairing, self.length, self.work,
+                                      self.restitution, self.key, step, s, self.pairing, self.acceptance,
+                                      self.length, self.work,
                                       self.pair_records, self.pair_count, self.pair_capacity)
             if back is not None:
                 self._send_guests_home(cloud, v, back, ctx.domain)

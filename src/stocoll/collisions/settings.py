@@ -49,6 +49,13 @@ class StochasticConfig(Section):
         "fourth, ... ('random', DSMC's pairs), each in the shuffled order with the nearest of those not yet "
         "paired ('nearest', DSMC's nearest-neighbour selection in disjoint pairs), or the closest two first, "
         "then the closest two of the rest, ... ('closest')")
+    collide_every: int = _field(
+        1, "pushes", "pair model: the pairs collide after every this many pushes, over the collision time step "
+        "collide_every x the push's sub-step (it must divide numerics.particle_substeps)", ge=1, le=1000)
+    acceptance: Literal["poisson", "linear"] = _field(
+        "poisson", "-", "pair model: a pair's collision probability from its expected collisions x in the "
+        "collision time step, P = 1 - exp(-x) (Eq. 46: the chance of one or more) or P = min(1, x) (DSMC's: "
+        "the expected number, for at most one collision per pair and pass)")
     covariance: Literal["error", "project"] = _field(
         "error", "-", "CSOP with R_pp < 2 R_fp^2 - 1 (outside Eq. 26): stop with an error, or 'project' onto "
         "R_pp = 2 R_fp^2 - 1")

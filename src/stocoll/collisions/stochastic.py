@@ -747,7 +747,7 @@ class StochasticCollisions(CollisionModel):
                              f"(rpp_model {s.rpp_model!r}): {err}") from None
 
     #: whether the model forms its pairs in cells (``stochastic.subcells``, ``stochastic.lists``,
-    #: ``stochastic.pairing``)
+    #: ``stochastic.pairing``, ``stochastic.collide_every``, ``stochastic.acceptance``)
     pairs_in_cells = False
     #: whether the model's partner can be correlated with the particle beyond the fluid's state
     #: (``stochastic.residual_correlation``)
@@ -756,13 +756,16 @@ class StochasticCollisions(CollisionModel):
     @classmethod
     def _check_foreign_settings(cls, cloud_config) -> None:
         """Refuse the settings of other models: the pair model's (``stochastic.subcells`` other than 1,
-        ``stochastic.lists`` other than 'auto', ``stochastic.pairing`` other than 'random') for a model that has no pairs of cells, and
+        ``stochastic.lists`` other than 'auto', ``stochastic.pairing`` other than 'random',
+        ``stochastic.collide_every`` other than 1, ``stochastic.acceptance`` other than 'poisson') for a model
+        that has no pairs of cells, and
         ``stochastic.residual_correlation`` other than 0 for a model whose partner is not drawn from the fluid's
         state."""
         s = cloud_config.stochastic
         name, model = cloud_config.name, cloud_config.collisions
         if not cls.pairs_in_cells:
-            for key, default in (("subcells", 1), ("lists", "auto"), ("pairing", "random")):
+            for key, default in (("subcells", 1), ("lists", "auto"), ("pairing", "random"), ("collide_every", 1),
+                                 ("acceptance", "poisson")):
                 if getattr(s, key) != default:
                     raise ValueError(f"cloud {name!r}: stochastic.{key} = {getattr(s, key)!r} with collisions = "
                                      f"{model!r}: only the pair model forms pairs in cells; allowed: {default!r}, "
@@ -802,6 +805,7 @@ class StochasticCollisions(CollisionModel):
         self.dt = dt
         self.substeps = substeps
         self.dtp = dt / substeps
+        self.collision_step = self.dtp  # the time over which a pass collides (the pair model's may be longer)
         volume = length**3
         self.number_density = s.weight * max(total - 1.0, 0.0) / volume  # partners: the other parcels
         self.volume_fraction = volume_fraction(s.weight * total, length, cloud.diameter)
@@ -1129,11 +1133,12 @@ class StochasticCollisions(CollisionModel):
         return out
 
     def _check_time_step(self, frequency: float) -> None:
-        if not self._warned_dt and frequency * self.dtp > 0.1:
+        if not self._warned_dt and frequency * self.collision_step > 0.1:
             self._warned_dt = True
-            log.warning("cloud %s: particle time step %.3g s exceeds tau_c/10 = %.3g s (collision frequency %.4g 1/s;"
-                        " paper Sect. 3.4): more particle_substeps are advised", self.stream, self.dtp,
-                        0.1 / frequency, frequency)
+            fewer = "" if self.collision_step == self.dtp else " or a smaller stochastic.collide_every"
+            log.warning("cloud %s: collision time step %.3g s exceeds tau_c/10 = %.3g s (collision frequency %.4g "
+                        "1/s; paper Sect. 3.4): more particle_substeps%s advised", self.stream, self.collision_step,
+                        0.1 / frequency, frequency, fewer)
 
     def state(self) -> dict:
         """Checkpoint state: the on-line estimates (whole cloud and cells), the count of unrecorded collisions,

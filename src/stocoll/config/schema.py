@@ -459,7 +459,14 @@ class SimulationConfig(Section):
                 f"run each model as its own case (allowed: two-way clouds that share one collision model, and "
                 f"one-way clouds beside them, which see the coupled flow)")
         L = self.box.length
+        substeps = self.numerics.particle_substeps
         for c in self.particles:
+            every = c.stochastic.collide_every if c.is_stochastic else 1
+            if substeps % every:
+                allowed = ", ".join(str(k) for k in range(1, substeps + 1) if substeps % k == 0)
+                raise ValueError(f"cloud {c.name!r}: stochastic.collide_every = {every} does not divide "
+                                 f"numerics.particle_substeps = {substeps}: each fluid step would collide its pairs "
+                                 f"at other sub-steps; allowed: {allowed}")
             d = c.largest_diameter
             if d * 3 > L:
                 raise ValueError(f"cloud {c.name!r}: diameter = {d:g} m is more than a third of the box "
