@@ -174,7 +174,7 @@ def test_real_partners_on_ranks_write_the_files_of_one(tmp_path, ranks):
     """The neighbour and pair models (``local_partners_case.toml``): partners listed per cell, in id order,
     over each rank's block and its ghost cells (neighbour) or its own cells (pairs; with subcells, or nearest
     neighbours in turn or the closest first, listed after every push with the particles that crossed into the block since the step
-    began), so every particle
+    began, or colliding after every fifth push only), so every particle
     meets the partner it meets on one process; a run on 2 or 3 ranks writes the files of one, and half of it
     resumed from its checkpoint on another count too. So do the CSOP clouds conditioned on the fluid's
     state, whose per-particle u_f of the last step, or fluid velocity at the departure point, migrates and is
@@ -186,7 +186,7 @@ def test_real_partners_on_ranks_write_the_files_of_one(tmp_path, ranks):
     assert_same_output(tmp_path / "one", tmp_path / "many")
     with xr.open_dataset(tmp_path / "one" / "particles_neighbour.nc", engine="h5netcdf") as ds:
         assert float(ds["collisions_total"][-1]) > 100  # they collide
-    for name in ("pairs", "pairs-subcells", "pairs-nearest", "pairs-closest", "csop-acceleration",
+    for name in ("pairs", "pairs-subcells", "pairs-nearest", "pairs-nearest-dt5", "pairs-closest", "csop-acceleration",
                  "csop-fluid-acceleration", "csop-fluid-acc-corr"):
         with xr.open_dataset(tmp_path / "one" / f"particles_{name}.nc", engine="h5netcdf") as ds:
             assert float(ds["collisions_total"][-1]) > 100
