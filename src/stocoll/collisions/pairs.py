@@ -49,8 +49,9 @@ back, so the pairs gather a little. In a gas without fluid
 in a particle's cell grows by 0.8 %, and by 4 % in cells of half the side,
 where the rate then runs 3.5 % above the algorithm's expectation; with lists
 after every push, neither is seen. ``lists = 'push'`` makes them after
-every push, from the present positions (on one process, from the lists of
-the push before: :func:`~stocoll.collisions.cells.resort_by_cell`); ``'step'`` once
+every push, from the present positions (on one process where most collision
+cells are empty, from the lists of the push before:
+:func:`~stocoll.collisions.cells.resort_by_cell`; else afresh); ``'step'`` once
 per fluid step; ``'auto'`` after every push with subcells, else once per
 step. On ranks, with lists after every push, the particles that crossed a
 rank's faces since the start of the fluid step visit the rank whose block
@@ -93,6 +94,11 @@ CELL_CHUNK = 4096
 #: fields of a pair record: v1 (3), v2 (3), k (3), u_f of 1 (3), u_f of 2 (3)
 PAIR_RECORD_FIELDS = 15
 
+
+#: lists after a push on one process are made from the last ones (:func:`~stocoll.collisions.cells.resort_by_cell`)
+#: where the collision cells outnumber the particles this many times, else afresh (the counting sort, whose
+#: cost is the cells' and the particles' number; the re-sort's is the particles' and the movers' sort)
+SPARSE_CELLS = 4
 
 #: ``stochastic.pairing`` -> the code :func:`collide_pairs` takes
 PAIRINGS = {"random": 0, "nearest": 1, "closest": 2}
@@ -433,8 +439,11 @@ class PairCollisions(RealPartnerCollisions):
             if every_push and ctx.domain is not None and ctx.domain.ranks > 1:
                 x, v, uf, ids, back = self._guests(cloud, ctx.domain)
                 self._lists(x, ids, ctx.kernels, ctx.domain, back[0])
+            elif every_push and self.cells_per_side**3 > SPARSE_CELLS * cloud.count:
+                self._resorted(cloud, ctx.kernels)  # most cells empty: the counting sort would walk them all
             elif every_push:
-                self._resorted(cloud, ctx.kernels)
+                self._lists(x, ids, ctx.kernels, None, cloud.count)
+                self._sorted = None  # the re-sort's state is of older lists
             self._ensure_pair_capacity(probability)
             ctx.kernels.collide_pairs(x, v, uf, ids, self.order, *self.runs, self.nruns, self.kappa,
                                       self.restitution, self.key, step, s, self.pairing, self.acceptance,
