@@ -415,7 +415,8 @@ class PairCollisions(RealPartnerCollisions):
             self.pair_records = np.empty((PAIR_RECORD_FIELDS, chunks * want))
 
     def advance(self, cloud, ctx) -> list[CollisionRecords]:
-        """One fluid step: the cell lists, then per sub-step the push of every particle and the pairs."""
+        """One fluid step: the cell lists, then after every ``collide_every``-th push of every particle the
+        pairs."""
         if self._bound is None:
             self.bind(cloud, ctx.length, ctx.grid_points, ctx.dt * ctx.substeps, ctx.substeps)
         self._size_work(cloud.count)

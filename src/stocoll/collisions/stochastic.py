@@ -1137,7 +1137,7 @@ class StochasticCollisions(CollisionModel):
             self._warned_dt = True
             fewer = "" if self.collision_step == self.dtp else " or a smaller stochastic.collide_every"
             log.warning("cloud %s: collision time step %.3g s exceeds tau_c/10 = %.3g s (collision frequency %.4g "
-                        "1/s; paper Sect. 3.4): more particle_substeps%s advised", self.stream, self.collision_step,
+                        "1/s; paper Sect. 3.4): more particle_substeps%s are advised", self.stream, self.collision_step,
                         0.1 / frequency, frequency, fewer)
 
     def state(self) -> dict:
