@@ -4,11 +4,12 @@
 
 Case I particles (``benchmarks/particles.py``: sorted by grid cell, moved with the 64^3 field) are pushed
 ``--every`` sub-steps, as between two passes of ``stochastic.collide_every``; then, each ``--repeats``
-times from the same state (restored, untimed, before each), the push of one sub-step, the
+times from the same state (restored, untimed, before each), the push of a fluid step of ten sub-steps in
+calls of ``--every`` (as the model pushes; the fused collision-free push of the ratios), the
 lists afresh (``PairCollisions._lists``: the counting sort and the crowded cells), the pair pass
 (``collide_pairs``) with random pairs and with the nearest in turn, and the cloud's moment sums of a fluid
-step. Prints the medians (the first call left out) against the push sub-step, what two passes and the
-moment sums add to a fluid step of ten sub-steps, and the machine's limits measured in the same run.
+step. Prints the medians (the first call left out) against a sub-step of that push, what the passes and
+the moment sums add to a fluid step, and the machine's limits measured in the same run.
 """
 
 from __future__ import annotations
@@ -66,7 +67,11 @@ def main(argv=None):
 
     sc._lists(c.x, c.ids, NUMBA, None, c.count)
     sc._ensure_pair_capacity(0.2)
-    phases = {"push sub-step": lambda: push(1),
+    def step_push():
+        for _ in range(SUBSTEPS // a.every):
+            push(a.every)
+
+    phases = {"push of a fluid step": step_push,
               "lists afresh": lambda: sc._lists(c.x, c.ids, NUMBA, None, c.count),
               "pair pass, random pairs": pairs("random"),
               "pair pass, nearest in turn": pairs("nearest"),
@@ -80,14 +85,14 @@ def main(argv=None):
             fn()
             times[name].append(time.perf_counter() - t0)
     med = {name: float(np.median(t[1:])) for name, t in times.items()}
-    tp = med["push sub-step"]
+    tp = med["push of a fluid step"] / SUBSTEPS  # a sub-step of it
     print(f"{c.count} particles after {a.every} pushes, {sc.nruns} crowded cells, medians of {a.repeats - 1}")
     for name, t in med.items():
         print(f"  {name:28s} {t * 1e3:8.2f} ms = {t / tp:5.2f} push sub-steps")
     passes = SUBSTEPS // a.every
     extra = passes * (med["lists afresh"] + med["pair pass, nearest in turn"]) + med["moment sums"]
     print(f"  a fluid step of {SUBSTEPS} sub-steps, {passes} passes with the nearest in turn and the moment sums: "
-          f"{extra / (SUBSTEPS * tp):.3f} push beyond the push")
+          f"{extra / (SUBSTEPS * tp):.3f} of its push beyond it")
 
 
 if __name__ == "__main__":
