@@ -48,10 +48,12 @@ def gas_cloud(**stochastic):
     return cloud
 
 
+AT_REST = np.zeros((3, GRID, GRID, GRID))  # no fluid
+
+
 def gas_step(cloud, step):
     """One fluid step of the gas (no fluid): its collision records."""
-    u = np.zeros((3, GRID, GRID, GRID))
-    return cloud.advance(StepContext(u, GRID / L, L, DT / SUBSTEPS, SUBSTEPS, step, step * DT, NUMBA))
+    return cloud.advance(StepContext(AT_REST, GRID / L, L, DT / SUBSTEPS, SUBSTEPS, step, step * DT, NUMBA))
 
 
 def run(**stochastic):

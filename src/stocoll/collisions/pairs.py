@@ -431,10 +431,11 @@ class PairCollisions(RealPartnerCollisions):
         if active and not every_push:
             self._lists(cloud.x, cloud.ids, ctx.kernels, ctx.domain, cloud.count)
         here = 0
-        if not active:
-            cloud.mover.advance(cloud, ctx)
         # the pairs after every collide_every-th push (at sub-step s); the pushes between them in one call
-        for s in range(self.every - 1, self.substeps if active else 0, self.every):
+        passes = range(self.every - 1, self.substeps, self.every) if active else ()
+        if not active:
+            cloud.mover.advance(cloud, ctx)  # every sub-step in one call
+        for s in passes:
             cloud.mover.advance(cloud, ctx, substeps=self.every)
             x, v, uf, ids, back = cloud.x, cloud.v, cloud.uf, cloud.ids, None
             if every_push and ctx.domain is not None and ctx.domain.ranks > 1:
